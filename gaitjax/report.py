@@ -7,6 +7,8 @@ them).  The report writes into ``DIR``:
   overall best per algorithm; lower is better), the paper's figures beside ours;
 - ``mannwhitney.csv`` (and a table in ``table1.md``): two-tailed Mann-Whitney U tests
   of GP_co-evolution against each other algorithm, with p-values and effect sizes;
+- ``equal_budget.csv`` (and a table in ``table1.md``): every run cut at the smallest
+  budget any run spent, each algorithm tested against its own family's co-evolution;
 - ``figure4_trajectories.png``: six panels, every run's best gait from the start
   towards the target, on equal axes (the paper's Figure 4);
 - ``convergence.png``: best fitness against simulations used, mean and band over seeds;
@@ -113,15 +115,25 @@ def table1(runs: dict[str, list[Run]]) -> list[dict]:
     return rows
 
 
-def mann_whitney(runs: dict[str, list[Run]]) -> list[dict]:
-    """Two-tailed Mann-Whitney U of the reference algorithm against each other one.
+def rank_test(values: list[float], reference: list[float]) -> dict:
+    """Two-tailed Mann-Whitney U of ``values`` against ``reference``.
 
-    The effect size is the rank-biserial correlation ``r = 2 U / (n1 n2) - 1`` of the
-    other algorithm's values against GP_co-evolution's: ``r > 0`` means the other
-    algorithm's best distances tend to be larger (worse), ``r = 1`` that every one is.
+    The effect size is the rank-biserial correlation ``r = 2 U / (n1 n2) - 1`` with
+    ``U`` counted for ``values``: ``r > 0`` means ``values`` tend to be larger (worse
+    distances), ``r = 1`` that every one is larger than every reference value.
     """
     from scipy import stats
 
+    test = stats.mannwhitneyu(values, reference, alternative="two-sided")
+    return {
+        "U": float(test.statistic),
+        "p": float(test.pvalue),
+        "rank_biserial": 2 * float(test.statistic) / (len(values) * len(reference)) - 1,
+    }
+
+
+def mann_whitney(runs: dict[str, list[Run]]) -> list[dict]:
+    """The paper's tests: GP_co-evolution's best distances against each other algorithm's."""
     if REFERENCE not in runs:
         return []
     reference = [r.result["fitness"] for r in runs[REFERENCE]]
@@ -130,16 +142,51 @@ def mann_whitney(runs: dict[str, list[Run]]) -> list[dict]:
         if algo == REFERENCE:
             continue
         values = [r.result["fitness"] for r in algo_runs]
-        test = stats.mannwhitneyu(values, reference, alternative="two-sided")
+        rows.append(
+            {"algorithm": PAPER_NAMES[algo]}
+            | rank_test(values, reference)
+            | {"n": len(values), "n_reference": len(reference)}
+        )
+    return rows
+
+
+def best_within(run: Run, budget: int) -> float:
+    """The best fitness a run had found after at most ``budget`` simulations."""
+    return min(float(h["best"]) for h in run.history if int(h["simulations"]) <= budget)
+
+
+def equal_budget(runs: dict[str, list[Run]]) -> list[dict]:
+    """Every algorithm at the smallest budget any run spent, against its family's co-evolution.
+
+    Co-evolution spends about 3/4 of the simulations of the one-population algorithms
+    (section 5.2 sizes them so), so Table 1 compares unequal budgets; this table cuts
+    every run at the same number of simulations and asks, within each representation
+    family, whether co-evolution beats composite individuals and no decomposition.
+    """
+    budget = min(int(r.result["simulations"]) for rs in runs.values() for r in rs)
+    values = {algo: [best_within(r, budget) for r in rs] for algo, rs in runs.items()}
+    rows = []
+    for algo, algo_values in values.items():
+        family, decomposition = ALGORITHMS[algo]
+        reference = next(
+            (a for a, cell in ALGORITHMS.items() if cell == (family, "coevolution")), None
+        )
+        test = {"against": "", "U": float("nan"), "p": float("nan"), "rank_biserial": float("nan")}
+        if decomposition != "coevolution" and reference in values:
+            test = {"against": PAPER_NAMES[reference]}
+            test |= rank_test(algo_values, values[reference])
         rows.append(
             {
                 "algorithm": PAPER_NAMES[algo],
-                "U": float(test.statistic),
-                "p": float(test.pvalue),
-                "rank_biserial": 2 * float(test.statistic) / (len(values) * len(reference)) - 1,
-                "n": len(values),
-                "n_reference": len(reference),
+                "simulations": budget,
+                "runs": len(algo_values),
+                "mean": float(np.mean(algo_values)),
+                "stdev": float(np.std(algo_values, ddof=1))
+                if len(algo_values) > 1
+                else float("nan"),
+                "best": float(np.min(algo_values)),
             }
+            | test
         )
     return rows
 
@@ -153,7 +200,9 @@ def csv_text(rows: list[dict]) -> str:
     return buffer.getvalue()
 
 
-def tables_markdown(table: list[dict], tests: list[dict], scale: str, seeds: int) -> str:
+def tables_markdown(
+    table: list[dict], tests: list[dict], budget: list[dict], scale: str, seeds: int
+) -> str:
     lines = [
         f"Table 1 at scale `{scale}`, {seeds} seeds per algorithm (best distance to the "
         "target in block edges plus posture penalty; lower is better).",
@@ -180,6 +229,30 @@ def tables_markdown(table: list[dict], tests: list[dict], scale: str, seeds: int
         for row in tests:
             cells = (row["algorithm"], f"{row['U']:.1f}", f"{row['p']:.4f}")
             lines.append("| " + " | ".join(cells) + f" | {row['rank_biserial']:+.2f} |")
+    if budget:
+        lines += [
+            "",
+            f"At an equal budget: every run's best within its first {budget[0]['simulations']:,} "
+            "simulations, tested (two-tailed Mann-Whitney) against the co-evolution of its "
+            "own family:",
+            "",
+            "| algorithm | mean (stdev) | best | against | U | p | rank-biserial r |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for row in budget:
+            test = (
+                ("", "", "")
+                if not row["against"]
+                else (f"{row['U']:.1f}", f"{row['p']:.4f}", f"{row['rank_biserial']:+.2f}")
+            )
+            cells = (
+                row["algorithm"],
+                f"{row['mean']:.2f} ({row['stdev']:.2f})",
+                f"{row['best']:.2f}",
+                row["against"] or "—",
+                *test,
+            )
+            lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -329,13 +402,16 @@ def report(directory: Path, render: bool = True) -> dict:
     first = next(iter(runs.values()))[0]
     scale = first.result["scale"]
     seeds = max(len(r) for r in runs.values())
-    table, tests = table1(runs), mann_whitney(runs)
+    table, tests, budget = table1(runs), mann_whitney(runs), equal_budget(runs)
     write_atomic(directory / "table1.csv", csv_text(table).encode())
     write_atomic(directory / "mannwhitney.csv", csv_text(tests).encode())
-    write_atomic(directory / "table1.md", tables_markdown(table, tests, scale, seeds).encode())
+    write_atomic(directory / "equal_budget.csv", csv_text(budget).encode())
+    markdown = tables_markdown(table, tests, budget, scale, seeds)
+    write_atomic(directory / "table1.md", markdown.encode())
     figure4(runs, directory / "figure4_trajectories.png")
     convergence(runs, directory / "convergence.png")
-    written = ["table1.md", "table1.csv", "mannwhitney.csv", "figure4_trajectories.png"]
+    written = ["table1.md", "table1.csv", "mannwhitney.csv", "equal_budget.csv"]
+    written.append("figure4_trajectories.png")
     written.append("convergence.png")
     if render:
         reference = runs.get(REFERENCE) or next(iter(runs.values()))
@@ -349,7 +425,8 @@ def report(directory: Path, render: bool = True) -> dict:
                 "needs OpenGL, e.g. Debian's libosmesa6 with MUJOCO_GL=osmesa",
                 stacklevel=2,
             )
-    return {"directory": str(directory), "written": written, "table1": table, "tests": tests}
+    summary = {"directory": str(directory), "written": written, "table1": table, "tests": tests}
+    return summary | {"equal_budget": budget}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -63,6 +63,20 @@ def test_report_writes_table1_tests_and_figures(results):
     with open(results / "mannwhitney.csv") as f:
         tests = list(csv.DictReader(f))
     assert len(tests) == 5 and all(0 < float(row["p"]) <= 1 for row in tests)
+    with open(results / "equal_budget.csv") as f:
+        budget = list(csv.DictReader(f))
+    spent = min(int(row["simulations"]) for row in table)
+    assert len(budget) == 6 and all(int(row["simulations"]) == spent for row in budget)
+    for row, algo in zip(budget, ALGORITHMS, strict=True):
+        family, decomposition = ALGORITHMS[algo]
+        tested = decomposition != "coevolution"
+        assert bool(row["against"]) == tested
+        if tested:
+            assert row["against"] == PAPER_NAMES[f"{family}_coevolution"]
+            assert 0 < float(row["p"]) <= 1
+        # A run's best within a smaller budget can only be worse than its final best.
+        final = next(t for t in table if t["algorithm"] == row["algorithm"])
+        assert float(row["best"]) >= float(final["best"])
     for name in ("figure4_trajectories.png", "convergence.png"):
         assert (results / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     if osmesa_available():
