@@ -52,6 +52,13 @@ PAPER_TABLE1 = {
 
 REFERENCE = "gp_coevolution"
 
+#: Each representation family's co-evolutionary algorithm, from the registry's grid.
+COEVOLUTION_OF = {
+    family: algo
+    for algo, (family, decomposition) in ALGORITHMS.items()
+    if decomposition == "coevolution"
+}
+
 
 @dataclasses.dataclass
 class Run:
@@ -94,18 +101,25 @@ def load_runs(directory: Path) -> dict[str, list[Run]]:
 # -- tables -----------------------------------------------------------------------------
 
 
+def summary(values: list[float]) -> dict:
+    """Mean, sample standard deviation and best (smallest) of a list of best distances."""
+    values = np.asarray(values, dtype=float)
+    return {
+        "runs": len(values),
+        "mean": float(values.mean()),
+        "stdev": float(values.std(ddof=1)) if len(values) > 1 else float("nan"),
+        "best": float(values.min()),
+    }
+
+
 def table1(runs: dict[str, list[Run]]) -> list[dict]:
     rows = []
     for algo, algo_runs in runs.items():
-        best = np.array([r.result["fitness"] for r in algo_runs])
         paper = PAPER_TABLE1[algo]
         rows.append(
-            {
-                "algorithm": PAPER_NAMES[algo],
-                "runs": len(best),
-                "mean": float(best.mean()),
-                "stdev": float(best.std(ddof=1)) if len(best) > 1 else float("nan"),
-                "best": float(best.min()),
+            {"algorithm": PAPER_NAMES[algo]}
+            | summary([r.result["fitness"] for r in algo_runs])
+            | {
                 "simulations": int(np.mean([r.result["simulations"] for r in algo_runs])),
                 "paper_mean": paper[0],
                 "paper_stdev": paper[1],
@@ -168,25 +182,13 @@ def equal_budget(runs: dict[str, list[Run]]) -> list[dict]:
     rows = []
     for algo, algo_values in values.items():
         family, decomposition = ALGORITHMS[algo]
-        reference = next(
-            (a for a, cell in ALGORITHMS.items() if cell == (family, "coevolution")), None
-        )
+        reference = COEVOLUTION_OF[family]
         test = {"against": "", "U": float("nan"), "p": float("nan"), "rank_biserial": float("nan")}
         if decomposition != "coevolution" and reference in values:
             test = {"against": PAPER_NAMES[reference]}
             test |= rank_test(algo_values, values[reference])
         rows.append(
-            {
-                "algorithm": PAPER_NAMES[algo],
-                "simulations": budget,
-                "runs": len(algo_values),
-                "mean": float(np.mean(algo_values)),
-                "stdev": float(np.std(algo_values, ddof=1))
-                if len(algo_values) > 1
-                else float("nan"),
-                "best": float(np.min(algo_values)),
-            }
-            | test
+            {"algorithm": PAPER_NAMES[algo], "simulations": budget} | summary(algo_values) | test
         )
     return rows
 
@@ -411,8 +413,7 @@ def report(directory: Path, render: bool = True) -> dict:
     figure4(runs, directory / "figure4_trajectories.png")
     convergence(runs, directory / "convergence.png")
     written = ["table1.md", "table1.csv", "mannwhitney.csv", "equal_budget.csv"]
-    written.append("figure4_trajectories.png")
-    written.append("convergence.png")
+    written += ["figure4_trajectories.png", "convergence.png"]
     if render:
         reference = runs.get(REFERENCE) or next(iter(runs.values()))
         best = min(reference, key=lambda r: r.result["fitness"])
@@ -425,8 +426,13 @@ def report(directory: Path, render: bool = True) -> dict:
                 "needs OpenGL, e.g. Debian's libosmesa6 with MUJOCO_GL=osmesa",
                 stacklevel=2,
             )
-    summary = {"directory": str(directory), "written": written, "table1": table, "tests": tests}
-    return summary | {"equal_budget": budget}
+    return {
+        "directory": str(directory),
+        "written": written,
+        "table1": table,
+        "tests": tests,
+        "equal_budget": budget,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -437,12 +443,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-render", action="store_true", help="skip Figure 3 (needs OpenGL)")
     args = parser.parse_args(argv)
     try:
-        summary = report(args.directory, render=not args.no_render)
+        written = report(args.directory, render=not args.no_render)["written"]
     except FileNotFoundError as error:
         print(f"{parser.prog}: error: {error}", file=sys.stderr)
         return 2
     print((args.directory / "table1.md").read_text(), end="")
-    print(f"wrote {', '.join(summary['written'])} in {args.directory}")
+    print(f"wrote {', '.join(written)} in {args.directory}")
     return 0
 
 
