@@ -52,6 +52,9 @@ PAPER_TABLE1 = {
 
 REFERENCE = "gp_coevolution"
 
+#: The paper's target point (section 5.1), to which its Table 1 refers.
+PAPER_TARGET = (0.0, 40.0)
+
 #: Each representation family's co-evolutionary algorithm, from the registry's grid.
 COEVOLUTION_OF = {
     family: algo
@@ -203,11 +206,23 @@ def csv_text(rows: list[dict]) -> str:
 
 
 def tables_markdown(
-    table: list[dict], tests: list[dict], budget: list[dict], scale: str, seeds: int
+    table: list[dict],
+    tests: list[dict],
+    budget: list[dict],
+    scale: str,
+    seeds: int,
+    target: tuple[float, float] = PAPER_TARGET,
 ) -> str:
+    note = []
+    if tuple(target) != PAPER_TARGET:
+        note = [
+            f"The target here is ({target[0]:g}, {target[1]:g}), the paper's "
+            f"({PAPER_TARGET[0]:g}, {PAPER_TARGET[1]:g}): its columns are not comparable."
+        ]
     lines = [
         f"Table 1 at scale `{scale}`, {seeds} seeds per algorithm (best distance to the "
         "target in block edges plus posture penalty; lower is better).",
+        *note,
         "",
         "| algorithm | ours: mean (stdev) | ours: best | paper: mean (stdev) | paper: best "
         "| simulations per run |",
@@ -283,8 +298,12 @@ def figure4(runs: dict[str, list[Run]], path: Path) -> None:
         algo: [r.trajectory[:, :2] / r.record["replay"]["block_edge_m"] for r in algo_runs]
         for algo, algo_runs in runs.items()
     }
-    target = next(iter(runs.values()))[0].record["config"]["fitness"]["target"]
-    points = np.concatenate([t for ts in trajectories.values() for t in ts] + [[target, [0, 0]]])
+    target = np.asarray(next(iter(runs.values()))[0].record["config"]["fitness"]["target"])
+    paths = np.concatenate([t for ts in trajectories.values() for t in ts])
+    # A target far beyond every path (e.g. one set out of reach) would shrink the paths
+    # to nothing: then the panels frame the paths and name the target instead.
+    target_shown = np.linalg.norm(target) <= 2 * np.linalg.norm(paths, axis=1).max()
+    points = np.concatenate([paths, [[0, 0]]] + ([target[None]] if target_shown else []))
     low, high = points.min(axis=0) - 2, points.max(axis=0) + 2
     # Panels at least half as wide as tall, centred on the start, so paths stay legible.
     half_width = max(np.abs([low[0], high[0]]).max(), 0.25 * (high[1] - low[1]))
@@ -294,7 +313,8 @@ def figure4(runs: dict[str, list[Run]], path: Path) -> None:
         for t in trajectories.get(algo, []):
             ax.plot(t[:, 0], t[:, 1], lw=1)
         ax.plot(0, 0, "ko", ms=4)
-        ax.plot(*target, "r*", ms=10)
+        if target_shown:
+            ax.plot(*target, "r*", ms=10)
         ax.set_title(PAPER_NAMES[algo])
         ax.set_xlim(low[0], high[0])
         ax.set_ylim(low[1], high[1])
@@ -304,7 +324,8 @@ def figure4(runs: dict[str, list[Run]], path: Path) -> None:
         ax.set_xlabel("x (block edges)")
     for ax in axes[:, 0]:
         ax.set_ylabel("y, north (block edges)")
-    fig.suptitle("Trajectories of each run's best gait (start: dot, target: star)")
+    where = "target: star" if target_shown else f"target ({target[0]:g}, {target[1]:g}) beyond"
+    fig.suptitle(f"Trajectories of each run's best gait (start: dot, {where})")
     fig.tight_layout()
     _save(fig, path)
     plt.close(fig)
@@ -408,7 +429,8 @@ def report(directory: Path, render: bool = True) -> dict:
     write_atomic(directory / "table1.csv", csv_text(table).encode())
     write_atomic(directory / "mannwhitney.csv", csv_text(tests).encode())
     write_atomic(directory / "equal_budget.csv", csv_text(budget).encode())
-    markdown = tables_markdown(table, tests, budget, scale, seeds)
+    target = tuple(first.record["config"]["fitness"]["target"])
+    markdown = tables_markdown(table, tests, budget, scale, seeds, target)
     write_atomic(directory / "table1.md", markdown.encode())
     figure4(runs, directory / "figure4_trajectories.png")
     convergence(runs, directory / "convergence.png")
