@@ -291,14 +291,14 @@ def _save(fig, path: Path) -> None:
     write_atomic(path, buffer.getvalue())
 
 
-def figure4(runs: dict[str, list[Run]], path: Path) -> None:
+def figure4(runs: dict[str, list[Run]], target: tuple[float, float], path: Path) -> None:
     """Trajectories of every run's best gait, one panel per algorithm, equal axes."""
     plt = _pyplot()
     trajectories = {
         algo: [r.trajectory[:, :2] / r.record["replay"]["block_edge_m"] for r in algo_runs]
         for algo, algo_runs in runs.items()
     }
-    target = np.asarray(next(iter(runs.values()))[0].record["config"]["fitness"]["target"])
+    target = np.asarray(target)
     paths = np.concatenate([t for ts in trajectories.values() for t in ts])
     # A target far beyond every path (e.g. one set out of reach) would shrink the paths
     # to nothing: then the panels frame the paths and name the target instead.
@@ -432,7 +432,7 @@ def report(directory: Path, render: bool = True) -> dict:
     target = tuple(first.record["config"]["fitness"]["target"])
     markdown = tables_markdown(table, tests, budget, scale, seeds, target)
     write_atomic(directory / "table1.md", markdown.encode())
-    figure4(runs, directory / "figure4_trajectories.png")
+    figure4(runs, target, directory / "figure4_trajectories.png")
     convergence(runs, directory / "convergence.png")
     written = ["table1.md", "table1.csv", "mannwhitney.csv", "equal_budget.csv"]
     written += ["figure4_trajectories.png", "convergence.png"]
