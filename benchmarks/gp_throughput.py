@@ -31,6 +31,7 @@ import numpy as np
 from timing import best_time
 
 import gaitjax.gp as gp
+from gaitjax.robot import CONTROL_HZ
 
 TARGET = 500e6
 
@@ -47,10 +48,17 @@ def same(a, b) -> bool:
 
 
 def workload(name, shape, samples, repeats, plain_repeats, seed):
-    programs = gp.ramped_half_and_half(jax.random.key(seed), shape)
+    c = gp.GPConfig()
+    programs = gp.ramped_half_and_half(
+        jax.random.key(seed),
+        shape,
+        max_len=c.max_len,
+        min_depth=c.init_min_depth,
+        max_depth=c.init_max_depth,
+    )
     size = np.asarray(gp.sizes(programs))
     nodes = int(size.sum())
-    t = jnp.arange(samples, dtype=jnp.float32) / 125.0
+    t = jnp.arange(samples, dtype=jnp.float32) / CONTROL_HZ
     # Per-tree times: a phase shift per individual and tree, as legs are deployed.
     shift = jax.random.uniform(jax.random.key(seed + 1), shape + (1,))
     times = t + shift
@@ -94,7 +102,10 @@ def main() -> None:
     parser.add_argument("--samples", type=int, default=1500)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--plain-repeats", type=int, default=1)
+    parser.add_argument("--tiny", action="store_true", help="tiny sizes, for the tests")
     args = parser.parse_args()
+    if args.tiny:
+        args.samples, args.repeats, args.plain_repeats = 10, 1, 1
 
     results = dict(
         workload(name, shape, args.samples, args.repeats, args.plain_repeats, seed)

@@ -20,15 +20,18 @@ import jax
 import numpy as np
 from timing import best_time
 
-from gaitjax.robot import load_robot
+from gaitjax.robot import CONTROL_HZ, load_robot
+from gaitjax.sim.common import SimulationConfig
 from gaitjax.sim.mjx import MjxSimulator
 from gaitjax.sim.native import NativeSimulator
+
+MAX_SPEED = SimulationConfig().max_speed
 
 
 def random_gaits(batch: int, steps: int, seed: int = 0) -> np.ndarray:
     """Per-joint random sines: (batch, steps, 12) targets within the joint range."""
     rng = np.random.default_rng(seed)
-    t = np.arange(steps) / 125.0
+    t = np.arange(steps) / CONTROL_HZ
     amp, centre = rng.uniform(0, 0.8, (2, batch, 1, 12))
     freq = rng.uniform(0.2, 2.0, (batch, 1, 12))
     phase = rng.uniform(0, 2 * np.pi, (batch, 1, 12))
@@ -43,7 +46,11 @@ def main() -> None:
     parser.add_argument("--mjx-steps", type=int, default=50, help="control steps per MJX rollout")
     parser.add_argument("--mjx-batches", type=int, nargs="+", default=[64, 256, 1024])
     parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument("--tiny", action="store_true", help="tiny sizes, for the tests")
     args = parser.parse_args()
+    if args.tiny:
+        args.steps, args.native_batch, args.mjx_steps, args.mjx_batches = 10, 4, 5, [4]
+        args.repeats = 1
 
     robot = load_robot()
     sub = robot.substeps
@@ -60,9 +67,9 @@ def main() -> None:
     }
     targets = random_gaits(args.native_batch, args.steps)
     for nthread in sorted({1, os.cpu_count() or 1}):
-        sim = NativeSimulator(robot, max_speed=20.0, nthread=nthread, chunk=0)
-        sim.sensors(targets[:2])  # warm the pool
-        seconds = best_time(lambda sim=sim: sim.sensors(targets), args.repeats)
+        sim = NativeSimulator(robot, max_speed=MAX_SPEED, nthread=nthread, chunk=0)
+        sim.physics(targets[:2])  # warm the pool
+        seconds = best_time(lambda sim=sim: sim.physics(targets), args.repeats)
         env_steps = args.native_batch * args.steps * sub
         result["native"][f"threads_{nthread}"] = {
             "batch": args.native_batch,
@@ -71,7 +78,7 @@ def main() -> None:
         }
         sim.close()
 
-    mjx_sim = MjxSimulator(robot, max_speed=20.0)
+    mjx_sim = MjxSimulator(robot, max_speed=MAX_SPEED)
     for batch in args.mjx_batches:
         batch_targets = jax.numpy.asarray(random_gaits(batch, args.mjx_steps), jax.numpy.float32)
         start = time.perf_counter()

@@ -35,15 +35,13 @@ from pathlib import Path
 
 import jax
 import jax.numpy as jnp
-import mujoco
 import numpy as np
-from mujoco import rollout as mj_rollout
 from timing import best_time
 
 from gaitjax import config as cfg
 from gaitjax.engine import Engine
 from gaitjax.fitness import evaluate_fitness
-from gaitjax.robot import initial_state, load_robot
+from gaitjax.robot import load_robot
 from gaitjax.sim.mjx import MjxSimulator
 from gaitjax.sim.native import NativeSimulator
 from gaitjax.sim.standin import StandInSimulator
@@ -58,15 +56,29 @@ def block(tree):
     return jax.block_until_ready(tree)
 
 
+#: Population overrides of ``--tiny`` (every code path, in seconds, for the tests).
+TINY = {
+    "evolution.population": 8,
+    "evolution.coordination_population": 4,
+    "evolution.coordination_children": 2,
+}
+
+
 def paper_config(algo: str, steps: int | None = None, **overrides) -> cfg.Config:
+    """The paper-scale config of ``algo``; with ``steps``, simulations that long."""
     config = cfg.default_config(algo, "paper")
     if steps is not None:  # short simulations: 20 % start-up, 80 % walking
+        hz = config.fitness.control_hz
         overrides = {
-            "fitness.startup_seconds": steps * 0.2 / 125,
-            "fitness.walking_seconds": steps * 0.8 / 125,
+            "fitness.startup_seconds": steps * 0.2 / hz,
+            "fitness.walking_seconds": steps * 0.8 / hz,
             **overrides,
         }
-    return cfg.override(config, overrides)
+    return cfg.override(config, {**SIZES, **overrides})
+
+
+#: Population overrides for this invocation: none, or ``TINY`` with ``--tiny``.
+SIZES: dict = {}
 
 
 def first_generation(config: cfg.Config) -> tuple[Engine, object]:
@@ -75,43 +87,21 @@ def first_generation(config: cfg.Config) -> tuple[Engine, object]:
     That generation only provides fitness values to breed from, so the stand-in
     simulator scores it (no physics, no MJX compilation).
     """
-    engine = Engine(config, StandInSimulator())
-    state, _ = engine.step(engine.init())
+    engine = Engine.from_config(config, StandInSimulator())
+    state, _ = engine.step(engine.init(config.seed), engine.schedule[0])
     return engine, state
 
 
 # -- the bound --------------------------------------------------------------------------
 
 
-def native_bound(robot, targets: np.ndarray, repeats: int) -> float:
-    """Env-steps/s of bare mujoco.rollout on all cores, controls prepared beforehand."""
-    batch, steps, nu = targets.shape
-    sub = robot.substeps
-    control = np.repeat(targets.astype(np.float64), sub, axis=1)
-    sensors = np.empty((batch, steps * sub, robot.model.nsensordata))
-    state0 = np.tile(initial_state(robot.model), (batch, 1))
-    nthread = os.cpu_count() or 1
-    datas = [mujoco.MjData(robot.model) for _ in range(nthread)]
-    with mj_rollout.Rollout(nthread=nthread) as pool:
-
-        def run():
-            pool.rollout(
-                [robot.model] * batch,
-                datas,
-                initial_state=state0,
-                control=control,
-                control_spec=mujoco.mjtState.mjSTATE_CTRL.value,
-                nstep=steps * sub,
-                state=None,
-                sensordata=sensors,
-                initial_warmstart=None,
-                chunk_size=None,
-                skip_checks=True,
-            )
-
-        run()
-        seconds = best_time(run, repeats)
-    return batch * steps * sub / seconds
+def native_bound(sim: NativeSimulator, targets: np.ndarray, repeats: int) -> float:
+    """Env-steps/s of the native physics alone (``mujoco.rollout`` on all cores), on
+    targets computed beforehand: what gaitjax would reach if nothing else cost time."""
+    sim.physics(targets)
+    seconds = best_time(lambda: sim.physics(targets), repeats)
+    batch, steps = targets.shape[:2]
+    return batch * steps * sim.robot.substeps / seconds
 
 
 def mjx_bound(robot, targets: jax.Array, repeats: int) -> tuple[float, float]:
@@ -142,20 +132,29 @@ def mjx_bound(robot, targets: jax.Array, repeats: int) -> tuple[float, float]:
 # -- end to end -------------------------------------------------------------------------
 
 
+def next_phase(engine: Engine, state):
+    return engine.algorithm.phases[engine.schedule[int(state.step)]]
+
+
 def evaluation(engine: Engine, state):
     """The jitted pieces of one evaluation of the next batch: assembly and fitness."""
-    phase = engine.algorithm.phases[engine.phase_of(state)]
+    phase = next_phase(engine, state)
     batch = jax.jit(
         lambda s: phase.ask(jax.random.PRNGKey(0), s.algo, engine.params, s.generation)
     )(state)
-    assemble = jax.jit(engine.algorithm.builder.targets)
-    fitness = jax.jit(lambda r: evaluate_fitness(r.position, r.diverged, engine.config.fitness))
+    assemble = jax.jit(engine.builder.targets)
+    fitness = jax.jit(lambda r: evaluate_fitness(r.position, r.diverged, engine.fitness))
     return batch, assemble, fitness
 
 
-def end_to_end_native(robot, repeats: int) -> dict:
-    config = paper_config("gp_coevolution", **{"simulation.backend": "native"})
-    sim = NativeSimulator(robot, max_speed=20.0, chunk=config.simulation.chunk)
+def native_simulator(robot, config: cfg.Config) -> NativeSimulator:
+    s = config.simulation
+    return NativeSimulator(robot, max_speed=s.max_speed, nthread=s.nthread, chunk=s.chunk)
+
+
+def end_to_end_native(robot, repeats: int, steps: int | None) -> dict:
+    config = paper_config("gp_coevolution", steps, **{"simulation.backend": "native"})
+    sim = native_simulator(robot, config)
     engine, state = first_generation(config)
     batch, assemble, fitness = evaluation(engine, state)
     targets = np.asarray(block(assemble(batch.gaits)))
@@ -170,19 +169,19 @@ def end_to_end_native(robot, repeats: int) -> dict:
         "batch": n,
         "control_steps": steps,
         "end_to_end_control_steps_per_s": n * steps / seconds,
-        "bound_env_steps_per_s": native_bound(robot, targets, repeats),
+        "bound_env_steps_per_s": native_bound(sim, targets, repeats),
     }
 
 
 def end_to_end_mjx(robot, steps: int, repeats: int) -> dict:
     config = paper_config("gp_coevolution", steps, **{"simulation.backend": "mjx"})
-    sim = MjxSimulator(robot, max_speed=20.0)
+    sim = MjxSimulator(robot, max_speed=config.simulation.max_speed)
     engine, state = first_generation(config)
     batch, assemble, _ = evaluation(engine, state)
 
     @jax.jit
     def evaluate(gaits):
-        rollout = sim.rollout_fn(engine.algorithm.builder.targets(gaits))
+        rollout = sim.decode(sim.physics(engine.builder.targets(gaits)))
         return evaluate_fitness(rollout.position, rollout.diverged, config.fitness)
 
     start = time.perf_counter()
@@ -204,13 +203,13 @@ def end_to_end_mjx(robot, steps: int, repeats: int) -> dict:
 # -- one generation, broken down ----------------------------------------------------
 
 
-def generation_breakdown(robot, algo: str) -> dict:
-    config = paper_config(algo, **{"simulation.backend": "native"})
-    sim = NativeSimulator(robot, max_speed=20.0, chunk=config.simulation.chunk)
+def generation_breakdown(robot, algo: str, steps: int | None) -> dict:
+    config = paper_config(algo, steps, **{"simulation.backend": "native"})
+    sim = native_simulator(robot, config)
     engine, state = first_generation(config)
-    phase = engine.algorithm.phases[engine.phase_of(state)]
+    phase = next_phase(engine, state)
     ask = jax.jit(lambda s, k: phase.ask(k, s.algo, engine.params, s.generation))
-    assemble = jax.jit(engine.algorithm.builder.targets)
+    assemble = jax.jit(engine.builder.targets)
     tell = jax.jit(
         lambda s, b, r: phase.tell(
             s.algo, b, evaluate_fitness(r.position, r.diverged, config.fitness), s.generation
@@ -255,13 +254,14 @@ def compilations(robot) -> dict:
         50,
         **{"simulation.backend": "native", "evolution.startup_generations": 2},
     )
-    engine = Engine(config, NativeSimulator(robot, max_speed=20.0, chunk=config.simulation.chunk))
-    state = engine.init()
+    engine = Engine.from_config(config, native_simulator(robot, config))
+    state = engine.init(config.seed)
     per_step = []
-    while int(state.generation) < 5 or engine.phase_of(state) != "legs":
+    for phase in engine.schedule:
+        if int(state.generation) >= 5 and phase == "legs":
+            break
         before = len(events)
-        phase = engine.phase_of(state)
-        state, stats = engine.step(state)
+        state, stats = engine.step(state, phase)
         block(stats)
         per_step.append({"phase": phase, "compilations": len(events) - before})
     return {
@@ -281,20 +281,21 @@ def compilations(robot) -> dict:
 MEMORY_SNIPPET = """
 import json, sys
 import jax
-from timing import best_time
 
 from gaitjax import config as cfg
 from gaitjax.engine import Engine
 from gaitjax.robot import load_robot
 from gaitjax.sim import make_simulator
 population, backend, steps = int(sys.argv[1]), sys.argv[2], int(sys.argv[3])
+config = cfg.default_config("gp_coevolution", "paper")
 overrides = {"evolution.population": population, "simulation.backend": backend}
 if steps:
-    overrides.update({"fitness.startup_seconds": steps * 0.2 / 125,
-                      "fitness.walking_seconds": steps * 0.8 / 125})
-config = cfg.override(cfg.default_config("gp_coevolution", "paper"), overrides)
-engine = Engine(config, make_simulator(load_robot(), config.simulation))
-state, stats = engine.step(engine.init())
+    hz = config.fitness.control_hz
+    overrides.update({"fitness.startup_seconds": steps * 0.2 / hz,
+                      "fitness.walking_seconds": steps * 0.8 / hz})
+config = cfg.override(config, overrides)
+engine = Engine.from_config(config, make_simulator(load_robot(), config.simulation))
+state, stats = engine.step(engine.init(config.seed), engine.schedule[0])
 jax.block_until_ready(stats)
 # VmHWM: this process's resident high-water mark (ru_maxrss would include the parent's).
 status = open("/proc/self/status").read().split("VmHWM:")[1].split()
@@ -373,8 +374,17 @@ def main() -> None:
     parser.add_argument("--mjx-steps", type=int, default=50)
     parser.add_argument("--repeats", type=int, default=1)
     parser.add_argument("--quick", action="store_true", help="skip the 4,096 memory point")
+    parser.add_argument(
+        "--tiny",
+        action="store_true",
+        help="every code path at tiny sizes, in seconds (for the tests; figures meaningless)",
+    )
     parser.add_argument("--markdown", type=Path, default=HERE / "results" / "throughput.md")
     args = parser.parse_args()
+    steps = None
+    if args.tiny:
+        SIZES.update(TINY)
+        steps, args.mjx_steps, args.quick = 10, 5, True
 
     robot = load_robot()
     result = {
@@ -387,7 +397,7 @@ def main() -> None:
         },
         "substeps": robot.substeps,
     }
-    native = end_to_end_native(robot, args.repeats)
+    native = end_to_end_native(robot, args.repeats, steps)
     mjx_figures = end_to_end_mjx(robot, args.mjx_steps, args.repeats)
     for figures in (native, mjx_figures):
         figures["bound_control_steps_per_s"] = figures["bound_env_steps_per_s"] / robot.substeps
@@ -395,15 +405,18 @@ def main() -> None:
             figures["end_to_end_control_steps_per_s"] / figures["bound_control_steps_per_s"]
         )
     result["native"], result["mjx"] = native, mjx_figures
-    result["generation"] = {a: generation_breakdown(robot, a) for a in ("gp_coevolution", "gp")}
+    result["generation"] = {
+        a: generation_breakdown(robot, a, steps) for a in ("gp_coevolution", "gp")
+    }
     result["compilations"] = compilations(robot)
-    sizes = [64, 500] if args.quick else [64, 500, 4096]
+    sizes = [8] if args.tiny else [64, 500] if args.quick else [64, 500, 4096]
+    native_steps = steps or paper_config("gp_coevolution").fitness.total_steps
     result["memory"] = [
         {
             "backend": "native",
-            "steps": 1500,
+            "steps": native_steps,
             "population": p,
-            "max_rss_mb": peak_memory(p, "native"),
+            "max_rss_mb": peak_memory(p, "native", steps or 0),
         }
         for p in sizes
     ] + [
@@ -413,9 +426,10 @@ def main() -> None:
             "population": p,
             "max_rss_mb": peak_memory(p, "mjx", args.mjx_steps),
         }
-        for p in (64, 500)
+        for p in ([] if args.tiny else sizes[:2])
     ]
-    memory_500 = next(r for r in result["memory"] if r["population"] == 500)["max_rss_mb"]
+    # The largest population measured (500, or 8 with --tiny).
+    memory_500 = max(r["max_rss_mb"] for r in result["memory"] if r["population"] == sizes[-1])
     result["goals"] = {
         "end to end >= 0.9 of the bound, native": native["ratio_to_bound"] >= 0.9,
         "end to end >= 0.9 of the bound, mjx": mjx_figures["ratio_to_bound"] >= 0.9,

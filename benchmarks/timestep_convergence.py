@@ -26,11 +26,13 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
+from gaitjax.fitness import FitnessConfig
 from gaitjax.robot import CONTROL_HZ, DEFAULT_MODEL_FILE, SENSORS, initial_state
 from gaitjax.sanity import sanity_gait
 
 RESULTS = Path(__file__).resolve().parent.parent / "experiments" / "results" / "quick"
 CANDIDATES_MS = (8.0, 4.0, 2.0, 1.0)
+FITNESS = FitnessConfig()
 
 
 def model_with_timestep(timestep: float) -> mujoco.MjModel:
@@ -54,7 +56,8 @@ def ensemble(pool, controls: np.ndarray, noise: np.ndarray, timestep: float):
     )
     seconds = time.perf_counter() - start
     adr = model.sensor(SENSORS[0]).adr[0]
-    return sensors[:, -1, adr : adr + 2] / 0.1, sensors[0, 0, adr : adr + 2] / 0.1, seconds
+    edge = FITNESS.block_edge
+    return sensors[:, -1, adr : adr + 2] / edge, sensors[0, 0, adr : adr + 2] / edge, seconds
 
 
 def main() -> None:
@@ -62,12 +65,17 @@ def main() -> None:
     parser.add_argument("runs", nargs="*", type=Path, help="run directories (default: seed0 runs)")
     parser.add_argument("--copies", type=int, default=8)
     parser.add_argument("--reference-ms", type=float, default=0.5)
+    parser.add_argument(
+        "--tiny", action="store_true", help="one run, 2 copies, 50 steps, for the tests"
+    )
     args = parser.parse_args()
     runs = args.runs or sorted(RESULTS.glob("*/seed0"))[:4]
-    steps = 1500
+    steps = FITNESS.total_steps
+    if args.tiny:
+        runs, steps, args.copies, args.reference_ms = runs[:1], 50, 2, 2.0
     gaits = {"sanity": sanity_gait(np.arange(steps) / CONTROL_HZ)}
     for run in runs:
-        gaits[f"{run.parent.name}/{run.name}"] = np.load(run / "best_controls.npy")
+        gaits[f"{run.parent.name}/{run.name}"] = np.load(run / "best_controls.npy")[:steps]
     noise = np.random.default_rng(0).normal(0.0, 1e-6, (args.copies, steps, 12))
     rows, out = [], {}
     with rollout.Rollout(nthread=os.cpu_count() or 1) as pool:
@@ -84,7 +92,7 @@ def main() -> None:
             out[name] = {"walked": walked, "spread_pct": spread, "drift_pct": drift}
             cells = " | ".join(f"{d:.1f} % ({s:.2f} s)" for d, s in drift.values())
             rows.append(f"| {name} | {walked:.1f} | {spread:.1f} % | {cells} |")
-    header = " | ".join(f"{ms:g} ms x {round(8 / ms)}" for ms in CANDIDATES_MS)
+    header = " | ".join(f"{ms:g} ms x {round(1000 / CONTROL_HZ / ms)}" for ms in CANDIDATES_MS)
     print(f"Drift of the mean end point from {args.reference_ms:g} ms steps, % of the walk:\n")
     print(f"| gait | walked (block edges) | ensemble spread | {header} |")
     print("|---|---|---|" + "---|" * len(CANDIDATES_MS))

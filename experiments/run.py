@@ -41,7 +41,7 @@ sys.path.insert(0, str(ROOT))
 from gaitjax.algorithms import ALGORITHMS  # noqa: E402
 from gaitjax.cli import OneLineParser  # noqa: E402
 from gaitjax.config import SCALES  # noqa: E402
-from gaitjax.experiment import code_version  # noqa: E402
+from gaitjax.provenance import code_version  # noqa: E402
 
 RESULTS = ROOT / "experiments" / "results"
 

@@ -1,15 +1,16 @@
 """Checkpoints of the whole evolution state with orbax, in step-numbered folders.
 
 ``checkpoints/<step>/`` holds the state pytree (populations, links, fitness, PRNG
-key, counters, best gait), the history rows so far and the run's config, so each
-folder is self-describing.  Orbax writes a step into a temporary folder and renames
-it when complete, so a killed run never leaves a half-written checkpoint; the last
-``keep`` steps stay, so a damaged latest one falls back to the one before.
+key, counters, best gait) and the run's config, so each folder is self-describing;
+the history is the run's ``history.csv`` up to that step.  Saves are asynchronous:
+``save`` returns once the state is copied off the device, and orbax writes it in the
+background.  Orbax writes a step into a temporary folder and renames it when
+complete, so a killed run never leaves a half-written checkpoint; the last ``keep``
+steps stay, so a damaged latest one falls back to the one before.
 """
 
 from __future__ import annotations
 
-import logging
 import shutil
 import time
 import warnings
@@ -18,16 +19,13 @@ from typing import Any
 
 import orbax.checkpoint as ocp
 
-# Orbax logs every save at INFO level through absl; a run's progress is shown elsewhere.
-logging.getLogger("absl").setLevel(logging.WARNING)
-
 
 class CheckpointError(RuntimeError):
     """No usable checkpoint; the message is one line for the user."""
 
 
 class Checkpointer:
-    """Saves and restores ``(state, history, config)`` by step.
+    """Saves and restores ``(state, config)`` by step.
 
     Args:
         directory: the run's ``checkpoints/`` folder.
@@ -37,7 +35,7 @@ class Checkpointer:
     def __init__(self, directory: str | Path, keep: int = 2):
         self.directory = Path(directory).resolve()
         options = ocp.CheckpointManagerOptions(
-            max_to_keep=keep, enable_async_checkpointing=False, create=True
+            max_to_keep=keep, enable_async_checkpointing=True, create=True
         )
         self._manager = ocp.CheckpointManager(self.directory, options=options)
 
@@ -46,20 +44,21 @@ class Checkpointer:
         self._manager.reload()
         return sorted(self._manager.all_steps())
 
-    def save(self, step: int, state: Any, history: list[list], config: dict) -> None:
-        """Writes step ``step``; returns when it is on disk."""
+    def save(self, step: int, state: Any, config: dict) -> None:
+        """Starts writing step ``step``; it is on disk after ``wait`` or ``close``."""
         self._manager.save(
             step,
             args=ocp.args.Composite(
-                state=ocp.args.StandardSave(state),
-                history=ocp.args.JsonSave({"rows": history}),
-                config=ocp.args.JsonSave(config),
+                state=ocp.args.StandardSave(state), config=ocp.args.JsonSave(config)
             ),
             force=True,
         )
+
+    def wait(self) -> None:
+        """Returns when every save started so far is on disk."""
         self._manager.wait_until_finished()
 
-    def restore(self, template: Any) -> tuple[int, Any, list[list], dict]:
+    def restore(self, template: Any) -> tuple[int, Any]:
         """Restores the latest readable step.
 
         Args:
@@ -67,7 +66,7 @@ class Checkpointer:
                 its ``jax.eval_shape``.
 
         Returns:
-            ``(step, state, history, config)``.
+            ``(step, state)``.
 
         Raises:
             CheckpointError: no step could be read.
@@ -80,11 +79,7 @@ class Checkpointer:
             try:
                 restored = self._manager.restore(
                     step,
-                    args=ocp.args.Composite(
-                        state=ocp.args.StandardRestore(template),
-                        history=ocp.args.JsonRestore(),
-                        config=ocp.args.JsonRestore(),
-                    ),
+                    args=ocp.args.Composite(state=ocp.args.StandardRestore(template)),
                 )
             except Exception as error:  # noqa: BLE001 - any damage means: try the previous
                 warnings.warn(
@@ -95,7 +90,7 @@ class Checkpointer:
                 damaged.append(step)
                 continue
             self._set_aside(damaged)
-            return step, restored.state, restored.history["rows"], restored.config
+            return step, restored.state
         raise CheckpointError(f"no readable checkpoint in {self.directory} (tried {steps})")
 
     def _set_aside(self, steps: list[int]) -> None:
@@ -111,4 +106,6 @@ class Checkpointer:
         self._manager.reload()
 
     def close(self) -> None:
+        """Waits for the saves in flight, then releases orbax's threads."""
+        self._manager.wait_until_finished()
         self._manager.close()

@@ -17,11 +17,12 @@ import typing
 from collections.abc import Mapping
 from typing import Any
 
-from gaitjax.checks import at_least
+from gaitjax.checks import at_least, greater_than
 from gaitjax.coordination import CoordinationConfig
 from gaitjax.fitness import FitnessConfig
 from gaitjax.gait import GaitConfig
 from gaitjax.gp.config import GPConfig
+from gaitjax.grid import ALGORITHMS
 from gaitjax.sim.common import SimulationConfig
 from gaitjax.sine import SineConfig
 
@@ -85,19 +86,27 @@ class EvolutionConfig:
 
 @dataclasses.dataclass(frozen=True)
 class RunConfig:
-    """How a run is driven.
+    """How a run is driven.  Checkpoints never change a run's results.
 
     Attributes:
-        checkpoint_every: write a checkpoint every this many phases (and at the end).
+        checkpoint_seconds: write a checkpoint once this much wall time has passed
+            since the last one.  60 s bounds the work a SIGKILL or a power cut loses
+            to a minute, at a cost of one asynchronous save a minute (about 0.1 s on a
+            quick run).  A run also checkpoints at its end and when interrupted
+            (SIGINT or SIGTERM).
+        checkpoint_every: also write one every this many steps; 0 (the default) for
+            none but the timed ones.
         keep_checkpoints: checkpoints kept; older ones are deleted.  At least 2, so a
             damaged latest one can fall back to the one before.
     """
 
-    checkpoint_every: int = 1
+    checkpoint_seconds: float = 60.0
+    checkpoint_every: int = 0
     keep_checkpoints: int = 2
 
     def __post_init__(self):
-        at_least(self, checkpoint_every=1, keep_checkpoints=2)
+        greater_than(self, checkpoint_seconds=0)
+        at_least(self, checkpoint_every=0, keep_checkpoints=2)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -117,8 +126,6 @@ class Config:
     run: RunConfig = RunConfig()
 
     def __post_init__(self):
-        from gaitjax.algorithms import ALGORITHMS
-
         if self.algo not in ALGORITHMS:
             close = difflib.get_close_matches(self.algo, ALGORITHMS, n=1)
             hint = f"; did you mean {close[0]}?" if close else ""
@@ -128,8 +135,6 @@ class Config:
 
     @property
     def decomposition(self) -> str:
-        from gaitjax.algorithms import ALGORITHMS
-
         return ALGORITHMS[self.algo][1]
 
 

@@ -9,8 +9,10 @@ the leg's motion within one gait period.  Sine patterns use the phases only
 
 Operators (section 3.2.2): one-point crossover on the bits, the blend crossover of
 equation (2) on the phases, bit-flip mutation, and phase mutation by a fresh uniform
-value.  Parents are chosen by tournament (size 3, section 5.2); the GA is steady
-state (section 3.2.3, see ``gaitjax.selection.replace_worst``).
+value.  Parents are chosen by tournament (``CoordinationConfig.tournament_size``,
+section 5.2); the GA is steady state (section 3.2.3, see
+``gaitjax.algorithms.coevolution``).  The operators take their settings as arguments;
+their defaults live in ``CoordinationConfig`` only.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ import jax.numpy as jnp
 
 from gaitjax.checks import at_least, probabilities
 from gaitjax.selection import tournament
+from gaitjax.trees import take
 
 #: Legs per robot; the chromosome has this many bits and phases.
 N_LEGS = 4
@@ -74,13 +77,13 @@ class CoordinationRates(NamedTuple):
         return cls(jnp.float32(config.crossover_rate), jnp.float32(config.mutation_rate))
 
 
-def random_coordination(key: jax.Array, n: int, *, directions: bool = True) -> Coordination:
+def random_coordination(key: jax.Array, n: int, *, directions: bool) -> Coordination:
     """Uniformly random coordinations (section 3.2.3).
 
     Args:
         key: PRNG key.
         n: how many (static).
-        directions: draw direction bits; otherwise all 0.
+        directions: draw direction bits; otherwise all 0 (``Family.directions``).
 
     Returns:
         ``Coordination`` with leading axis (n,).
@@ -211,10 +214,12 @@ def breed(
         directions: whether bits evolve.
 
     Returns:
-        (n,) children, to be evaluated and inserted with ``replace_worst``.
+        (n,) children, to be evaluated and inserted in the place of the worst
+        (``gaitjax.algorithms.coevolution``).
     """
     first_key, second_key, vary_key = jax.random.split(key, 3)
     first = tournament(first_key, fitness, n, size=tournament_size)
     second = tournament(second_key, fitness, n, size=tournament_size)
-    pick = lambda idx: jax.tree.map(lambda x: x[idx], population)  # noqa: E731
-    return vary(vary_key, pick(first), pick(second), rates, directions=directions)
+    return vary(
+        vary_key, take(population, first), take(population, second), rates, directions=directions
+    )

@@ -9,12 +9,12 @@ import numpy as np
 from gaitjax.fitness import FitnessConfig, evaluate_fitness
 from gaitjax.robot import load_robot
 from gaitjax.sanity import sanity_gait
-from gaitjax.sim import SimulationConfig, make_simulator
+from gaitjax.sim import BACKENDS, SimulationConfig, make_simulator
 
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m gaitjax.demo", description=__doc__)
-    parser.add_argument("--backend", choices=("auto", "mjx", "native"), default="auto")
+    parser.add_argument("--backend", choices=BACKENDS, default="auto")
     args = parser.parse_args(argv)
     fitness_config = FitnessConfig()
     robot = load_robot()

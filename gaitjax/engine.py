@@ -1,11 +1,11 @@
 """The evolution engine: runs any algorithm's schedule on any simulator.
 
 Per step of the schedule, one phase of the algorithm: ask for a batch of gaits,
-assemble their joint targets, simulate, score, tell.  On a simulator with a pure JAX
-rollout (MJX, or the stand-in) the whole step is a single jitted function.  On the
-native backend the physics runs in MuJoCo's threads between two jitted halves:
-ask and assembly before, fitness and bookkeeping after.  Either way the Python loop
-per step only dispatches; the caller logs and checkpoints.
+assemble their joint targets, simulate, score, tell.  On a simulator with pure JAX
+physics (MJX, or the stand-in) the whole step is one jitted function.  On the native
+backend the physics runs in MuJoCo's threads between two jitted halves: ask and
+assembly before; decoding, fitness and bookkeeping after.  Either way the Python
+loop per step only dispatches, and reads one small ``StepStats`` back.
 
 The whole evolution state is one pytree (``RunState``), so a checkpoint of it resumes
 a run exactly.
@@ -20,12 +20,17 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from gaitjax.algorithms import make_algorithm
-from gaitjax.algorithms.base import Phase, select_tree
-from gaitjax.fitness import Fitness, evaluate_fitness
-from gaitjax.generational import take
+from gaitjax.algorithms import Algorithm, Phase, make_algorithm, make_builder
+from gaitjax.config import Config
+from gaitjax.fitness import Fitness, FitnessConfig, evaluate_fitness
+from gaitjax.gait import GaitBuilder
+from gaitjax.robot import JOINT_NAMES
 from gaitjax.sharding import replicated
-from gaitjax.sim.common import Rollout
+from gaitjax.sim.common import Simulator
+from gaitjax.trees import select_tree, take
+
+#: Coordinates of the tracked position (x, y, z).
+POSITION_DIMS = 3
 
 
 class Best(NamedTuple):
@@ -69,12 +74,34 @@ class RunState(NamedTuple):
 
 
 class StepStats(NamedTuple):
-    """What one step did, for the history (scalars)."""
+    """What one step did, and the counters after it: the one read-back per step (scalars).
 
+    Attributes:
+        step, generation, simulations: ``RunState``'s counters after the step.
+        best: best fitness so far.
+        batch_best, mean: best and mean fitness of the step's batch.
+        diverged: simulations of the step's batch that diverged.
+    """
+
+    step: jax.Array
+    generation: jax.Array
+    simulations: jax.Array
     best: jax.Array
     batch_best: jax.Array
     mean: jax.Array
     diverged: jax.Array
+
+
+def gait_template(algorithm: Algorithm) -> Any:
+    """The structure of one complete gait of ``algorithm`` (``jax.ShapeDtypeStruct`` leaves)."""
+    first = algorithm.phases[algorithm.schedule()[0]]
+
+    def one_gait():
+        key = jax.random.PRNGKey(0)
+        batch = first.ask(key, algorithm.init(key), algorithm.params(), jnp.int32(0))
+        return take(batch.gaits, 0)
+
+    return jax.eval_shape(one_gait)
 
 
 def update_best(best: Best, gaits: Any, fitness: Fitness, targets, position) -> Best:
@@ -93,58 +120,68 @@ def update_best(best: Best, gaits: Any, fitness: Fitness, targets, position) -> 
 
 
 class Engine:
-    """Runs the schedule of ``config.algo`` on ``simulator``.
+    """Runs ``algorithm``'s schedule on ``simulator``.
 
     Args:
-        config: a ``gaitjax.config.Config``.
-        simulator: a ``gaitjax.sim.Simulator``; if it has a pure ``rollout_fn``, steps are
-            fused into one jitted function.
+        algorithm: what evolves (``gaitjax.algorithms.make_algorithm``).
+        builder: how its gaits become joint targets (``gaitjax.algorithms.make_builder``).
+        simulator: the physics; with pure ``physics`` each step is one jitted function.
+        fitness: how a simulation is scored.
     """
 
-    def __init__(self, config: Any, simulator: Any):
-        self.config = config
+    def __init__(
+        self,
+        algorithm: Algorithm,
+        builder: GaitBuilder,
+        simulator: Simulator,
+        fitness: FitnessConfig,
+    ):
+        self.algorithm = algorithm
+        self.builder = builder
         self.simulator = simulator
-        self.algorithm = make_algorithm(config)
-        self.params = self.algorithm.params()
-        self.schedule: list[str] = self.algorithm.schedule()
-        self.fused = hasattr(simulator, "rollout_fn")
+        self.fitness = fitness
+        self.params = algorithm.params()
+        self.schedule: list[str] = algorithm.schedule()
         # With several devices the simulator splits the physics over them; the state
         # stays whole on every device (see gaitjax.sharding).
-        mesh = getattr(simulator, "mesh", None)
+        mesh = simulator.mesh
         self._replicated = replicated(mesh) if mesh is not None and mesh.devices.size > 1 else None
-        self._steps = {}
-        for name, phase in self.algorithm.phases.items():
-            if self.fused:
-                self._steps[name] = jax.jit(
+        self.steps: dict[str, Any] = {}
+        """Each phase's jitted step: one function, or the (ask, tell) pair around host physics."""
+        for name, phase in algorithm.phases.items():
+            if simulator.pure:
+                self.steps[name] = jax.jit(
                     functools.partial(self._fused_step, phase), out_shardings=self._replicated
                 )
             else:
-                self._steps[name] = (
+                self.steps[name] = (
                     jax.jit(functools.partial(self._ask, phase)),
                     jax.jit(functools.partial(self._tell, phase)),
                 )
+
+    @classmethod
+    def from_config(cls, config: Config, simulator: Simulator) -> Engine:
+        """The engine of ``config``'s algorithm, gaits and fitness on ``simulator``."""
+        return cls(make_algorithm(config), make_builder(config), simulator, config.fitness)
 
     @property
     def total_steps(self) -> int:
         return len(self.schedule)
 
-    def init(self, seed: int | None = None) -> RunState:
+    def init(self, seed: int) -> RunState:
         """The state before the first step: random populations, nothing simulated."""
-        seed = self.config.seed if seed is None else seed
         key, init_key = jax.random.split(jax.random.PRNGKey(seed))
         algo = self.algorithm.init(init_key)
         # The best gait starts as a placeholder of the right structure, worse than all.
-        first_phase = self.algorithm.phases[self.schedule[0]]
-        batch = jax.eval_shape(lambda: first_phase.ask(key, algo, self.params, jnp.int32(0)))
-        gait = jax.tree.map(lambda x: jnp.zeros(x.shape[1:], x.dtype), batch.gaits)
-        steps = self.config.fitness.total_steps
+        gait = jax.tree.map(lambda x: jnp.zeros(x.shape, x.dtype), gait_template(self.algorithm))
+        steps = self.builder.steps
         best = Best(
             gait=gait,
             fitness=jnp.float32(jnp.inf),
             distance=jnp.float32(jnp.inf),
             penalty=jnp.float32(0),
-            controls=jnp.zeros((steps, 12), jnp.float32),
-            trajectory=jnp.zeros((steps, 3), jnp.float32),
+            controls=jnp.zeros((steps, len(JOINT_NAMES)), jnp.float32),
+            trajectory=jnp.zeros((steps, POSITION_DIMS), jnp.float32),
         )
         zero = jnp.int32(0)
         return self.place(RunState(key, zero, zero, zero, zero, best, algo))
@@ -155,31 +192,29 @@ class Engine:
             return state
         return jax.device_put(state, self._replicated)
 
-    def phase_of(self, state: RunState) -> str:
-        return self.schedule[int(state.step)]
+    def step(self, state: RunState, phase: str) -> tuple[RunState, StepStats]:
+        """Runs one step of the schedule, of phase ``phase`` (``schedule[state.step]``).
 
-    def done(self, state: RunState) -> bool:
-        return int(state.step) >= self.total_steps
-
-    def step(self, state: RunState) -> tuple[RunState, StepStats]:
-        """Runs the next phase of the schedule."""
-        name = self.phase_of(state)
-        if self.fused:
-            return self._steps[name](state, self.params)
-        ask, tell = self._steps[name]
+        The caller names the phase, so that running a schedule reads nothing back from
+        the device but the returned ``StepStats``.
+        """
+        if self.simulator.pure:
+            return self.steps[phase](state, self.params)
+        ask, tell = self.steps[phase]
         key, batch, targets = ask(state, self.params)
-        rollout = self.simulator.rollout(np.asarray(targets))
-        return tell(state, key, batch, targets, rollout)
+        raw = self.simulator.physics(np.asarray(targets))
+        return tell(state, key, batch, targets, raw)
 
     # -- the halves of a step ----------------------------------------------------
 
     def _ask(self, phase: Phase, state: RunState, params: Any):
         key, ask_key = jax.random.split(state.key)
         batch = phase.ask(ask_key, state.algo, params, state.generation)
-        return key, batch, self.algorithm.builder.targets(batch.gaits)
+        return key, batch, self.builder.targets(batch.gaits)
 
-    def _tell(self, phase: Phase, state: RunState, key, batch, targets, rollout: Rollout):
-        fitness = evaluate_fitness(rollout.position, rollout.diverged, self.config.fitness)
+    def _tell(self, phase: Phase, state: RunState, key, batch, targets, raw: Any):
+        rollout = self.simulator.decode(raw)
+        fitness = evaluate_fitness(rollout.position, rollout.diverged, self.fitness)
         algo = phase.tell(state.algo, batch, fitness, state.generation)
         best = update_best(state.best, batch.gaits, fitness, targets, rollout.position)
         diverged = jnp.sum(fitness.diverged).astype(jnp.int32)
@@ -193,6 +228,9 @@ class Engine:
             algo=algo,
         )
         stats = StepStats(
+            step=new_state.step,
+            generation=new_state.generation,
+            simulations=new_state.simulations,
             best=best.fitness,
             batch_best=jnp.min(fitness.total),
             mean=jnp.mean(fitness.total),
@@ -202,10 +240,5 @@ class Engine:
 
     def _fused_step(self, phase: Phase, state: RunState, params: Any):
         key, batch, targets = self._ask(phase, state, params)
-        rollout = self.simulator.rollout_fn(targets)
-        return self._tell(phase, state, key, batch, targets, rollout)
-
-    def targets(self, gait: Any) -> np.ndarray:
-        """Joint targets (steps, 12) of one complete gait, as a run computes them (jitted)."""
-        batch = jax.tree.map(lambda x: jnp.asarray(x)[None], gait)
-        return np.asarray(jax.jit(self.algorithm.builder.targets)(batch))[0]
+        raw = self.simulator.physics(targets)
+        return self._tell(phase, state, key, batch, targets, raw)

@@ -25,7 +25,6 @@ from gaitjax.selection import tournament
 class Family(Protocol):
     """The interface every representation family implements."""
 
-    name: str
     #: Whether coordinations of this family's leg patterns evolve direction bits.
     directions: bool
     #: Whether its joint functions are periodic by construction (sine waves are, GP
@@ -67,8 +66,7 @@ class GPParams(NamedTuple):
 class GPFamily:
     """Joint functions as GP trees (section 3.1)."""
 
-    config: gp.GPConfig = gp.GPConfig()
-    name: str = "gp"
+    config: gp.GPConfig
     directions: bool = True
     periodic: bool = False
 
@@ -119,8 +117,7 @@ class GPFamily:
 class SineFamily:
     """Joint functions as sine waves (section 4.2); coordinations use phases only."""
 
-    config: sine.SineConfig = sine.SineConfig()
-    name: str = "sine"
+    config: sine.SineConfig
     periodic: bool = True
 
     @property

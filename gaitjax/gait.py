@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
-from typing import Any
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -31,10 +31,23 @@ import numpy as np
 
 from gaitjax.checks import greater_than
 from gaitjax.coordination import N_LEGS, Coordination
+from gaitjax.families import Family
 from gaitjax.robot import JOINT_LIMIT, LEG_JOINTS
 
 #: ``joint_values(genome, times)``: a family's joint functions evaluated at their times.
 JointValues = Callable[[Any, jax.Array], jax.Array]
+
+
+class DecomposedGait(NamedTuple):
+    """A single-leg pattern and the coordination that deploys it (section 3.2.1).
+
+    Attributes:
+        leg: the family's genome for 3 joints, leading axes (..., 3).
+        coordination: leading axes (...,).
+    """
+
+    leg: Any
+    coordination: Coordination
 
 
 @dataclasses.dataclass(frozen=True)
@@ -96,36 +109,25 @@ def _to_targets(values: jax.Array) -> jax.Array:
 
 
 def assemble_decomposed(
-    joint_values: JointValues,
-    legs: Any,
-    coordinations: Coordination,
-    leg_index: jax.Array,
-    coordination_index: jax.Array,
-    times: jax.Array,
-    period: float,
+    joint_values: JointValues, gaits: DecomposedGait, times: jax.Array, period: float
 ) -> jax.Array:
     """Joint targets of gaits made of a single-leg pattern and a coordination each.
 
     Args:
         joint_values: the family's joint functions.
-        legs: pytree of single-leg patterns, leading axes (n_legs, 3).
-        coordinations: leading axis (n_coordinations,).
-        leg_index: (batch,) which leg pattern each gait uses.
-        coordination_index: (batch,) which coordination each gait uses.
+        gaits: leading axis (batch,): leg patterns (batch, 3, ...) and coordinations.
         times: (T,) control times, seconds.
         period: gait period, seconds.
 
     Returns:
         (batch, T, 12) joint targets, leg-major (joint ``3 * l + k`` is joint k of leg l).
     """
-    batch = leg_index.shape[0]
-    pattern = jax.tree.map(lambda x: x[leg_index], legs)
-    coordination = jax.tree.map(lambda x: x[coordination_index], coordinations)
-    tau = leg_times(coordination, times, period)  # (batch, 4, T)
+    batch = gaits.coordination.phase.shape[0]
+    tau = leg_times(gaits.coordination, times, period)  # (batch, 4, T)
     n_joints = len(LEG_JOINTS)
     # Every leg runs the same 3 joint functions, each at that leg's own time.
     per_leg = jax.tree.map(
-        lambda x: jnp.broadcast_to(x[:, None], (batch, N_LEGS) + x.shape[1:]), pattern
+        lambda x: jnp.broadcast_to(x[:, None], (batch, N_LEGS) + x.shape[1:]), gaits.leg
     )
     per_joint_tau = jnp.broadcast_to(tau[:, :, None], (batch, N_LEGS, n_joints, tau.shape[-1]))
     values = joint_values(per_leg, per_joint_tau)  # (batch, 4, 3, T)
@@ -147,3 +149,53 @@ def assemble_full(joint_values: JointValues, genomes: Any, times: jax.Array) -> 
     batch, n_joints = leaves[0].shape[:2]
     tau = jnp.broadcast_to(times, (batch, n_joints, times.shape[0]))
     return _to_targets(joint_values(genomes, tau))
+
+
+@dataclasses.dataclass(frozen=True)
+class GaitBuilder:
+    """Turns complete gaits into joint targets for the whole simulation.
+
+    A complete gait is either a ``DecomposedGait`` (a leg pattern deployed by a
+    coordination) or a genome of 12 joint functions; the builder tells them apart by
+    their type.
+
+    Attributes:
+        family: the representation family.
+        steps: control steps per simulation, start-up included.
+        control_hz: control rate.
+        period: gait period of the coordination phases, seconds.
+        cyclic_time: wrap time over ``period`` for families that are not periodic by
+            construction (``GaitConfig.cyclic_time``).
+    """
+
+    family: Family
+    steps: int
+    control_hz: int
+    period: float
+    cyclic_time: bool
+
+    def joint_values(self, genome: Any, times: jax.Array) -> jax.Array:
+        """The family's joint functions, at wrapped times where ``cyclic_time`` asks."""
+        if self.cyclic_time and not self.family.periodic:
+            times = jnp.mod(times, self.period)
+        return self.family.joint_values(genome, times)
+
+    def targets(self, gaits: Any) -> jax.Array:
+        """Joint targets (batch, steps, 12) of gaits with leading axis (batch,)."""
+        times = control_times(self.steps, self.control_hz)
+        if isinstance(gaits, DecomposedGait):
+            return assemble_decomposed(self.joint_values, gaits, times, self.period)
+        return assemble_full(self.joint_values, gaits, times)
+
+    def describe(self, one_gait: Any) -> dict:
+        """A readable form of one gait: formulas or sine parameters, and its coordination."""
+        if not isinstance(one_gait, DecomposedGait):
+            return {"joints": self.family.describe(one_gait)}
+        c = one_gait.coordination
+        return {
+            "leg": self.family.describe(one_gait.leg),
+            "coordination": {
+                "direction": [int(d) for d in jax.device_get(c.direction)],
+                "phase": [round(float(p), 6) for p in jax.device_get(c.phase)],
+            },
+        }

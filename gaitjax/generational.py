@@ -13,20 +13,12 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 
+from gaitjax.trees import population_size, take
+
 #: ``select(key, n) -> int32[n]`` indices of selected parents.
 Select = Callable[[jax.Array, int], jax.Array]
 #: ``vary(key, a, b) -> (child_a, child_b)`` for pairs of parents with a leading axis.
 Vary = Callable[[jax.Array, Any, Any], tuple[Any, Any]]
-
-
-def take(population: Any, index: jax.Array) -> Any:
-    """Individuals ``index`` of a population pytree (leading axis = individual)."""
-    return jax.tree.map(lambda x: x[index], population)
-
-
-def population_size(population: Any) -> int:
-    """Number of individuals of a population pytree."""
-    return jax.tree.leaves(population)[0].shape[0]
 
 
 def generational_step(

@@ -15,10 +15,14 @@ from pathlib import Path
 from typing import Any
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 from gaitjax import config as cfg
 from gaitjax import rundir
+from gaitjax.algorithms import make_algorithm, make_builder
+from gaitjax.engine import gait_template
+from gaitjax.gait import GaitBuilder
 
 GENOME_FILE = "best_genome.npz"
 
@@ -67,24 +71,24 @@ def load_genome(path: Path, like: Any) -> Any:
     return treedef.unflatten(values)
 
 
-def _run_engine_and_gait(run: Path) -> tuple[Any, Any]:
-    """The engine of a finished run's config (no simulator) and its best gait."""
-    from gaitjax.engine import Engine
-
-    run = Path(run)
-    config = cfg.from_dict(json.loads((run / "config.json").read_text())["config"])
-    engine = Engine(config, None)
-    like = jax.eval_shape(engine.init).best.gait
-    return engine, load_genome(run / GENOME_FILE, like)
-
-
 def run_gait(run: Path) -> tuple[cfg.Config, Any]:
     """A finished run's config and best gait, read from its directory."""
-    engine, gait = _run_engine_and_gait(run)
-    return engine.config, gait
+    run = Path(run)
+    config = cfg.from_dict(json.loads((run / "config.json").read_text())["config"])
+    return config, load_genome(run / GENOME_FILE, gait_template(make_algorithm(config)))
+
+
+def controls_of(builder: GaitBuilder, gait: Any) -> np.ndarray:
+    """Joint targets (steps, 12) of one gait, bit for bit as a run computes them.
+
+    Jitted as in the run's step: XLA may round a jitted program and an eager one
+    differently, and contact physics is sensitive to the last bit.
+    """
+    batch = jax.tree.map(lambda x: jnp.asarray(x)[None], gait)
+    return np.asarray(jax.jit(builder.targets)(batch))[0]
 
 
 def run_controls(run: Path) -> np.ndarray:
     """Joint targets (steps, 12) of a finished run's best gait, rebuilt from its genome."""
-    engine, gait = _run_engine_and_gait(run)
-    return engine.targets(gait)
+    config, gait = run_gait(run)
+    return controls_of(make_builder(config), gait)

@@ -46,6 +46,7 @@ from mujoco import rollout as mj_rollout
 
 from gaitjax.cli import OneLineParser
 from gaitjax.robot import BLOCK_EDGE, SENSORS, TRACKED_SITE, initial_state, model_path, model_sha256
+from gaitjax.rundir import write_json
 
 #: Nominal progress (block edges) below which a gait counts as not walking north.
 MIN_PROGRESS = 1.0
@@ -402,8 +403,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(format_report(run, report))
         out[str(run)] = report.as_dict()
     if args.json is not None:
-        from gaitjax.rundir import write_json
-
         try:
             write_json(args.json, out)
         except OSError as error:

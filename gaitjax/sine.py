@@ -6,7 +6,10 @@ four parameters per joint: (..., joints, 4) in the order of ``PARAMS``; a single
 pattern has 3 joints (12 reals), the non-decomposed ``Sine`` genome 12 joints (48).
 
 Variation (section 4.2.1): Simulated Binary Crossover (Deb & Agrawal, 1995) and
-Gaussian mutation, both kept inside ``LOWER``..``UPPER``.
+Gaussian mutation, both kept inside ``LOWER``..``UPPER``.  The operators take their
+settings as arguments (``SineRates``); their defaults live in ``SineConfig`` only.
+Parents are chosen by plain tournament (``gaitjax.selection``); ``SineFamily`` in
+``gaitjax.families`` puts the two together for the algorithms.
 """
 
 from __future__ import annotations
@@ -19,8 +22,6 @@ import jax.numpy as jnp
 import numpy as np
 
 from gaitjax.checks import at_least, probabilities
-from gaitjax.generational import generational_step
-from gaitjax.selection import tournament
 
 PARAMS = ("amplitude", "centre", "frequency", "phase")
 
@@ -155,7 +156,15 @@ def clip(x: jax.Array) -> jax.Array:
 def crossover(
     key: jax.Array, a: jax.Array, b: jax.Array, rates: SineRates
 ) -> tuple[jax.Array, jax.Array]:
-    """Crosses pairs of genomes (n, joints, 4) with SBX; uncrossed pairs are copied.
+    """Crosses pairs of genomes with SBX; uncrossed pairs are copied.
+
+    A pair is crossed with probability ``rates.crossover``, and then each gene with
+    probability ``rates.gene_crossover``.
+
+    Args:
+        key: PRNG key.
+        a, b: parents, (n, joints, 4).
+        rates: variation parameters (``crossover``, ``gene_crossover``, ``eta``).
 
     Returns:
         ``(child_a, child_b)``, each (n, joints, 4) within the bounds.
@@ -171,39 +180,19 @@ def crossover(
 def vary(
     key: jax.Array, a: jax.Array, b: jax.Array, rates: SineRates
 ) -> tuple[jax.Array, jax.Array]:
-    """Pairs of parents (n, joints, 4) to pairs of children: SBX, then Gaussian mutation."""
+    """Pairs of parents to pairs of children: SBX, then Gaussian mutation.
+
+    Args:
+        key: PRNG key.
+        a, b: parents, (n, joints, 4).
+        rates: variation parameters.
+
+    Returns:
+        ``(child_a, child_b)``, each (n, joints, 4) within the bounds.
+    """
     cross_key, mutate_a, mutate_b = jax.random.split(key, 3)
     child_a, child_b = crossover(cross_key, a, b, rates)
     return (
         gaussian_mutation(mutate_a, child_a, rates.mutation, rates.sigma),
         gaussian_mutation(mutate_b, child_b, rates.mutation, rates.sigma),
-    )
-
-
-def breed(
-    key: jax.Array,
-    genomes: jax.Array,
-    fitness: jax.Array,
-    rates: SineRates,
-    *,
-    tournament_size: int,
-) -> tuple[jax.Array, jax.Array]:
-    """One generational step: a whole new population from tournament-selected parents.
-
-    Args:
-        key: PRNG key.
-        genomes: (pop, joints, 4).
-        fitness: (pop,) minimised.
-        rates: variation parameters.
-        tournament_size: static.
-
-    Returns:
-        ``(children, parents)``: (pop, joints, 4) and, per child, the (pop,) index of the
-        parent whose genes it mostly carries.
-    """
-    return generational_step(
-        key,
-        genomes,
-        lambda k, n: tournament(k, fitness, n, size=tournament_size),
-        lambda k, a, b: vary(k, a, b, rates),
     )

@@ -61,3 +61,19 @@ def reference_rollouts(simulators, reference_targets):
         rollout = sim.rollout(reference_targets)
         out[name] = (np.asarray(rollout.position), np.asarray(rollout.diverged))
     return out
+
+
+@pytest.fixture(scope="session")
+def stop_after():
+    """``stop_after(n)``: a run callback that stops the run after n steps of this call."""
+
+    def make(n: int):
+        seen = []
+
+        def callback(progress) -> bool:
+            seen.append(progress.step)
+            return len(seen) >= n
+
+        return callback
+
+    return make

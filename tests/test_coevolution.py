@@ -39,12 +39,12 @@ def fitness_of(total) -> Fitness:
 @pytest.mark.parametrize("family", FAMILIES)
 def test_every_leg_always_has_exactly_one_valid_link(family):
     config = small_config(family)
-    engine = Engine(config, StandInSimulator())
-    state = engine.init()
+    engine = Engine.from_config(config, StandInSimulator())
+    state = engine.init(config.seed)
     phases = []
-    while not engine.done(state):
-        phases.append(engine.phase_of(state))
-        state, _ = engine.step(state)
+    for phase in engine.schedule:
+        phases.append(phase)
+        state, _ = engine.step(state, phase)
         links = np.asarray(state.algo.links)
         assert links.shape == (12,)
         assert ((0 <= links) & (links < 6)).all()

@@ -1,4 +1,4 @@
-"""GA operators of the coordination module and the shared selection/replacement."""
+"""GA operators of the coordination module and the shared tournament selection."""
 
 from __future__ import annotations
 
@@ -9,13 +9,13 @@ import pytest
 from scipy import stats
 
 from gaitjax import coordination as co
-from gaitjax.selection import replace_worst, tournament
+from gaitjax.selection import tournament
 
 KEY = jax.random.key(0)
 
 
 def test_random_coordinations_are_bits_and_unit_phases():
-    c = co.random_coordination(KEY, 1000)
+    c = co.random_coordination(KEY, 1000, directions=True)
     assert set(np.unique(c.direction)) == {0, 1}
     assert 0 <= c.phase.min() and c.phase.max() <= 1
     assert not co.random_coordination(KEY, 100, directions=False).direction.any()
@@ -90,21 +90,9 @@ def test_tournament_win_probability():
     assert (winners == 0).mean() == pytest.approx(expected, abs=0.01)
 
 
-def test_steady_state_insertion_replaces_exactly_the_worst():
-    population = jnp.array([10, 11, 12, 13])
-    fitness = jnp.array([5.0, 9.0, 1.0, 7.0])
-    children = jnp.array([20, 21, 22])
-    child_fitness = jnp.array([3.0, 100.0, 2.0])
-    new, new_fitness, slots = replace_worst(population, fitness, children, child_fitness)
-    # 20 replaces 9 (slot 1); 21 replaces 7 (slot 3); 22 replaces 21, now the worst.
-    np.testing.assert_array_equal(slots, [1, 3, 3])
-    np.testing.assert_array_equal(new, [10, 20, 12, 22])
-    np.testing.assert_array_equal(new_fitness, [5.0, 3.0, 1.0, 2.0])
-
-
 def test_breed_compiles_once_for_new_rates():
     breed = jax.jit(co.breed, static_argnames=("n", "tournament_size", "directions"))
-    population = co.random_coordination(KEY, 50)
+    population = co.random_coordination(KEY, 50, directions=True)
     fitness = jnp.zeros(50)
     sizes = []
     for rate in (0.1, 0.2, 0.3):

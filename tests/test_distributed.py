@@ -72,4 +72,7 @@ def test_two_processes_run_one_experiment_together(one_device, tmp_path):
         assert both[key] == one_device[key], key
     # As with two devices in one process, positions agree to float32 rounding.
     assert both["final_xy"] == pytest.approx(one_device["final_xy"], abs=1e-4)
-    assert sorted(p.name for p in (run / "checkpoints").iterdir()) == ["3", "4"]
+    # Both processes took part in complete checkpoints, the last at the last step (the
+    # earlier one is timed, so its step depends on the machine's speed).
+    steps = sorted(int(p.name) for p in (run / "checkpoints").iterdir())
+    assert steps[-1] == 4 and len(steps) <= 2

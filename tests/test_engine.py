@@ -13,33 +13,56 @@ from gaitjax.algorithms import ALGORITHMS
 from gaitjax.engine import Engine
 from gaitjax.sim.standin import StandInSimulator
 
+#: Durations of XLA compilations, as JAX reports them (its public monitoring hook).
+COMPILATIONS: list[float] = []
+jax.monitoring.register_event_duration_secs_listener(
+    lambda event, seconds, **_: (
+        COMPILATIONS.append(seconds)
+        if event == "/jax/core/compile/backend_compile_duration"
+        else None
+    )
+)
+
 
 def run(algo: str, simulator, seed: int = 0):
-    engine = Engine(cfg.default_config(algo, "smoke", seed=seed), simulator)
-    state = engine.init()
-    sizes = []
-    while not engine.done(state):
-        state, stats = engine.step(state)
-        sizes.append({name: step._cache_size() for name, step in engine._steps.items()})
+    """Runs a smoke-scale schedule; returns the engine, the final state and, per step,
+    its phase and the compilations it caused."""
+    config = cfg.default_config(algo, "smoke", seed=seed)
+    engine = Engine.from_config(config, simulator)
+    state = engine.init(seed)
+    compiled = []
+    for phase in engine.schedule:
+        before = len(COMPILATIONS)
+        state, stats = engine.step(state, phase)
+        jax.block_until_ready(stats)
+        compiled.append((phase, len(COMPILATIONS) - before))
         assert np.isfinite(float(stats.best))
-    return engine, state, sizes
+        assert int(stats.step) == int(state.step) and int(stats.simulations) == int(
+            state.simulations
+        )
+    return engine, state, compiled
 
 
 @pytest.mark.parametrize("algo", ALGORITHMS)
 def test_same_seed_same_run_and_no_recompilation(algo):
-    _, a, sizes = run(algo, StandInSimulator())
+    _, a, first = run(algo, StandInSimulator())
     _, b, _ = run(algo, StandInSimulator())
     for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b), strict=True):
         np.testing.assert_array_equal(x, y)
     # Each phase's step compiles at its first use and never again.
-    assert sizes[-1] == {name: 1 for name in sizes[-1]}
+    seen = set()
+    for phase, compilations in first:
+        if phase in seen:
+            assert compilations == 0, phase
+        seen.add(phase)
+    assert sum(c for _, c in first) > 0  # the listener hears compilations at all
 
 
 @pytest.mark.parametrize("algo", ALGORITHMS)
 def test_diverged_simulations_leave_no_nan_in_the_state(algo):
     # Every simulation with a target above 1.0 rad "diverges" (NaN positions).
     engine, state, _ = run(algo, StandInSimulator(diverge_above=1.0))
-    worst = engine.config.fitness.worst_fitness
+    worst = engine.fitness.worst_fitness
     assert int(state.diverged) > 0
     for leaf in jax.tree.leaves(state):
         leaf = np.asarray(leaf)

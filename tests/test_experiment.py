@@ -11,9 +11,10 @@ import pytest
 
 from gaitjax import config as cfg
 from gaitjax.algorithms import ALGORITHMS
-from gaitjax.experiment import main, run_experiment
+from gaitjax.experiment import main
 from gaitjax.fitness import FitnessConfig, evaluate_fitness
 from gaitjax.genome import run_controls
+from gaitjax.loop import run_experiment
 from gaitjax.robot import model_path, model_sha256
 from gaitjax.rundir import HISTORY_COLUMNS, read_history
 
@@ -78,12 +79,13 @@ def uninterrupted(tmp_path_factory):
     return config, run
 
 
-def test_resumed_run_ends_exactly_as_an_uninterrupted_one(uninterrupted, tmp_path):
+def test_resumed_run_ends_exactly_as_an_uninterrupted_one(uninterrupted, tmp_path, stop_after):
     config, whole = uninterrupted
     run = tmp_path / "run"
-    assert run_experiment(config, run, stop_after=3) is None
+    first = run_experiment(config, run, callback=stop_after(3))
+    assert (first.finished, first.steps, first.result) == (False, 3, None)
     assert not (run / "result.json").exists()
-    assert run_experiment(config, run, resume=True, stop_after=2) is None
+    assert run_experiment(config, run, resume=True, callback=stop_after(2)).steps == 5
     assert main(["--resume", str(run), "--quiet"]) == 0  # the CLI finishes it
     a, b = load_result(whole), load_result(run)
     for key in ("fitness", "distance", "penalty", "gait", "simulations", "final_xy"):

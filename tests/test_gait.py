@@ -24,18 +24,9 @@ def leg_pattern(lift=(0.0, 0.0), knee=(0.0, 0.0), phase=(0.0, 0.0), f=SANITY_FRE
 
 def assemble(pattern, direction, phase):
     coord = Coordination(jnp.array([direction], jnp.int32), jnp.array([phase], jnp.float32))
-    fn = jax.jit(gait.assemble_decomposed, static_argnums=(0, 6))
-    return np.asarray(
-        fn(
-            sine.sine_values,
-            pattern[None],
-            coord,
-            jnp.zeros(1, jnp.int32),
-            jnp.zeros(1, jnp.int32),
-            TIMES,
-            PERIOD,
-        )
-    )[0]
+    fn = jax.jit(gait.assemble_decomposed, static_argnums=(0, 3))
+    gaits = gait.DecomposedGait(pattern[None], coord)
+    return np.asarray(fn(sine.sine_values, gaits, TIMES, PERIOD))[0]
 
 
 def test_mirrored_leg_gets_negated_time():
@@ -80,14 +71,14 @@ def test_cyclic_time_makes_gp_patterns_repeat_with_the_period():
     """``gait.cyclic_time``: GP trees see time modulo the period; sine waves are unchanged."""
     from gaitjax import config as cfg
     from gaitjax import gp
-    from gaitjax.algorithms import DecomposedGait, make_algorithm
+    from gaitjax.algorithms import make_builder
 
     def targets(algo, leg, cyclic):
         config = cfg.default_config(algo, "smoke")
         config = cfg.override(config, {"gait.cyclic_time": cyclic})
         coordination = Coordination(jnp.array([[0, 1, 0, 1]], jnp.int32), jnp.full((1, 4), 0.3))
-        gaits = DecomposedGait(jax.tree.map(lambda x: x[None], leg), coordination)
-        return np.asarray(make_algorithm(config).builder.targets(gaits))[0]
+        gaits = gait.DecomposedGait(jax.tree.map(lambda x: x[None], leg), coordination)
+        return np.asarray(make_builder(config).targets(gaits))[0]
 
     ramp = gp.parse(["t * 0.5", "0.5 - t * 0.3", "-(t * 0.2)"])
     # Phase 0.3 shifts by 0.6 s and mirrored legs run at negative times: both wrap

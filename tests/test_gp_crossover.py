@@ -6,11 +6,15 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from test_gp_reference import decode, random_programs, subtree_spans, tree_depth
+from test_gp_reference import CONFIG, decode, ramped, random_programs, subtree_spans, tree_depth
 
 import gaitjax.gp as gp
 from gaitjax.gp import program as prog
-from gaitjax.gp.crossover import _crossover, _mutate, _pick
+from gaitjax.gp.crossover import _pick
+
+
+def crossover(key, a, b, max_depth=CONFIG.max_depth):
+    return gp.crossover(key, a, b, max_depth=max_depth, internal_prob=CONFIG.internal_prob)
 
 
 def nodes(ops, consts):
@@ -57,7 +61,7 @@ def check_pair(ca, cb, a, b, a_ops, b_ops):
 
 
 def run_crossover(key, a, b, max_depth):
-    ca, cb = gp.crossover(key, a, b, max_depth=max_depth)
+    ca, cb = crossover(key, a, b, max_depth)
     assert ca.ops.shape == a.ops.shape and cb.ops.shape == b.ops.shape
     arrays = [np.asarray(x) for x in (*a, *b, *ca, *cb)]
     a_ops, a_c, b_ops, b_c, ca_ops, ca_c, cb_ops, cb_c = arrays
@@ -81,12 +85,12 @@ def run_crossover(key, a, b, max_depth):
 
 
 def test_children_of_ramped_parents():
-    a = gp.ramped_half_and_half(jax.random.key(0), (300, 3))
-    b = gp.ramped_half_and_half(jax.random.key(1), (300, 3))
-    ca, cb, stats = run_crossover(jax.random.key(2), a, b, prog.MAX_DEPTH)
+    a = ramped(jax.random.key(0), (300, 3))
+    b = ramped(jax.random.key(1), (300, 3))
+    ca, cb, stats = run_crossover(jax.random.key(2), a, b, CONFIG.max_depth)
     assert stats["changed"] > 450  # almost every pair recombines
     for child in (ca, cb):
-        assert int(gp.depths(child).max()) <= prog.MAX_DEPTH
+        assert int(gp.depths(child).max()) <= CONFIG.max_depth
 
 
 def test_limits_replace_children_by_parents():
@@ -109,14 +113,14 @@ def test_limits_replace_children_by_parents():
 
 
 def test_single_tree_individuals_and_tree_choice():
-    a = gp.ramped_half_and_half(jax.random.key(6), (200,))
-    b = gp.ramped_half_and_half(jax.random.key(7), (200,))
-    ca, cb = gp.crossover(jax.random.key(8), a, b)
-    assert ca.ops.shape == (200, prog.MAX_LEN)
+    a = ramped(jax.random.key(6), (200,))
+    b = ramped(jax.random.key(7), (200,))
+    ca, cb = crossover(jax.random.key(8), a, b)
+    assert ca.ops.shape == (200, CONFIG.max_len)
     # With 12 trees, the recombined tree index is uniform.
-    a12 = gp.ramped_half_and_half(jax.random.key(9), (1200, 12))
-    b12 = gp.ramped_half_and_half(jax.random.key(10), (1200, 12))
-    ca12, _ = gp.crossover(jax.random.key(11), a12, b12)
+    a12 = ramped(jax.random.key(9), (1200, 12))
+    b12 = ramped(jax.random.key(10), (1200, 12))
+    ca12, _ = crossover(jax.random.key(11), a12, b12)
     touched = np.asarray(jnp.any(ca12.ops != a12.ops, axis=-1))
     assert touched.sum(axis=1).max() <= 1
     counts = touched.sum(axis=0)
@@ -136,15 +140,21 @@ def test_crossover_points_follow_koza_90_10():
     np.testing.assert_allclose(freq[internal], 0.9 / len(internal), atol=0.01)
     np.testing.assert_allclose(freq[leaves], 0.1 / len(leaves), atol=0.01)
     # A lone terminal has no internal node: its leaf is picked.
-    lone = jnp.broadcast_to(gp.parse("t").ops, (100, prog.MAX_LEN))
+    lone = jnp.broadcast_to(gp.parse("t").ops, (100, CONFIG.max_len))
     assert np.all(np.asarray(_pick(jax.random.key(13), lone, 0.9)) == 0)
 
 
-def test_mutation_is_off_by_default_and_replaces_one_subtree():
-    parents = gp.ramped_half_and_half(jax.random.key(14), (200, 3))
-    same = gp.mutate(jax.random.key(15), parents)
+def test_mutation_is_off_at_rate_0_and_replaces_one_subtree():
+    parents = ramped(jax.random.key(14), (200, 3))
+
+    def mutate(rate):
+        return gp.mutate(
+            jax.random.key(15), parents, rate=rate, max_depth=CONFIG.max_depth, subtree_depth=2
+        )
+
+    same = mutate(0.0)  # the paper's setting, and the configuration's default
     np.testing.assert_array_equal(same.ops, parents.ops)
-    mutated = gp.mutate(jax.random.key(15), parents, rate=1.0, subtree_depth=2)
+    mutated = mutate(1.0)
     assert bool(gp.is_valid(mutated).all())
     p_ops, p_c = np.asarray(parents.ops), np.asarray(parents.consts)
     m_ops, m_c = np.asarray(mutated.ops), np.asarray(mutated.consts)
@@ -172,16 +182,24 @@ def test_mutation_is_off_by_default_and_replaces_one_subtree():
 
 @pytest.mark.parametrize("fn", ["crossover", "mutate"])
 def test_compiled_once_per_shape(fn):
-    a = gp.ramped_half_and_half(jax.random.key(16), (30, 3))
-    b = gp.ramped_half_and_half(jax.random.key(17), (30, 3))
+    a = ramped(jax.random.key(16), (30, 3))
+    b = ramped(jax.random.key(17), (30, 3))
+    # New values of the traced settings compile nothing new.
     if fn == "crossover":
-        jitted = _crossover
-        jax.block_until_ready(gp.crossover(jax.random.key(0), a, b))
+        jitted = gp.crossover
+        jax.block_until_ready(crossover(jax.random.key(0), a, b))
         compiled = jitted._cache_size()
-        jax.block_until_ready(gp.crossover(jax.random.key(1), b, a, max_depth=9))
+        jax.block_until_ready(gp.crossover(jax.random.key(1), b, a, max_depth=9, internal_prob=0.5))
     else:
-        jitted = _mutate
-        jax.block_until_ready(gp.mutate(jax.random.key(0), a, rate=0.5))
+        jitted = gp.mutate
+        depth = CONFIG.mutation_depth
+        jax.block_until_ready(
+            gp.mutate(
+                jax.random.key(0), a, rate=0.5, max_depth=CONFIG.max_depth, subtree_depth=depth
+            )
+        )
         compiled = jitted._cache_size()
-        jax.block_until_ready(gp.mutate(jax.random.key(1), b, rate=0.1, max_depth=9))
+        jax.block_until_ready(
+            gp.mutate(jax.random.key(1), b, rate=0.1, max_depth=9, subtree_depth=depth)
+        )
     assert jitted._cache_size() == compiled

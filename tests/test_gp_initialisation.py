@@ -5,18 +5,22 @@ from __future__ import annotations
 import jax
 import numpy as np
 import pytest
-from test_gp_reference import decode, leaf_depths, node_depths, tree_depth
+from test_gp_reference import CONFIG, decode, leaf_depths, node_depths, ramped, tree_depth
 
 import gaitjax.gp as gp
 from gaitjax.gp import program as prog
-from gaitjax.gp.initialisation import _ramped_half_and_half, max_nodes
+from gaitjax.gp.initialisation import max_nodes
 
 N = 800
 
 
+def default_ramp(n):
+    return gp.ramp(n, min_depth=CONFIG.init_min_depth, max_depth=CONFIG.init_max_depth)
+
+
 @pytest.fixture(scope="module")
 def population():
-    programs = gp.ramped_half_and_half(jax.random.key(0), (N, 3))
+    programs = ramped(jax.random.key(0), (N, 3))
     ops, consts = np.asarray(programs.ops), np.asarray(programs.consts)
     trees = [[decode(ops[i, j], consts[i, j]) for j in range(3)] for i in range(N)]
     return programs, trees
@@ -24,7 +28,7 @@ def population():
 
 def test_shapes_validity_and_constants(population):
     programs, _ = population
-    assert programs.ops.shape == (N, 3, prog.MAX_LEN)
+    assert programs.ops.shape == (N, 3, CONFIG.max_len)
     assert bool(gp.is_valid(programs).all())
     assert int(gp.sizes(programs).max()) <= max_nodes(5)
     ops, consts = np.asarray(programs.ops), np.asarray(programs.consts)
@@ -34,9 +38,9 @@ def test_shapes_validity_and_constants(population):
 
 
 def test_ramp_cells_are_exact(population):
-    depth, full = gp.ramp(N)
+    depth, full = default_ramp(N)
     depth, full = np.asarray(depth), np.asarray(full)
-    # Depths 2..5, grow and full each: N / 8 individuals per cell.
+    # The default depths 2..5, grow and full each: N / 8 individuals per cell.
     for d in range(2, 6):
         for method in (False, True):
             assert np.sum((depth == d) & (full == method)) == N // 8
@@ -47,7 +51,7 @@ def test_ramp_cells_are_exact(population):
 
 def test_full_trees_have_every_leaf_at_the_target_depth(population):
     _, trees = population
-    depth, full = (np.asarray(x) for x in gp.ramp(N))
+    depth, full = (np.asarray(x) for x in default_ramp(N))
     for i in np.flatnonzero(full):
         for tree in trees[i]:
             assert set(leaf_depths(tree)) == {depth[i]}
@@ -56,7 +60,7 @@ def test_full_trees_have_every_leaf_at_the_target_depth(population):
 
 def test_grow_trees_stay_within_the_target_depth_and_vary(population):
     _, trees = population
-    depth, full = (np.asarray(x) for x in gp.ramp(N))
+    depth, full = (np.asarray(x) for x in default_ramp(N))
     below, terminal_share = [], []
     for i in np.flatnonzero(~full):
         for tree in trees[i]:
@@ -75,13 +79,13 @@ def test_grow_trees_stay_within_the_target_depth_and_vary(population):
 def test_full_trees_are_larger_than_grow_trees(population):
     programs, _ = population
     size = np.asarray(gp.sizes(programs)).sum(axis=1)
-    depth, full = (np.asarray(x) for x in gp.ramp(N))
+    depth, full = (np.asarray(x) for x in default_ramp(N))
     for d in range(2, 6):
         assert size[(depth == d) & full].mean() > size[(depth == d) & ~full].mean()
 
 
 def test_primitives_are_uniform():
-    programs = gp.ramped_half_and_half(jax.random.key(1), (2000,))
+    programs = ramped(jax.random.key(1), (2000,))
     ops = np.asarray(programs.ops)
     counts = np.bincount(ops[ops != prog.PAD], minlength=prog.NUM_OPS)
     terminals, functions = counts[list(prog.TERMINALS)], counts[list(prog.FUNCTIONS)]
@@ -97,13 +101,17 @@ def test_options_and_errors():
     depth = np.asarray(gp.depths(programs))
     assert depth.min() >= 1 and depth.max() <= 3
     with pytest.raises(ValueError, match="max_len"):
-        gp.ramped_half_and_half(jax.random.key(2), (4,), max_len=14, max_depth=3)
+        gp.ramped_half_and_half(jax.random.key(2), (4,), max_len=14, min_depth=2, max_depth=3)
     with pytest.raises(ValueError, match="min_depth"):
-        gp.ramped_half_and_half(jax.random.key(2), (4,), min_depth=0)
+        gp.ramped_half_and_half(jax.random.key(2), (4,), max_len=15, min_depth=0, max_depth=3)
+    with pytest.raises(ValueError, match="min_depth"):
+        gp.ramped_half_and_half(jax.random.key(2), (4,), max_len=15, min_depth=3, max_depth=2)
 
 
 def test_compiled_once_per_shape():
-    gp.ramped_half_and_half(jax.random.key(3), (24, 3))
-    compiled = _ramped_half_and_half._cache_size()
-    gp.ramped_half_and_half(jax.random.key(4), [24, 3])
-    assert _ramped_half_and_half._cache_size() == compiled
+    ramped(jax.random.key(3), (24, 3))
+    compiled = gp.ramped_half_and_half._cache_size()
+    ramped(jax.random.key(4), (24, 3))
+    # A shape of numpy integers is the same static shape.
+    ramped(jax.random.key(5), (np.int64(24), np.int32(3)))
+    assert gp.ramped_half_and_half._cache_size() == compiled

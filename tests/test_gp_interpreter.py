@@ -9,6 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from test_gp_reference import (
+    CONFIG,
     SPECIAL_CONSTANTS,
     SPECIAL_TIMES,
     decode,
@@ -33,7 +34,7 @@ def assert_same(actual, expected):
 
 def test_thousands_of_random_programs_match_the_reference():
     rng = np.random.default_rng(2024)
-    ops, consts = random_programs(rng, 2000, prog.MAX_LEN)
+    ops, consts = random_programs(rng, 2000, CONFIG.max_len)
     programs = gp.Programs(jnp.asarray(ops), jnp.asarray(consts))
     fast = np.asarray(gp.evaluate(programs, TIMES))
     expected = np.stack(

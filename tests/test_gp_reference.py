@@ -12,15 +12,34 @@
 * :func:`random_programs` makes random valid postfix programs of every shape (deep
   unary chains, long programs up to ``max_len``, left- and right-leaning trees) with
   constants that hit the division guard's boundary.
+* :data:`CONFIG` and :func:`ramped`: the default GP settings, which the operators take
+  as arguments, for tests that do not vary them.
 """
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import gaitjax.gp as gp
 from gaitjax.gp import program as prog
+
+#: The default GP settings (the operators have no defaults of their own).
+CONFIG = gp.GPConfig()
+
+
+def ramped(key: jax.Array, shape: tuple[int, ...], config: gp.GPConfig = CONFIG) -> gp.Programs:
+    """Ramped half-and-half initialisation with the settings of ``config``."""
+    return gp.ramped_half_and_half(
+        key,
+        shape,
+        max_len=config.max_len,
+        min_depth=config.init_min_depth,
+        max_depth=config.init_max_depth,
+    )
+
 
 # --- decoding ------------------------------------------------------------------------
 
@@ -66,7 +85,7 @@ def decode(ops, consts):
     return stack[0]
 
 
-def encode(tree, max_len=prog.MAX_LEN):
+def encode(tree, max_len=CONFIG.max_len):
     """Postfix ``(ops, consts)`` numpy arrays of a nested tuple tree (inverse of decode)."""
     codes = {name: op for op, name in _NAMES.items()}
     ops, consts = [], []
@@ -187,7 +206,7 @@ SPECIAL_TIMES = np.array(
 )
 
 
-def random_programs(rng: np.random.Generator, n: int, max_len: int = prog.MAX_LEN):
+def random_programs(rng: np.random.Generator, n: int, max_len: int = CONFIG.max_len):
     """``n`` random valid postfix programs as numpy ``(ops, consts)`` of shape (n, max_len).
 
     Sizes are spread over 1 .. max_len; each program draws its own mix of terminals,

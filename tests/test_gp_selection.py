@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 import gaitjax.gp as gp
-from gaitjax.gp import selection
 
 
 @pytest.mark.parametrize("ratio", [0.0, 0.1, 0.35, 1.0])
@@ -68,21 +67,29 @@ def test_ties_are_broken_by_the_other_criterion():
 
 def test_plain_tournament_pressure():
     # R = 0 is an ordinary tournament: P(winner rank <= r) = 1 - (1 - r/pop)^7.
-    pop, n = 500, 20000
+    pop, n, k = 500, 20000, 7
     fitness = jnp.arange(pop, dtype=jnp.float32)
+    sizes = jnp.ones(pop, jnp.int32)
     winners = np.asarray(
         gp.proportional_tournament(
-            jax.random.key(4), fitness, jnp.ones(pop, jnp.int32), n, parsimony_ratio=0.0
+            jax.random.key(4), fitness, sizes, n, tournament_size=k, parsimony_ratio=0.0
         )
     )
     for r in (50, 100, 250):
-        expected = 1 - (1 - r / pop) ** 7
+        expected = 1 - (1 - r / pop) ** k
         assert abs(np.mean(winners < r) - expected) < 4.5 * np.sqrt(expected * (1 - expected) / n)
 
 
 def test_ratio_is_traced():
     fitness, sizes = jnp.zeros(40), jnp.ones(40, jnp.int32)
-    gp.proportional_tournament(jax.random.key(5), fitness, sizes, 8)
-    compiled = selection._proportional_tournament._cache_size()
-    gp.proportional_tournament(jax.random.key(6), fitness + 1, sizes, 8, parsimony_ratio=0.7)
-    assert selection._proportional_tournament._cache_size() == compiled
+
+    def select(ratio):
+        gp.proportional_tournament(
+            jax.random.key(5), fitness, sizes, 8, tournament_size=7, parsimony_ratio=ratio
+        )
+        return gp.proportional_tournament._cache_size()
+
+    # Python numbers, then float32 scalars as the algorithms pass them: a new value of
+    # either kind compiles nothing new.
+    assert select(0.2) == select(0.7)
+    assert select(jnp.float32(0.2)) == select(jnp.float32(0.7))

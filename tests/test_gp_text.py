@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from test_gp_reference import decode, random_programs, reference_eval
+from test_gp_reference import CONFIG, decode, random_programs, reference_eval
 
 import gaitjax.gp as gp
 from gaitjax.gp import program as prog
@@ -21,7 +21,7 @@ def nodes_of(program):
 
 def test_the_issue_example():
     program = gp.parse("max(sin(t * 0.5), -0.3) / pi")
-    assert program.ops.shape == (prog.MAX_LEN,)
+    assert program.ops.shape == (CONFIG.max_len,)  # by default, the configuration's
     c = float(np.float32(0.5)), float(np.float32(-0.3))
     assert nodes_of(program) == [
         (prog.T, 0.0),
@@ -70,7 +70,7 @@ def test_negative_number_is_one_constant_and_negation_is_neg():
 
 
 def test_round_trip_on_random_programs():
-    ops, consts = random_programs(np.random.default_rng(3), 1500, prog.MAX_LEN)
+    ops, consts = random_programs(np.random.default_rng(3), 1500, CONFIG.max_len)
     programs = gp.Programs(jnp.asarray(ops), jnp.asarray(consts))
     texts = gp.to_infix(programs)
     assert isinstance(texts, list) and len(texts) == 1500
@@ -121,6 +121,23 @@ def test_numbers_round_trip_as_float32(x):
         ("1e39", 0, "out of float32 range"),
         ("nan", 0, "unknown name"),
         ("()", 1, "expected a number"),
+        ("1 +", 3, "unexpected end"),
+        ("--", 2, "unexpected end"),
+        ("*t", 0, "expected a number, t, pi, a function or '(' but found '*'"),
+        ("t t", 2, "expected an operator, ')' or the end but found 't'"),
+        ("sin(t) t", 7, "expected an operator"),
+        ("(t))", 3, "unmatched ')'"),
+        ("((t)", 0, "this '(' is never closed"),
+        ("max(t, t", 0, "this 'max(' is never closed"),
+        ("max(t,", 6, "unexpected end"),
+        ("sin(t, t)", 5, "sin takes 1 argument, got more"),
+        ("max((t, t))", 6, "',' outside"),
+        ("t,", 1, "',' outside"),
+        (",", 0, "expected a number"),
+        ("sin", 3, "expected '(' after 'sin'"),
+        ("t + y", 4, "unknown name 'y'"),
+        ("-1e39", 1, "out of float32 range"),
+        ("(" * 300 + "t" + ")" * 300, 256, "more than 256 nested"),
     ],
 )
 def test_errors_say_where(text, position, phrase):
@@ -135,10 +152,69 @@ def test_errors_say_where(text, position, phrase):
 def test_too_many_nodes_and_deep_nesting():
     with pytest.raises(ValueError, match="max_len=8"):
         gp.parse("t + t + t + t + t", max_len=8)
-    # No recursion: deep nesting is fine, and long chains are limited by max_len only.
-    assert gp.to_infix(gp.parse("(" * 20000 + "t" + ")" * 20000)) == "t"
+    assert gp.to_infix(gp.parse("(" * 256 + "t" + ")" * 256)) == "t"
     chain = "sin(" * 127 + "t" + ")" * 127
     assert gp.to_infix(gp.parse(chain)) == chain
+    # Nesting deeper than 256 is a clean error, never a RecursionError.
+    with pytest.raises(ValueError, match="more than 256 nested .* at position 256:"):
+        gp.parse("(" * 20000 + "t" + ")" * 20000)
+
+
+@pytest.mark.parametrize(
+    ("opening", "closing", "depth", "nodes"),
+    [
+        # Each '(', call and '-' (negation) is one level: 256 levels parse.
+        ("(", ")", 256, 1),
+        ("sin(", ")", 256, 257),
+        ("max(t, ", ")", 256, 513),
+        ("-", "", 256, 257),
+        ("-(", ")", 128, 129),
+    ],
+)
+def test_nesting_is_limited_to_256_levels(opening, closing, depth, nodes):
+    def nest(n):
+        return opening * n + "t" + closing * n
+
+    def parse_deep_in_the_stack(text, frames=100):
+        # The deepest formula leaves room for the caller's own frames.
+        if frames:
+            return parse_deep_in_the_stack(text, frames - 1)
+        return gp.parse(text, max_len=1024)
+
+    assert len(nodes_of(parse_deep_in_the_stack(nest(depth)))) == nodes
+    # One more level, or thousands, is a clean error at the opening of level 257.
+    position = depth * len(opening)
+    for n in (depth + 1, 5000):
+        with pytest.raises(ValueError, match="more than 256 nested") as info:
+            parse_deep_in_the_stack(nest(n))
+        assert f"at position {position}:" in str(info.value)
+        assert str(info.value).splitlines()[-1] == "  " + " " * position + "^"
+
+
+def test_round_trip_at_the_deepest_nesting_of_max_len_programs():
+    # 127 negations print as -(-(...-t)): 253 levels, still within the limit.
+    for nodes in ([prog.T] + [prog.NEG] * 127, [prog.T] + [prog.COS] * 127):
+        program = prog.from_nodes(nodes, CONFIG.max_len)
+        assert nodes_of(gp.parse(gp.to_infix(program))) == nodes_of(program)
+
+
+@pytest.mark.parametrize(
+    ("text", "max_len", "position", "phrase"),
+    [
+        ("t + t + t + t + t", 8, 14, "max_len=8"),  # the last '+'
+        ("t * t + t", 3, 8, "max_len=3"),  # the last 't'
+        ("t * t + t", 4, 6, "max_len=4"),  # the '+'
+        ("sin(t)", 1, 5, "max_len=1"),  # a call is emitted at its ')'
+        ("--t", 2, 0, "max_len=2"),  # the outer negation
+        ("-0.5 * t", 2, 5, "max_len=2"),  # '-0.5' is one node
+        ("-t t", 1, 3, "expected an operator"),  # found before the NEG is emitted
+        ("t + t t", 2, 6, "expected an operator"),
+    ],
+)
+def test_max_len_errors_say_which_node(text, max_len, position, phrase):
+    with pytest.raises(ValueError, match=phrase) as info:
+        gp.parse(text, max_len=max_len)
+    assert f"at position {position}:" in str(info.value)
 
 
 def test_to_infix_rejects_invalid_programs():

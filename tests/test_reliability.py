@@ -22,11 +22,14 @@ from hypothesis import strategies as st
 import gaitjax.gp as gp
 from gaitjax import config as cfg
 from gaitjax.checkpoint import Checkpointer
-from gaitjax.experiment import build_parser, main, resolve_config, run_experiment
+from gaitjax.experiment import build_parser, main, resolve_config
+from gaitjax.loop import run_experiment
 from gaitjax.robot import DEFAULT_MODEL_FILE
 from gaitjax.rundir import read_history
 
 SMOKE = ["--algo", "gp_coevolution", "--scale", "smoke", "--backend", "native", "--seed", "5"]
+#: A checkpoint after every step, so that kills and damage hit many of them.
+EVERY_STEP = ["--set", "run.checkpoint_every=1"]
 
 
 def exit_code(argv: list[str]) -> int:
@@ -121,7 +124,7 @@ def test_killed_five_times_and_resumed_ends_as_an_uninterrupted_run(reference_ru
         args = (
             ["--resume", str(run)]
             if (run / "config.json").exists()
-            else [*SMOKE, "--out", str(run)]
+            else [*SMOKE, *EVERY_STEP, "--out", str(run)]
         )
         process = subprocess.Popen(
             [sys.executable, "-m", "gaitjax.experiment", *args, "--quiet"],
@@ -151,16 +154,46 @@ def test_killed_five_times_and_resumed_ends_as_an_uninterrupted_run(reference_ru
     same_result(reference_run, run)
 
 
+def test_sigterm_checkpoints_the_last_step_and_resumes_to_the_same_result(reference_run, tmp_path):
+    """With the default (timed) checkpoints a smoke run writes none before its end:
+    SIGTERM must checkpoint the step it reached, so that no finished step is lost."""
+    run = tmp_path / "run"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "gaitjax.experiment", *SMOKE, "--out", str(run), "--quiet"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    history = run / "history.csv"
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and process.poll() is None:
+        if history.exists() and len(history.read_text().splitlines()) >= 3:  # 2 steps
+            break
+        time.sleep(0.05)
+    assert process.poll() is None, "the run ended before it could be interrupted"
+    process.send_signal(signal.SIGTERM)
+    _, err = process.communicate(timeout=120)
+    assert process.returncode == 128 + signal.SIGTERM, err
+    assert f"continue with --resume {run}" in err and "Traceback" not in err
+    steps = Checkpointer(run / "checkpoints").steps()
+    rows = read_history(history)
+    assert steps and steps[-1] == len(rows) >= 2  # the checkpoint is the last row's step
+    assert main(["--resume", str(run), "--quiet"]) == 0
+    same_result(reference_run, run)
+
+
 def _damage(step_dir: Path) -> None:
     for path in (step_dir / "state").rglob("*"):
         if path.is_file():
             path.write_bytes(path.read_bytes()[: len(path.read_bytes()) // 3])
 
 
-def test_a_damaged_latest_checkpoint_falls_back_to_the_previous_one(reference_run, tmp_path):
+def test_a_damaged_latest_checkpoint_falls_back_to_the_previous_one(
+    reference_run, tmp_path, stop_after
+):
     run = tmp_path / "run"
-    config = resolve_config(build_parser().parse_args([*SMOKE]))
-    assert run_experiment(config, run, stop_after=4) is None
+    config = resolve_config(build_parser().parse_args([*SMOKE, *EVERY_STEP]))
+    assert not run_experiment(config, run, callback=stop_after(4)).finished
     steps = Checkpointer(run / "checkpoints").steps()
     assert len(steps) == 2
     _damage(run / "checkpoints" / str(steps[-1]))
@@ -171,10 +204,10 @@ def test_a_damaged_latest_checkpoint_falls_back_to_the_previous_one(reference_ru
     same_result(reference_run, run)
 
 
-def test_no_readable_checkpoint_is_a_clear_error(tmp_path, capsys):
+def test_no_readable_checkpoint_is_a_clear_error(tmp_path, capsys, stop_after):
     run = tmp_path / "run"
-    config = resolve_config(build_parser().parse_args([*SMOKE]))
-    run_experiment(config, run, stop_after=3)
+    config = resolve_config(build_parser().parse_args([*SMOKE, *EVERY_STEP]))
+    run_experiment(config, run, callback=stop_after(3))
     for step in Checkpointer(run / "checkpoints").steps():
         _damage(run / "checkpoints" / str(step))
     with warnings.catch_warnings():
@@ -225,8 +258,9 @@ def test_diverged_simulations_get_the_worst_fitness_and_are_counted(
     from gaitjax.engine import Engine
     from gaitjax.sim.standin import StandInSimulator
 
-    template = jax.eval_shape(Engine(config, StandInSimulator()).init)
-    _, state, _, _ = Checkpointer(run / "checkpoints").restore(template)
+    engine = Engine.from_config(config, StandInSimulator())
+    template = jax.eval_shape(lambda: engine.init(config.seed))
+    _, state = Checkpointer(run / "checkpoints").restore(template)
     for leaf in jax.tree.leaves(state):
         leaf = np.asarray(leaf)
         if np.issubdtype(leaf.dtype, np.floating):
@@ -278,7 +312,7 @@ VALUES = st.one_of(
 @given(argv=st.lists(st.one_of(st.sampled_from(OPTIONS), VALUES), max_size=8), resume=st.booleans())
 def test_fuzzed_options_resolve_or_fail_cleanly(argv, resume, tmp_path):
     """Option parsing and config resolution: a config, or one of the user errors."""
-    from gaitjax.experiment import UsageError
+    from gaitjax.errors import UsageError
 
     if resume:  # a directory without a run
         argv = [*argv, "--resume", str(tmp_path)]

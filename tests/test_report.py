@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import ctypes.util
+import io
 import os
 import subprocess
 import sys
@@ -11,10 +12,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from PIL import Image
 
 from gaitjax import config as cfg
 from gaitjax.algorithms import ALGORITHMS, PAPER_NAMES
-from gaitjax.experiment import run_experiment
+from gaitjax.loop import run_experiment
+from gaitjax.report import convergence_figure, load_runs, trajectories_figure
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -32,12 +35,12 @@ def run(*args: str, env: dict | None = None) -> str:
 
 
 @pytest.fixture(scope="module")
-def results(tmp_path_factory):
+def results(tmp_path_factory, stop_after):
     results = tmp_path_factory.mktemp("results")
     # One run starts and is interrupted before the runner comes: the runner resumes it.
     interrupted = results / "smoke" / "gp" / "seed1"
     config = cfg.override(cfg.default_config("gp", "smoke", seed=1), {"simulation.nthread": 1})
-    assert run_experiment(config, interrupted, stop_after=2) is None
+    assert not run_experiment(config, interrupted, callback=stop_after(2)).finished
     out = run("experiments/run.py", "--scale", "smoke", "--seeds", "2", "--results", str(results))
     assert "0 of 12 runs already done" in out
     assert out.count(": done in") == 12
@@ -50,6 +53,18 @@ def results(tmp_path_factory):
 
 def osmesa_available() -> bool:
     return ctypes.util.find_library("OSMesa") is not None
+
+
+def ink(image: Image.Image) -> float:
+    """The fraction of an image's pixels that differ from its top-left (background) pixel."""
+    pixels = np.asarray(image.convert("RGB"), dtype=int)
+    return float((np.abs(pixels - pixels[0, 0]).sum(axis=-1) > 30).mean())
+
+
+def rendered(fig) -> Image.Image:
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=110)
+    return Image.open(buffer)
 
 
 def test_report_writes_table1_tests_and_figures(results):
@@ -78,11 +93,24 @@ def test_report_writes_table1_tests_and_figures(results):
         # A run's best within a smaller budget can only be worse than its final best.
         final = next(t for t in table if t["algorithm"] == row["algorithm"])
         assert float(row["best"]) >= float(final["best"])
-    for name in ("figure4_trajectories.png", "convergence.png"):
-        assert (results / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # figsize x 110 dpi; axes, labels and titles alone cover about 5 % of Figure 4.
+    for name, size in (("figure4_trajectories.png", (1210, 825)), ("convergence.png", (880, 550))):
+        with Image.open(results / name) as image:
+            assert image.format == "PNG" and image.size == size
+            assert ink(image) > 0.03
     if osmesa_available():
-        assert (results / "figure3_filmstrip.png").read_bytes()[:4] == b"\x89PNG"
-        assert (results / "figure3_gait.gif").read_bytes()[:6] == b"GIF89a"
+        # The best GP_co-evolution run, 10 frames a second: 8 frames side by side and a GIF.
+        best = min(load_runs(results)["gp_coevolution"], key=lambda r: r.result["fitness"])
+        every = best.record["replay"]["control_hz"] // 10
+        with Image.open(results / "figure3_filmstrip.png") as image:
+            assert image.format == "PNG" and image.size == (8 * 320, 240)
+            assert ink(image) > 0.02
+        with Image.open(results / "figure3_gait.gif") as image:
+            assert image.format == "GIF" and image.size == (320, 240)
+            assert image.n_frames == -(-len(best.controls) // every)
+            first = np.asarray(image.convert("RGB"))
+            image.seek(image.n_frames - 1)
+            assert not np.array_equal(first, np.asarray(image.convert("RGB")))  # it moves
     table_md = (results / "table1.md").read_text()
     assert "paper: mean" in table_md and "Mann-Whitney" in table_md
     assert "progress kept, worst case" in table_md
@@ -116,6 +144,68 @@ def test_report_compares_a_variant_with_the_default(results, tmp_path):
     assert "| same | GP_co-evolution |" in (results / "table1.md").read_text()
     with pytest.raises(FileNotFoundError, match="variant empty"):
         report(results, render=False, variant_dirs={"empty": tmp_path})
+
+
+def test_figure4_draws_every_run_inside_its_panel(results):
+    runs = load_runs(results)
+    target = tuple(runs["gp"][0].record["config"]["fitness"]["target"])
+    fig = trajectories_figure(runs, target)
+    panels = fig.get_axes()
+    assert [ax.get_title() for ax in panels] == [PAPER_NAMES[a] for a in ALGORITHMS]
+    for ax, algo in zip(panels, ALGORITHMS, strict=True):
+        labels = [line.get_label() for line in ax.get_lines()]
+        assert len(runs[algo]) == 2
+        assert [k for k in labels if k.startswith("seed")] == [f"seed {r.seed}" for r in runs[algo]]
+        lines = dict(zip(labels, ax.get_lines(), strict=True))
+        (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+        for run in runs[algo]:
+            path = run.trajectory[:, :2] / run.record["replay"]["block_edge_m"]
+            line = lines[f"seed {run.seed}"]
+            np.testing.assert_allclose(np.c_[line.get_xdata(), line.get_ydata()], path)
+            assert x0 < path[:, 0].min() and path[:, 0].max() < x1
+            assert y0 < path[:, 1].min() and path[:, 1].max() < y1
+    # The run lines show: without them the figure has visibly less ink.
+    with_runs = ink(rendered(fig))
+    for ax in panels:
+        for line in list(ax.get_lines()):
+            if line.get_label().startswith("seed"):
+                line.remove()
+    assert with_runs - ink(rendered(fig)) > 0.0005
+
+
+def test_convergence_draws_each_algorithm_mean_and_band(results):
+    runs = load_runs(results)
+    fig = convergence_figure(runs)
+    (ax,) = fig.get_axes()
+    lines = ax.get_lines()
+    names = [PAPER_NAMES[a] for a in ALGORITHMS]
+    assert [line.get_label() for line in lines] == names
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == names
+    assert len(ax.collections) == len(runs)  # one band per algorithm
+    for line, algo in zip(lines, ALGORITHMS, strict=True):
+        # At the largest budget every seed's curve holds its final best.
+        final = [float(r.history[-1]["best"]) for r in runs[algo]]
+        assert line.get_ydata()[-1] == pytest.approx(np.mean(final))
+        assert np.all(np.diff(line.get_ydata()) <= 1e-9)  # the best so far never worsens
+    with_data = ink(rendered(fig))
+    for artist in [*lines, *ax.collections]:
+        artist.remove()
+    assert with_data - ink(rendered(fig)) > 0.05
+
+
+def test_importing_the_report_changes_nothing_process_wide():
+    # The command chooses MuJoCo's GL backend before mujoco is imported, so importing the
+    # package (which runs before its __main__) must not import mujoco either.
+    code = (
+        "import os, sys; env = dict(os.environ)\n"
+        "import gaitjax.report, gaitjax.report.__main__\n"
+        "assert dict(os.environ) == env, 'environment changed'\n"
+        "assert 'mujoco' not in sys.modules, 'mujoco imported'\n"
+        "assert 'matplotlib' not in sys.modules, 'matplotlib imported'\n"
+        "assert callable(gaitjax.report.report) and 'mujoco' in sys.modules\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-3000:]
 
 
 def test_the_runner_refuses_to_mix_commits_in_one_results_folder(tmp_path):

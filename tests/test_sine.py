@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+from functools import partial
+
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
 from gaitjax import sine
+from gaitjax.generational import generational_step
+from gaitjax.selection import tournament
 
 KEY = jax.random.key(1)
 
@@ -46,18 +50,42 @@ def test_gaussian_mutation_respects_bounds_and_rate():
     np.testing.assert_array_equal(sine.gaussian_mutation(KEY, x, jnp.float32(0), 1.0), x)
 
 
-def test_breed_keeps_shape_bounds_and_compiles_once():
+@partial(jax.jit, static_argnames="size")
+def generation(key, genomes, fitness, rates, size):
+    """One generation as the algorithms breed sine genomes: tournament, then ``vary``."""
+    return generational_step(
+        key,
+        genomes,
+        lambda k, n: tournament(k, fitness, n, size=size),
+        lambda k, a, b: sine.vary(k, a, b, rates),
+    )
+
+
+def test_a_generation_keeps_shape_bounds_and_compiles_once():
     genomes = sine.random_sines(KEY, (31, 12))
     fitness = jnp.arange(31.0)
-    breed = jax.jit(sine.breed, static_argnames="tournament_size")
     sizes = []
     for eta in (5.0, 15.0):
         rates = sine.SineRates.of(sine.SineConfig(eta=eta))
-        children, parents = breed(KEY, genomes, fitness, rates, tournament_size=7)
-        sizes.append(breed._cache_size())
+        children, parents = generation(KEY, genomes, fitness, rates, 7)
+        sizes.append(generation._cache_size())
     assert children.shape == genomes.shape and parents.shape == (31,)
     assert (np.asarray(children) >= sine.LOWER).all()
     assert (np.asarray(children) <= sine.UPPER).all()
     assert sizes[0] == sizes[1]  # new rates, no new compilation
     # Tournaments of 7 out of 31 favour the better (lower) half strongly.
     assert np.median(np.asarray(parents)) < 10
+
+
+def test_vary_crosses_then_mutates_within_the_bounds():
+    a = sine.random_sines(KEY, (2000, 3))
+    b = sine.random_sines(jax.random.key(2), (2000, 3))
+    copies = sine.vary(
+        KEY, a, b, sine.SineRates.of(sine.SineConfig(crossover_rate=0.0, mutation_rate=0.0))
+    )
+    np.testing.assert_array_equal(copies[0], a)
+    np.testing.assert_array_equal(copies[1], b)
+    child_a, child_b = sine.vary(KEY, a, b, sine.SineRates.of(sine.SineConfig()))
+    for child in (child_a, child_b):
+        assert (np.asarray(child) >= sine.LOWER).all() and (np.asarray(child) <= sine.UPPER).all()
+    assert (np.asarray(child_a) != np.asarray(a)).mean() > 0.3

@@ -1,78 +1,59 @@
 """The six algorithms of Table 1: the grid {GP, sine} x {co-evolution, composite, none}.
 
-``ALGORITHMS`` maps each ``--algo`` key to its (family, decomposition) cell;
-``make_algorithm(config)`` builds the cell's algorithm.  A new family or
-decomposition adds a row or a column here, and the tests, parametrised over this
+``ALGORITHMS`` (from ``gaitjax.grid``) maps each ``--algo`` key to its (family,
+decomposition) cell; ``make_algorithm(config)`` builds the cell: the family from
+``gaitjax.families``, the decomposition from ``DECOMPOSITION_CLASSES``.  A new family
+or decomposition adds a row or a column, and the tests, parametrised over the
 registry, cover it.
 """
 
 from __future__ import annotations
 
-from typing import Any
-
-from gaitjax.algorithms.base import Batch, DecomposedGait, GaitBuilder, Phase
+from gaitjax.algorithms.base import Algorithm, Batch, Params, Phase
 from gaitjax.algorithms.coevolution import Coevolution
-from gaitjax.algorithms.single import SinglePopulation
+from gaitjax.algorithms.composite import Composite
+from gaitjax.algorithms.undecomposed import Undecomposed
+from gaitjax.config import Config
 from gaitjax.families import make_family
+from gaitjax.gait import GaitBuilder
+from gaitjax.grid import ALGORITHMS, DECOMPOSITIONS, FAMILIES, PAPER_NAMES
 
-FAMILIES = ("gp", "sine")
-DECOMPOSITIONS = ("coevolution", "composite", "none")
-
-#: ``--algo`` key -> (family, decomposition); "none" keys are the bare family name.
-ALGORITHMS: dict[str, tuple[str, str]] = {
-    (family if decomposition == "none" else f"{family}_{decomposition}"): (family, decomposition)
-    for family in FAMILIES
-    for decomposition in DECOMPOSITIONS
-}
-
-#: The paper's names (Table 1).
-PAPER_NAMES = {
-    "gp_coevolution": "GP_co-evolution",
-    "gp_composite": "GP_composite",
-    "gp": "GP",
-    "sine_coevolution": "Sine_co-evolution",
-    "sine_composite": "Sine_composite",
-    "sine": "Sine",
+#: Decomposition -> its algorithm class (each has ``from_config(family, config)``).
+DECOMPOSITION_CLASSES = {
+    "coevolution": Coevolution,
+    "composite": Composite,
+    "none": Undecomposed,
 }
 
 __all__ = [
     "ALGORITHMS",
+    "DECOMPOSITIONS",
+    "DECOMPOSITION_CLASSES",
+    "FAMILIES",
     "PAPER_NAMES",
+    "Algorithm",
     "Batch",
-    "DecomposedGait",
-    "GaitBuilder",
+    "Params",
     "Phase",
     "make_algorithm",
+    "make_builder",
 ]
 
 
-def make_algorithm(config: Any) -> Coevolution | SinglePopulation:
-    """The algorithm of ``config.algo``, built from ``config`` (a ``gaitjax.config.Config``)."""
+def make_algorithm(config: Config) -> Algorithm:
+    """The algorithm of ``config.algo``, built from ``config``."""
     family_name, decomposition = ALGORITHMS[config.algo]
     family = make_family(family_name, config.gp, config.sine)
-    builder = GaitBuilder(
-        family=family,
-        decomposed=decomposition != "none",
+    return DECOMPOSITION_CLASSES[decomposition].from_config(family, config)
+
+
+def make_builder(config: Config) -> GaitBuilder:
+    """The gait builder of ``config``: how its algorithm's gaits become joint targets."""
+    family_name, _ = ALGORITHMS[config.algo]
+    return GaitBuilder(
+        family=make_family(family_name, config.gp, config.sine),
         steps=config.fitness.total_steps,
         control_hz=config.fitness.control_hz,
         period=config.gait.period,
         cyclic_time=config.gait.cyclic_time,
-    )
-    e = config.evolution
-    if decomposition == "coevolution":
-        return Coevolution(
-            family=family,
-            evolution=e,
-            coordination=config.coordination,
-            worst_fitness=config.fitness.worst_fitness,
-            builder=builder,
-        )
-    return SinglePopulation(
-        family=family,
-        decomposition=decomposition,
-        population=e.population,
-        generations=e.generations,
-        tournament_size=e.tournament_size,
-        coordination=config.coordination,
-        builder=builder,
     )

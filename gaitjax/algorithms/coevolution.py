@@ -37,14 +37,15 @@ import jax
 import jax.numpy as jnp
 
 from gaitjax import coordination as co
-from gaitjax.algorithms.base import Batch, DecomposedGait, GaitBuilder, Phase, select_tree
-from gaitjax.algorithms.single import Params
-from gaitjax.config import EvolutionConfig
+from gaitjax.algorithms.base import Batch, Params, Phase
+from gaitjax.config import Config, EvolutionConfig
 from gaitjax.families import Family
 from gaitjax.fitness import Fitness
-from gaitjax.generational import generational_step, take
+from gaitjax.gait import DecomposedGait
+from gaitjax.generational import generational_step
 from gaitjax.robot import LEG_JOINTS
 from gaitjax.selection import tournament
+from gaitjax.trees import select_tree, take
 
 
 class CoevolutionState(NamedTuple):
@@ -94,7 +95,11 @@ class Coevolution:
     evolution: EvolutionConfig
     coordination: co.CoordinationConfig
     worst_fitness: float
-    builder: GaitBuilder
+
+    @classmethod
+    def from_config(cls, family: Family, config: Config) -> Coevolution:
+        """The algorithm of ``config`` over ``family``."""
+        return cls(family, config.evolution, config.coordination, config.fitness.worst_fitness)
 
     def params(self) -> Params:
         return Params(self.family.params(), co.CoordinationRates.of(self.coordination))

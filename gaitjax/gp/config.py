@@ -1,22 +1,19 @@
 """Settings of the GP module (section 3.1), as one validated configuration section.
 
-Every value the paper gives is its default: initialisation depth 5 (section 3.1.3) and
-no mutation (section 3.1.2).  The others are our choices, each argued where it is
-defined: the proportion R of parsimony tournaments (``selection``), the crossover rate
-(``breeding``), Koza's 90/10 crossover points (``crossover``), the program length and
-the children's depth limit (``program``).  The tournament size (7, section 5.2) is an
-argument of selection, left to the evolution settings.
+``GPConfig`` is the one home of every GP default: the operators of ``gaitjax.gp`` take
+their settings as arguments and have no defaults of their own.  Every value the paper
+gives is its default: initialisation depth 5 (section 3.1.3) and no mutation (section
+3.1.2).  The others are our choices, each argued beside its field below.  The
+tournament size (7, section 5.2) is an argument of selection, set by the evolution
+settings (``gaitjax.config.EvolutionConfig.tournament_size``).
 """
 
 from __future__ import annotations
 
 import dataclasses
 
-from gaitjax.gp.breeding import CROSSOVER_RATE, MUTATION_DEPTH
-from gaitjax.gp.crossover import INTERNAL_PROB
+from gaitjax.checks import at_least, probabilities
 from gaitjax.gp.initialisation import max_nodes
-from gaitjax.gp.program import INIT_MAX_DEPTH, MAX_DEPTH, MAX_LEN
-from gaitjax.gp.selection import PARSIMONY_RATIO
 
 
 @dataclasses.dataclass(frozen=True)
@@ -36,25 +33,50 @@ class GPConfig:
         mutation_depth: depth of the subtrees grown by mutation.
     """
 
-    max_len: int = MAX_LEN
+    # Ramped half-and-half at depth 5 makes trees of at most 63 nodes (a full binary
+    # tree); subtree crossover can about double a tree, and 128 leaves that room while a
+    # population of 600 x 12 trees still takes only 7 MiB.
+    max_len: int = 128
+    # Koza's (1992) ramp starts at depth 2; depth-1 trees such as sin(t) still come out
+    # of grow.
     init_min_depth: int = 2
-    init_max_depth: int = INIT_MAX_DEPTH
-    max_depth: int = MAX_DEPTH
-    parsimony_ratio: float = PARSIMONY_RATIO
-    crossover_rate: float = CROSSOVER_RATE
-    internal_prob: float = INTERNAL_PROB
+    # The paper's limit for ramped half-and-half initialisation (section 3.1.3).
+    init_max_depth: int = 5
+    # Koza's (1992) limit of 17, the one DEAP's staticLimit examples use.  The paper
+    # states only the initial limit; in practice the length limit binds first, bounding
+    # trees at max_len nodes.
+    max_depth: int = 17
+    # The paper gives no R.  0.2 is the middle of the range where bloat control is bought
+    # at no loss of fitness.  Fitness still decides four tournaments in five, so the
+    # paper's pressure (tournaments of 7) is nearly intact, while a size tournament picks
+    # the smallest of 7 random trees, on average from the smallest eighth of the
+    # population.  Measured with this engine (symbolic regression of 0.5 sin(2t) + 0.3,
+    # 500 single trees, 40 generations, 6 seeds): the mean tree size ended at 103 nodes
+    # with R = 0, 81 with 0.1, 59 with 0.2, 57 with 0.3 and 20 with 0.5; the mean best
+    # error was the same within noise (0.020 to 0.025) up to R = 0.3 and three times
+    # worse (0.067) at 0.5.  On a fitness plateau any R > 0 shrinks the trees (R = 0.2
+    # took 500 x 3 ramped trees from 12.5 to 3.5 nodes in 10 generations with random
+    # fitness), which is the price of parsimony pressure.
+    parsimony_ratio: float = 0.2
+    # The paper (section 3.1.2) names subtree crossover but gives no crossover
+    # probability; we follow Koza's (1992) standard GP, crossover 0.9 and reproduction
+    # 0.1.  With no mutation and no elitism, reproduction is the only way an individual
+    # passes unchanged into the next generation.
+    crossover_rate: float = 0.9
+    # Koza's (1992) crossover points: an internal node nine times in ten, else a leaf.
+    internal_prob: float = 0.9
+    # The paper uses no mutation (section 3.1.2).
     mutation_rate: float = 0.0
-    mutation_depth: int = MUTATION_DEPTH
+    # The depth of the subtrees of DEAP's mutUniform example.
+    mutation_depth: int = 2
 
     def __post_init__(self):
-        for name in ("parsimony_ratio", "crossover_rate", "internal_prob", "mutation_rate"):
-            value = getattr(self, name)
-            if not 0.0 <= value <= 1.0:
-                raise ValueError(f"{name} must lie in [0, 1], got {value}")
-        if not 1 <= self.init_min_depth <= self.init_max_depth:
+        probabilities(self, "parsimony_ratio", "crossover_rate", "internal_prob", "mutation_rate")
+        at_least(self, init_min_depth=1, mutation_depth=1)
+        if self.init_min_depth > self.init_max_depth:
             raise ValueError(
-                "need 1 <= init_min_depth <= init_max_depth, got "
-                f"{self.init_min_depth} and {self.init_max_depth}"
+                f"init_min_depth must not exceed init_max_depth={self.init_max_depth}, "
+                f"got {self.init_min_depth}"
             )
         if self.max_len < max_nodes(self.init_max_depth):
             raise ValueError(
@@ -66,20 +88,8 @@ class GPConfig:
                 f"max_depth must be at least init_max_depth={self.init_max_depth}, "
                 f"got {self.max_depth}"
             )
-        if self.mutation_depth < 1 or self.max_len < max_nodes(self.mutation_depth):
+        if self.max_len < max_nodes(self.mutation_depth):
             raise ValueError(
-                f"mutation_depth must be at least 1 and its trees fit max_len, got "
-                f"{self.mutation_depth}"
+                f"mutation_depth must be small enough that its trees fit max_len="
+                f"{self.max_len}, got {self.mutation_depth}"
             )
-
-    def breed_kwargs(self) -> dict:
-        """Keyword arguments of ``gp.breed`` from this section (tournament size aside)."""
-        names = (
-            "parsimony_ratio",
-            "crossover_rate",
-            "mutation_rate",
-            "max_depth",
-            "internal_prob",
-            "mutation_depth",
-        )
-        return {name: getattr(self, name) for name in names}

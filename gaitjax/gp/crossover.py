@@ -11,12 +11,13 @@ trees: the trees control different joints, so only trees of the same joint are
 recombined, as in branch-typed crossover of multi-tree GP.
 
 Crossover points follow Koza (1992): an internal node with probability
-``internal_prob`` (0.9), otherwise a leaf; uniformly within the chosen class.  A child
-longer than ``max_len`` or deeper than ``max_depth`` is replaced by the parent whose
-tree it received a subtree into (DEAP's ``staticLimit``).
+``internal_prob`` (his 90/10 rule by default, see ``gp.GPConfig``), otherwise a leaf;
+uniformly within the chosen class.  A child longer than ``max_len`` or deeper than
+``max_depth`` is replaced by the parent whose tree it received a subtree into (DEAP's
+``staticLimit``).
 
-The paper uses no mutation; :func:`mutate` exists for experiments and is off unless
-given a positive rate.
+The paper uses no mutation; :func:`mutate` exists for experiments and runs only where
+``gp.GPConfig.mutation_rate`` is positive.
 """
 
 from __future__ import annotations
@@ -27,10 +28,7 @@ import jax
 import jax.numpy as jnp
 
 from gaitjax.gp.initialisation import generate
-from gaitjax.gp.program import MAX_DEPTH, PAD, Programs, arity, depths, sizes, subtree_start
-
-#: Koza's probability of choosing an internal node as the crossover point.
-INTERNAL_PROB = 0.9
+from gaitjax.gp.program import PAD, Programs, arity, depths, sizes, subtree_start
 
 
 def _pick(key: jax.Array, ops: jax.Array, internal_prob) -> jax.Array:
@@ -117,13 +115,14 @@ def _within_limits(child: Programs, size: jax.Array, max_depth) -> jax.Array:
     return (size <= child.max_len) & (depths(child) <= max_depth)
 
 
+@jax.jit
 def crossover(
     key: jax.Array,
     a: Programs,
     b: Programs,
     *,
-    max_depth=MAX_DEPTH,
-    internal_prob=INTERNAL_PROB,
+    max_depth: jax.Array,
+    internal_prob: jax.Array,
 ) -> tuple[Programs, Programs]:
     """Standard subtree-swapping crossover of pairs of individuals.
 
@@ -134,21 +133,17 @@ def crossover(
     Args:
         key: PRNG key.
         a: First parents, ``Programs`` (N, trees, max_len) or (N, max_len).
-        b: Second parents, same shape as ``a``.
-        max_depth: Depth limit of children (traced; no recompilation when changed).
-        internal_prob: Probability that a crossover point is an internal node.
+        b: Second parents, shaped like ``a``.
+        max_depth: int32 scalar, depth limit of children.
+        internal_prob: float32 scalar, probability that a crossover point is an
+            internal node.
+
+    Both settings are traced: new values compile nothing new.
 
     Returns:
         ``(child_a, child_b)``, each shaped like ``a``; a child over a limit is a copy of
         its parent (``child_a[i]`` of ``a[i]``).
     """
-    return _crossover(
-        key, a, b, jnp.asarray(max_depth, jnp.int32), jnp.asarray(internal_prob, jnp.float32)
-    )
-
-
-@jax.jit
-def _crossover(key, a, b, max_depth, internal_prob):
     a, single = _as_multi(a)
     b, _ = _as_multi(b)
     k_tree, k_a, k_b = jax.random.split(key, 3)
@@ -168,13 +163,14 @@ def _crossover(key, a, b, max_depth, internal_prob):
     return child_a, child_b
 
 
+@partial(jax.jit, static_argnames=("subtree_depth",))
 def mutate(
     key: jax.Array,
     programs: Programs,
     *,
-    rate=0.0,
-    max_depth=MAX_DEPTH,
-    subtree_depth: int = 2,
+    rate: jax.Array,
+    max_depth: jax.Array,
+    subtree_depth: int,
 ) -> Programs:
     """Subtree mutation: replace a random subtree by a freshly grown one.
 
@@ -185,25 +181,13 @@ def mutate(
     Args:
         key: PRNG key.
         programs: ``Programs`` (N, trees, max_len) or (N, max_len).
-        rate: Per-individual mutation probability (traced), 0 by default as in the
-            paper.
-        max_depth: Depth limit (traced).
+        rate: float32 scalar, per-individual mutation probability (traced).
+        max_depth: int32 scalar, depth limit (traced).
         subtree_depth: Target depth of the new subtrees (static).
 
     Returns:
         ``Programs`` shaped like ``programs``.
     """
-    return _mutate(
-        key,
-        programs,
-        jnp.asarray(rate, jnp.float32),
-        jnp.asarray(max_depth, jnp.int32),
-        subtree_depth=subtree_depth,
-    )
-
-
-@partial(jax.jit, static_argnames=("subtree_depth",))
-def _mutate(key, programs, rate, max_depth, *, subtree_depth):
     programs, single = _as_multi(programs)
     n, trees, length = programs.ops.shape
     k_do, k_tree, k_node, k_new = jax.random.split(key, 4)

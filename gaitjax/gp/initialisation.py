@@ -31,8 +31,6 @@ from jax import lax
 from gaitjax.gp.program import (
     CONST,
     FUNCTIONS,
-    INIT_MAX_DEPTH,
-    MAX_LEN,
     PAD,
     TERMINALS,
     Programs,
@@ -56,8 +54,8 @@ def generate(
     depth: jax.Array,
     full: jax.Array,
     *,
-    max_len: int = MAX_LEN,
-    max_depth: int = INIT_MAX_DEPTH,
+    max_len: int,
+    max_depth: int,
 ) -> Programs:
     """Trees grown by the full or the grow method, each to its own target depth.
 
@@ -65,8 +63,8 @@ def generate(
         key: PRNG key.
         depth: int32[...] target depth of each tree, clipped to ``1 .. max_depth``.
         full: bool[...] True for the full method, False for grow.
-        max_len: Program length; at least ``max_nodes(max_depth)``.
-        max_depth: Static bound on ``depth``; sets the number of generation steps.
+        max_len: Program length; at least ``max_nodes(max_depth)`` (static).
+        max_depth: Bound on ``depth``; sets the number of generation steps (static).
 
     Returns:
         ``Programs`` with arrays ``depth.shape + (max_len,)``.
@@ -119,7 +117,7 @@ def generate(
     return Programs(ops.reshape(lead + (max_len,)), consts.reshape(lead + (max_len,)))
 
 
-def ramp(n: int, *, min_depth: int = 2, max_depth: int = INIT_MAX_DEPTH) -> tuple:
+def ramp(n: int, *, min_depth: int, max_depth: int) -> tuple:
     """Target depth and method of each of ``n`` individuals under ramped half-and-half.
 
     Individual ``i`` falls in cell ``i mod (2 * number of depths)``: cells go grow then
@@ -139,43 +137,40 @@ def ramp(n: int, *, min_depth: int = 2, max_depth: int = INIT_MAX_DEPTH) -> tupl
     return jnp.asarray(min_depth + cell // 2, jnp.int32), jnp.asarray(cell % 2 == 1)
 
 
+@partial(jax.jit, static_argnames=("shape", "max_len", "min_depth", "max_depth"))
 def ramped_half_and_half(
     key: jax.Array,
     shape: tuple[int, ...],
     *,
-    max_len: int = MAX_LEN,
-    min_depth: int = 2,
-    max_depth: int = INIT_MAX_DEPTH,
+    max_len: int,
+    min_depth: int,
+    max_depth: int,
 ) -> Programs:
-    """Ramped half-and-half initialisation with maximal depth 5 (section 3.1.3).
+    """Ramped half-and-half initialisation (section 3.1.3).
 
-    The ramp runs over target depths ``min_depth .. max_depth``, 2 .. 5 by default:
-    Koza's (1992) ramp starts at depth 2, and depth-1 trees such as ``sin(t)`` still
-    come out of grow.  Half of the individuals of each depth are grown, half full (see
-    :func:`ramp`).  All trees of one individual (the ``shape[1:]`` axes, e.g. its 3
-    joint trees) share its target depth and method, as each individual is built by one
-    method in Koza's scheme.  Duplicates are not removed.
+    The ramp runs over target depths ``min_depth .. max_depth`` (``gp.GPConfig``'s
+    ``init_min_depth`` and ``init_max_depth``).  Half of the individuals of each depth
+    are grown, half full (see :func:`ramp`).  All trees of one individual (the
+    ``shape[1:]`` axes, e.g. its 3 joint trees) share its target depth and method, as
+    each individual is built by one method in Koza's scheme.  Duplicates are not removed.
 
     Args:
         key: PRNG key.
-        shape: Leading axes, individuals first: ``(500, 3)`` for a GP leg population.
-        max_len: Program length; at least ``2 ** (max_depth + 1) - 1``.
-        min_depth: Smallest target depth, at least 1.
-        max_depth: Largest target depth.
+        shape: Leading axes, individuals first, as a tuple (static): ``(500, 3)`` for a
+            GP leg population.
+        max_len: Program length; at least ``2 ** (max_depth + 1) - 1`` (static).
+        min_depth: Smallest target depth, at least 1 (static).
+        max_depth: Largest target depth (static).
 
     Returns:
         ``Programs`` with arrays ``shape + (max_len,)``.
+
+    Raises:
+        ValueError: If the depths are out of order or below 1, or ``max_len`` cannot
+            hold a tree of ``max_depth``.
     """
     if not 1 <= min_depth <= max_depth:
         raise ValueError(f"need 1 <= min_depth <= max_depth, got {min_depth}, {max_depth}")
-    shape = tuple(int(n) for n in shape)
-    return _ramped_half_and_half(
-        key, shape=shape, max_len=max_len, min_depth=min_depth, max_depth=max_depth
-    )
-
-
-@partial(jax.jit, static_argnames=("shape", "max_len", "min_depth", "max_depth"))
-def _ramped_half_and_half(key, *, shape, max_len, min_depth, max_depth):
     depth, full = ramp(shape[0], min_depth=min_depth, max_depth=max_depth)
     extra = (1,) * (len(shape) - 1)
     depth = jnp.broadcast_to(depth.reshape((-1,) + extra), shape)

@@ -21,10 +21,11 @@ kind, with one branch-free kernel per kind:
 An inner loop whose first node is of another kind costs one scalar test, so a sweep
 handles at least one node.  The plain design, a ``lax.scan`` over nodes vmapped over
 programs and times (:func:`evaluate_scan`), computes every primitive at every node and
-sample and gathers and scatters a per-sample stack; it is the baseline of
-``benchmarks/gp_throughput.py`` (some 250 times slower on CPU), and the design used on
-accelerators, where per-node control flow would cost a kernel launch per node (see
-``_prefer_lockstep``; not yet measured there).
+sample and gathers and scatters a per-sample stack.  It is the baseline of
+``benchmarks/gp_throughput.py``, which measured it two orders of magnitude slower than
+the node-serial design on CPU, and it is what ``_prefer_lockstep`` picks on
+accelerators, on reasoning alone: no speed of either design has been measured on an
+accelerator.
 
 Batching.  The public functions flatten all leading axes into one program axis.  The
 core is a ``jax.custom_batching.custom_vmap`` whose rule folds a ``vmap``\\ ped axis into
@@ -237,11 +238,14 @@ def _lockstep(ops: jax.Array, consts: jax.Array, times: jax.Array) -> jax.Array:
 def _prefer_lockstep() -> bool:
     """Whether to evaluate in lockstep (the plain design) rather than node by node.
 
-    On CPU the node-serial loops win by two orders of magnitude (see the benchmark).  On
-    an accelerator each node would cost at least one kernel launch, while the lockstep
-    design is a single fused program over every program and sample, so it is used
-    there.  The choice is made when tracing, from the default backend; the accelerator
-    path has the same results but its speed has not been measured yet.
+    Measured: on CPU the node-serial loops win by two orders of magnitude
+    (``benchmarks/gp_throughput.py``), and on CPU the two designs give identical results
+    (``tests/test_gp_interpreter.py``).  Not measured: either design's speed on an
+    accelerator.  The lockstep design is chosen there because each node of the
+    node-serial loops would cost at least one kernel launch, while the lockstep design
+    is one fused program over every program and sample; running the benchmark on an
+    accelerator would settle it.  The choice is made when tracing, from the default
+    backend.
     """
     return jax.default_backend() != "cpu"
 
@@ -335,8 +339,8 @@ def evaluate_at(programs: Programs, times: jax.Array) -> jax.Array:
 def evaluate_scan(programs: Programs, t: jax.Array) -> jax.Array:
     """The plain design: a scan over nodes, vmapped over programs and times.
 
-    Same semantics and results as :func:`evaluate`, some hundred times slower; kept as a
-    baseline for the benchmark and a second implementation for the tests.
+    Same semantics and results as :func:`evaluate`, some hundred times slower on CPU;
+    kept as a baseline for the benchmark and a second implementation for the tests.
 
     Args:
         programs: ``Programs`` with arrays ``(..., max_len)``.

@@ -44,8 +44,7 @@ A population is a :class:`Programs` whose arrays have leading axes, e.g.
 ``(pop, 3, max_len)`` for GP legs (three joint trees per individual) or
 ``(pop, 12, max_len)`` for non-decomposed GP.  Every function here reads ``max_len``
 from the array shapes, so it is static under ``jax.jit`` and a configuration can
-change it; :data:`MAX_LEN`, :data:`MAX_DEPTH` and :data:`INIT_MAX_DEPTH` are only the
-defaults.
+change it; its default, like every GP default, is a field of ``gp.GPConfig``.
 """
 
 from __future__ import annotations
@@ -75,19 +74,6 @@ TERMINALS = (T, PI, CONST)
 UNARY = (NEG, SIN, COS)
 BINARY = (ADD, SUB, MUL, DIV, MAX, MIN)
 FUNCTIONS = UNARY + BINARY
-
-#: Default program length.  Ramped half-and-half at depth 5 makes trees of at most 63
-#: nodes (a full binary tree); subtree crossover can about double a tree, and 128 leaves
-#: that room while a population of 600 x 12 trees still takes only 7 MiB.
-MAX_LEN = 128
-
-#: Default depth limit for crossover and mutation children: Koza's (1992) limit of 17,
-#: the one DEAP's ``staticLimit`` examples use.  The paper states only the initial
-#: limit; in practice the length limit binds first, bounding trees at 128 nodes.
-MAX_DEPTH = 17
-
-#: Depth limit of ramped half-and-half initialisation (section 3.1.3).
-INIT_MAX_DEPTH = 5
 
 #: Protected division returns 1.0 where the divisor's magnitude is below this.
 DIV_EPS = np.float32(1e-6)
@@ -119,7 +105,7 @@ class Programs(NamedTuple):
         return tuple(self.ops.shape[:-1])
 
 
-def empty(shape: tuple[int, ...], max_len: int = MAX_LEN) -> Programs:
+def empty(shape: tuple[int, ...], max_len: int) -> Programs:
     """All-padding programs (not valid; a starting point for building programs).
 
     Args:
@@ -133,7 +119,7 @@ def empty(shape: tuple[int, ...], max_len: int = MAX_LEN) -> Programs:
     return Programs(jnp.zeros(full, jnp.int32), jnp.zeros(full, jnp.float32))
 
 
-def from_nodes(nodes, max_len: int = MAX_LEN) -> Programs:
+def from_nodes(nodes, max_len: int) -> Programs:
     """One program from a postfix list of nodes (a plain-Python constructor for tests).
 
     Args:

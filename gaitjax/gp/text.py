@@ -20,19 +20,24 @@ prints each number as the shortest decimal that reads back as the same float32 a
 parentheses wherever the structure needs them, so ``parse(to_infix(p))`` is ``p`` node
 for node, and evaluates identically.
 
-The parser is Dijkstra's shunting-yard algorithm with an operand/operator state, so it
-needs no recursion (any nesting depth is fine) and reports the first error with its
-position.
+The parser is recursive descent, one method of ``_Parser`` per production above, and
+reports the first error with its position.  Nesting (parentheses, function calls and
+negations together) is limited to 256 levels, a ``ValueError`` beyond: at most three
+Python frames a level, that leaves room for the caller within Python's default recursion
+limit of 1000, and 256 levels, twice the default program length (``GPConfig.max_len``),
+are enough for any program of that length.
 """
 
 from __future__ import annotations
 
 import re
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 
 import jax.numpy as jnp
 import numpy as np
 
+from gaitjax.gp.config import GPConfig
 from gaitjax.gp.program import (
     ADD,
     ARITY,
@@ -40,7 +45,6 @@ from gaitjax.gp.program import (
     COS,
     DIV,
     MAX,
-    MAX_LEN,
     MIN,
     MUL,
     NEG,
@@ -63,6 +67,10 @@ _FUNCTION_NAMES = {op: name for name, op in _FUNCTIONS.items()}
 _SYMBOLS = {op: (symbol, precedence) for symbol, (op, precedence) in _BINARY.items()}
 _NEG_PRECEDENCE = 3
 _ATOM_PRECEDENCE = 4
+#: Most parentheses, calls and negations open at once (3 Python frames at most each).
+_MAX_NESTING = 256
+
+_Token = tuple[str, str, int]  # (kind, text, position)
 
 
 def _error(text: str, pos: int, message: str) -> ValueError:
@@ -70,11 +78,7 @@ def _error(text: str, pos: int, message: str) -> ValueError:
     return ValueError(f"{message} at position {pos}:\n  {text}\n  {caret}")
 
 
-def _describe(token) -> str:
-    return "the end of the formula" if token is None else repr(token[1])
-
-
-def _tokens(text: str) -> list[tuple[str, str, int]]:
+def _tokens(text: str) -> list[_Token]:
     out, pos = [], 0
     while pos < len(text):
         if text[pos:].isspace():
@@ -89,7 +93,7 @@ def _tokens(text: str) -> list[tuple[str, str, int]]:
     return out
 
 
-def _number(text: str, token: tuple[str, str, int], negative: bool) -> np.float32:
+def _number(text: str, token: _Token, negative: bool) -> np.float32:
     with np.errstate(over="ignore"):
         value = np.float32(float(token[1]))
     if not np.isfinite(value):
@@ -97,111 +101,160 @@ def _number(text: str, token: tuple[str, str, int], negative: bool) -> np.float3
     return -value if negative else value
 
 
-def _parse_one(text: str, max_len: int) -> list[tuple[int, float]]:
-    """Postfix nodes ``(opcode, constant)`` of one formula."""
-    if not isinstance(text, str):
-        raise TypeError(f"expected a formula string, got {type(text).__name__}")
-    tokens = _tokens(text)
-    output: list[tuple[int, float]] = []
-    # Entries: ("op", opcode, precedence, pos), ("neg", NEG, 3, pos),
-    # ("paren", None, 0, pos) and ("call", opcode, commas, pos).
-    stack: list[list] = []
-    expect_operand = True
-    i = 0
+class _Parser:
+    """Recursive descent over the grammar above: one method per production.
 
-    def emit(op: int, value: float = 0.0, pos: int = 0) -> None:
-        output.append((op, value))
-        if len(output) > max_len:
-            raise _error(text, pos, f"formula has more than max_len={max_len} nodes")
+    Nodes are appended in postfix order, each as soon as its operands are complete.
+    """
 
-    def pop_operators(min_precedence: int) -> None:
-        while stack and stack[-1][0] in ("op", "neg") and stack[-1][2] >= min_precedence:
-            entry = stack.pop()
-            emit(entry[1], pos=entry[3])
+    def __init__(self, text: str, max_len: int) -> None:
+        self.text = text
+        self.max_len = max_len
+        self.tokens = _tokens(text)
+        self.next = 0  # index of the next token
+        self.depth = 0  # parentheses, calls and negations open now
+        self.nodes: list[tuple[int, float]] = []
 
-    while i < len(tokens):
-        kind, value, pos = tokens[i]
-        following = tokens[i + 1] if i + 1 < len(tokens) else None
-        if expect_operand:
-            if kind == "number":
-                emit(CONST, float(_number(text, tokens[i], False)), pos)
-                expect_operand = False
-            elif kind == "name" and value == "t":
-                emit(T, pos=pos)
-                expect_operand = False
-            elif kind == "name" and value in ("pi", "π"):
-                emit(PI, pos=pos)
-                expect_operand = False
-            elif kind == "name" and value in _FUNCTIONS:
-                if following is None or following[1] != "(":
-                    where = len(text) if following is None else following[2]
-                    raise _error(text, where, f"expected '(' after {value!r}")
-                stack.append(["call", _FUNCTIONS[value], 0, pos])
-                i += 1
-            elif kind == "name":
-                raise _error(
-                    text, pos, f"unknown name {value!r} (known: t, pi, sin, cos, max, min)"
-                )
-            elif value == "(":
-                stack.append(["paren", None, 0, pos])
-            elif value == "-" and following is not None and following[0] == "number":
-                emit(CONST, float(_number(text, following, True)), pos)
-                expect_operand = False
-                i += 1
-            elif value == "-":
-                stack.append(["neg", NEG, _NEG_PRECEDENCE, pos])
-            else:
-                raise _error(
-                    text,
-                    pos,
-                    f"expected a number, t, pi, a function or '(' but found {value!r}",
-                )
-        elif kind == "symbol" and value in _BINARY:
-            op, precedence = _BINARY[value]
-            pop_operators(precedence)
-            stack.append(["op", op, precedence, pos])
-            expect_operand = True
-        elif value == ")":
-            pop_operators(0)
-            if not stack:
-                raise _error(text, pos, "unmatched ')'")
-            entry = stack.pop()
-            if entry[0] == "call":
-                if entry[2] + 1 != int(ARITY[entry[1]]):
-                    name = _FUNCTION_NAMES[entry[1]]
-                    raise _error(text, pos, f"{name} takes 2 arguments, got one")
-                emit(entry[1], pos=pos)
-        elif value == ",":
-            pop_operators(0)
-            if not stack or stack[-1][0] != "call":
-                raise _error(text, pos, "',' outside the arguments of a function")
-            name, need = _FUNCTION_NAMES[stack[-1][1]], int(ARITY[stack[-1][1]])
-            if stack[-1][2] + 1 >= need:
-                plural = "s" if need > 1 else ""
-                raise _error(text, pos, f"{name} takes {need} argument{plural}, got more")
-            stack[-1][2] += 1
-            expect_operand = True
+    def formula(self) -> list[tuple[int, float]]:
+        """The whole text is one expr."""
+        self.expr()
+        token = self.peek()
+        if token is not None:  # an expr ends at ')', ',' or the end
+            if token[1] == ")":
+                raise self.error(token[2], "unmatched ')'")
+            raise self.error(token[2], "',' outside the arguments of a function")
+        return self.nodes
+
+    def expr(self) -> None:
+        """expr := term (("+" | "-") term)*"""
+        self.term()
+        while (operator := self.take("+", "-")) is not None:
+            self.term()
+            self.emit(_BINARY[operator[1]][0], operator[2])
+
+    def term(self) -> None:
+        """term := factor (("*" | "/") factor)*"""
+        self.factor()
+        while (operator := self.take("*", "/")) is not None:
+            self.factor()
+            self.emit(_BINARY[operator[1]][0], operator[2])
+
+    def factor(self) -> None:
+        """factor := "-" NUMBER | "-" factor | NUMBER | "t" | "pi" | "π"
+        | ("sin" | "cos") "(" expr ")" | ("max" | "min") "(" expr "," expr ")" | "(" expr ")"
+        """
+        token = self.advance()
+        if token is None:
+            raise self.error(len(self.text), "unexpected end of the formula, expected an operand")
+        kind, value, pos = token
+        after = self.peek()
+        if value == "-" and after is not None and after[0] == "number":
+            self.next += 1
+            self.emit(CONST, pos, float(_number(self.text, after, True)))
+        elif value == "-":
+            with self.nested(pos):
+                self.factor()
+            self.emit(NEG, pos)
+            return  # the innermost factor has checked the token after it
+        elif kind == "number":
+            self.emit(CONST, pos, float(_number(self.text, token, False)))
+        elif value == "t":
+            self.emit(T, pos)
+        elif value in ("pi", "π"):
+            self.emit(PI, pos)
+        elif value in _FUNCTIONS:
+            # Parsed here rather than in a method of its own: a nested call then costs
+            # the same three Python frames (factor, expr, term) as a parenthesis.
+            op, call = _FUNCTIONS[value], f"{value}("
+            if after is None or after[1] != "(":
+                where = len(self.text) if after is None else after[2]
+                raise self.error(where, f"expected '(' after {value!r}")
+            self.next += 1
+            with self.nested(pos):
+                self.expr()
+                if ARITY[op] == 2:
+                    self.closing(",", call, pos, f"{value} takes 2 arguments, got one")
+                    self.expr()
+                arguments = "2 arguments" if ARITY[op] == 2 else "1 argument"
+                end = self.closing(")", call, pos, f"{value} takes {arguments}, got more")
+            self.emit(op, end)
+        elif kind == "name":
+            raise self.error(pos, f"unknown name {value!r} (known: t, pi, sin, cos, max, min)")
+        elif value == "(":
+            with self.nested(pos):
+                self.expr()
+                self.closing(")", "(", pos, "',' outside the arguments of a function")
         else:
-            raise _error(text, pos, f"expected an operator, ')' or the end but found {value!r}")
-        i += 1
+            message = f"expected a number, t, pi, a function or '(' but found {value!r}"
+            raise self.error(pos, message)
+        self.after_operand()
 
-    if expect_operand:
-        raise _error(text, len(text), "unexpected end of the formula, expected an operand")
-    pop_operators(0)
-    if stack:
-        entry = stack[-1]
-        opening = f"{_FUNCTION_NAMES[entry[1]]}(" if entry[0] == "call" else "("
-        raise _error(text, entry[3], f"this {opening!r} is never closed")
-    return output
+    def peek(self) -> _Token | None:
+        return self.tokens[self.next] if self.next < len(self.tokens) else None
+
+    def advance(self) -> _Token | None:
+        token = self.peek()
+        self.next += 1
+        return token
+
+    def take(self, *symbols: str) -> _Token | None:
+        """The next token if it is one of ``symbols``, moving past it."""
+        token = self.peek()
+        if token is None or token[1] not in symbols:
+            return None
+        self.next += 1
+        return token
+
+    def closing(self, symbol: str, opening: str, pos: int, wrong: str) -> int:
+        """Take the ``symbol`` (',' or ')') due after an expr inside ``opening`` at ``pos``.
+
+        An expr ends at ')', ',' or the end, so the token is ``symbol``, the other one
+        (error ``wrong``) or missing.  Returns the position of ``symbol``.
+        """
+        token = self.advance()
+        if token is None:
+            raise self.error(pos, f"this {opening!r} is never closed")
+        if token[1] != symbol:
+            raise self.error(token[2], wrong)
+        return token[2]
+
+    def after_operand(self) -> None:
+        """An operand is followed by an operator, ')', ',' or the end.
+
+        Checked at once, before the callers emit the operators waiting for this operand,
+        so this error comes before the max_len error that those could cause.
+        """
+        token = self.peek()
+        if token is not None and token[1] not in ("+", "-", "*", "/", ")", ","):
+            message = f"expected an operator, ')' or the end but found {token[1]!r}"
+            raise self.error(token[2], message)
+
+    @contextmanager
+    def nested(self, pos: int) -> Iterator[None]:
+        """One more level of parentheses, calls and negations, opened at ``pos``."""
+        if self.depth == _MAX_NESTING:
+            message = f"more than {_MAX_NESTING} nested parentheses, calls and negations"
+            raise self.error(pos, message)
+        self.depth += 1
+        yield
+        self.depth -= 1
+
+    def emit(self, op: int, pos: int, value: float = 0.0) -> None:
+        self.nodes.append((op, value))
+        if len(self.nodes) > self.max_len:
+            raise self.error(pos, f"formula has more than max_len={self.max_len} nodes")
+
+    def error(self, pos: int, message: str) -> ValueError:
+        return _error(self.text, pos, message)
 
 
-def parse(text: str | Sequence, max_len: int = MAX_LEN) -> Programs:
+def parse(text: str | Sequence, max_len: int = GPConfig.max_len) -> Programs:
     """Turn an infix formula into a program.
 
     Args:
         text: A formula such as ``"max(sin(t * 0.5), -0.3) / pi"``, or a (nested)
             sequence of formulas, which gives programs with matching leading axes.
-        max_len: Program length.
+        max_len: Program length; by default the configuration's (``GPConfig``).
 
     Returns:
         ``Programs`` with arrays ``(max_len,)`` for one formula, ``shape + (max_len,)``
@@ -209,10 +262,11 @@ def parse(text: str | Sequence, max_len: int = MAX_LEN) -> Programs:
 
     Raises:
         ValueError: If the text is not a formula of the grammar above (the message gives
-            the position) or has more than ``max_len`` nodes.
+            the position), has more than ``max_len`` nodes or nests parentheses, calls
+            and negations more than 256 deep.
     """
     if isinstance(text, str):
-        nodes = _parse_one(text, max_len)
+        nodes = _Parser(text, max_len).formula()
         ops = np.full(max_len, PAD, np.int32)
         consts = np.zeros(max_len, np.float32)
         for k, (op, value) in enumerate(nodes):

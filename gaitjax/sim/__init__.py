@@ -9,11 +9,16 @@ from __future__ import annotations
 import jax
 
 from gaitjax.robot import Robot
-from gaitjax.sim.common import Rollout, SimulationConfig, Simulator
+from gaitjax.sim.common import BACKENDS, Rollout, SimulationConfig, Simulator
 
-__all__ = ["Rollout", "SimulationConfig", "Simulator", "make_simulator", "resolve_backend"]
-
-BACKENDS = ("auto", "mjx", "native")
+__all__ = [
+    "BACKENDS",
+    "Rollout",
+    "SimulationConfig",
+    "Simulator",
+    "make_simulator",
+    "resolve_backend",
+]
 
 
 def resolve_backend(backend: str) -> str:
@@ -28,6 +33,7 @@ def resolve_backend(backend: str) -> str:
 def make_simulator(robot: Robot, config: SimulationConfig) -> Simulator:
     """Builds the simulator that ``config.backend`` names (``auto`` resolved)."""
     backend = resolve_backend(config.backend)
+    # Each backend is imported only when used: importing MJX alone takes seconds.
     if backend == "mjx":
         from gaitjax.sim.mjx import MjxSimulator
 

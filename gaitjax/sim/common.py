@@ -10,14 +10,17 @@ physics starts.
 from __future__ import annotations
 
 import dataclasses
-from typing import NamedTuple, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import jax
 import jax.numpy as jnp
-import numpy as np
+from jax.sharding import Mesh
 
 from gaitjax.checks import at_least, greater_than, one_of
 from gaitjax.robot import DEFAULT_MODEL, SENSORS, Robot
+
+#: ``simulation.backend`` choices: ``auto`` resolves to one of the other two.
+BACKENDS = ("auto", "mjx", "native")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -44,7 +47,7 @@ class SimulationConfig:
     chunk: int = 256
 
     def __post_init__(self):
-        one_of(self, "backend", ("auto", "mjx", "native"))
+        one_of(self, "backend", BACKENDS)
         greater_than(self, max_speed=0)
         at_least(self, nthread=0, chunk=0)
 
@@ -66,12 +69,36 @@ class Rollout(NamedTuple):
 
 
 class Simulator(Protocol):
-    """A batch simulator: the same arrays in and the same kinds of results out."""
+    """A batch simulator, in two halves that the engine calls around its own work.
+
+    ``physics`` turns joint targets into raw results and ``decode`` turns those into a
+    ``Rollout``.  ``decode`` is always pure JAX, so the engine jits it together with
+    the fitness and the algorithm's bookkeeping.  Where ``physics`` is pure JAX too
+    (``pure``: MJX, the stand-in) the engine jits a whole step into one function;
+    otherwise (native MuJoCo) it calls ``physics`` on host arrays between two jitted
+    halves.
+
+    Attributes:
+        name: the backend's name.
+        pure: whether ``physics`` is a pure, jittable JAX function.
+        mesh: the devices ``physics`` splits a batch over (``gaitjax.sharding``), or
+            None for one device.
+    """
 
     name: str
+    pure: bool
+    mesh: Mesh | None
 
-    def rollout(self, targets: jax.Array | np.ndarray) -> Rollout:
-        """Simulates joint targets (batch, steps, 12), radians, one row per control step."""
+    def physics(self, targets: Any) -> Any:
+        """Raw results of simulating joint targets (batch, steps, 12), radians."""
+        ...
+
+    def decode(self, raw: Any) -> Rollout:
+        """Pure JAX: ``physics``' raw results to a ``Rollout``."""
+        ...
+
+    def rollout(self, targets: Any) -> Rollout:
+        """Both halves: joint targets (batch, steps, 12) to a ``Rollout``."""
         ...
 
 

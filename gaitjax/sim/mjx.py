@@ -1,13 +1,14 @@
 """MJX backend: ``jax.jit`` of ``jax.vmap`` over the batch of a ``lax.scan`` of ``mjx.step``.
 
-The whole rollout is a pure JAX function (``MjxSimulator.rollout_fn``), so an
-algorithm can fuse assembly, physics, fitness and variation into one jitted
-generation.  It compiles once per batch shape and is reused across calls.
+The physics is a pure JAX function (``MjxSimulator.physics``), so the engine fuses
+assembly, physics, fitness and variation into one jitted step.  It compiles once per
+batch shape and is reused across calls.
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
 import io
 
 import jax
@@ -34,6 +35,7 @@ class MjxSimulator:
     """
 
     name = "mjx"
+    pure = True
 
     def __init__(self, robot: Robot, *, max_speed: float, mesh: Mesh | None = None):
         self.robot = robot
@@ -42,12 +44,18 @@ class MjxSimulator:
         # belong to another process, and the jitted step closes over the model.
         self._model = mjx.put_model(robot.model, device=jax.local_devices()[0])
         self._layout = SensorLayout.of(robot)
-        self._max_speed = max_speed
-        self._sensors = over_batch(self.sensors_fn, self.mesh)
-        self._rollout = jax.jit(self.rollout_fn)
+        self.decode = functools.partial(
+            decode_sensors, layout=self._layout, robot=robot, max_speed=max_speed
+        )
+        self._physics = over_batch(self._simulate, self.mesh)
+        self._rollout = jax.jit(lambda targets: self.decode(self.physics(targets)))
 
-    def sensors_fn(self, targets: jax.Array) -> jax.Array:
-        """Pure function: targets (batch, steps, 12) to sensor rows (batch, steps, nsensordata)."""
+    def physics(self, targets: jax.Array) -> jax.Array:
+        """Pure: targets (batch, steps, 12) to sensor rows (batch, steps, nsensordata),
+        split over the mesh."""
+        return self._physics(jnp.asarray(targets, jnp.float32))
+
+    def _simulate(self, targets: jax.Array) -> jax.Array:
         model, sub = self._model, self.robot.substeps
 
         def control_step(data, target):
@@ -65,15 +73,6 @@ class MjxSimulator:
 
         return jax.vmap(simulate)(jnp.asarray(targets, jnp.float32))
 
-    def rollout_fn(self, targets: jax.Array) -> Rollout:
-        """Pure, jittable rollout: targets (batch, steps, 12) to a ``Rollout``."""
-        sensors = self._sensors(jnp.asarray(targets, jnp.float32))
-        return decode_sensors(sensors, self._layout, self.robot, self._max_speed)
-
     def rollout(self, targets: jax.Array) -> Rollout:
         """Simulates joint targets (batch, steps, 12); see ``Simulator``."""
         return self._rollout(jnp.asarray(targets, jnp.float32))
-
-    def compiled_shapes(self) -> int:
-        """How many batch shapes the jitted rollout has compiled so far."""
-        return self._rollout._cache_size()

@@ -39,6 +39,8 @@ class NativeSimulator:
     """
 
     name = "native"
+    pure = False
+    mesh = None
 
     def __init__(self, robot: Robot, *, max_speed: float, nthread: int = 0, chunk: int = 0):
         self.robot = robot
@@ -47,13 +49,13 @@ class NativeSimulator:
         self._layout = SensorLayout.of(robot)
         self._x0 = initial_state(robot.model)
         self._datas = [mujoco.MjData(robot.model) for _ in range(self.nthread)]
-        mujoco.set_mju_user_warning(_quiet_warning)
         self._pool = mj_rollout.Rollout(nthread=self.nthread)
-        self._decode = jax.jit(
-            functools.partial(decode_sensors, layout=self._layout, robot=robot, max_speed=max_speed)
+        self.decode = functools.partial(
+            decode_sensors, layout=self._layout, robot=robot, max_speed=max_speed
         )
+        self._decode = jax.jit(self.decode)
 
-    def sensors(self, targets: np.ndarray) -> np.ndarray:
+    def physics(self, targets: np.ndarray) -> np.ndarray:
         """Raw sensor rows (batch, steps, nsensordata), read at the end of every control step.
 
         Args:
@@ -69,29 +71,35 @@ class NativeSimulator:
         control = np.empty((chunk, steps, sub, nu))
         record = np.empty((chunk, steps * sub, self._layout.width))
         state0 = np.tile(self._x0, (chunk, 1))
-        for start in range(0, batch, chunk):
-            n = min(chunk, batch - start)
-            # Hold each control step's targets for all of its physics substeps.
-            control[:n] = targets[start : start + n, :, None, :]
-            self._pool.rollout(
-                [self.robot.model] * n,
-                self._datas,
-                initial_state=state0[:n],
-                control=control[:n].reshape(n, steps * sub, nu),
-                control_spec=mujoco.mjtState.mjSTATE_CTRL.value,
-                nstep=steps * sub,
-                state=None,
-                sensordata=record[:n],
-                initial_warmstart=None,
-                chunk_size=None,
-                skip_checks=True,
-            )
-            out[start : start + n] = record[:n, sub - 1 :: sub]
+        # MuJoCo's warning handler is process-wide: ours only while our rollouts run.
+        previous = mujoco.get_mju_user_warning()
+        mujoco.set_mju_user_warning(_quiet_warning)
+        try:
+            for start in range(0, batch, chunk):
+                n = min(chunk, batch - start)
+                # Hold each control step's targets for all of its physics substeps.
+                control[:n] = targets[start : start + n, :, None, :]
+                self._pool.rollout(
+                    [self.robot.model] * n,
+                    self._datas,
+                    initial_state=state0[:n],
+                    control=control[:n].reshape(n, steps * sub, nu),
+                    control_spec=mujoco.mjtState.mjSTATE_CTRL.value,
+                    nstep=steps * sub,
+                    state=None,
+                    sensordata=record[:n],
+                    initial_warmstart=None,
+                    chunk_size=None,
+                    skip_checks=True,
+                )
+                out[start : start + n] = record[:n, sub - 1 :: sub]
+        finally:
+            mujoco.set_mju_user_warning(previous)
         return out
 
     def rollout(self, targets: np.ndarray | jax.Array) -> Rollout:
         """Simulates joint targets (batch, steps, 12); see ``Simulator``."""
-        return self._decode(self.sensors(np.asarray(targets)))
+        return self._decode(self.physics(np.asarray(targets)))
 
     def close(self) -> None:
         """Stops the thread pool."""

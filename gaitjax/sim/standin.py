@@ -1,6 +1,6 @@
 """A stand-in simulator for fast tests: no physics, a cheap pure function of the targets.
 
-It has the interface of a real simulator and, like MJX, a pure ``rollout_fn``, so the
+It has the interface of a real simulator and, like MJX, pure ``physics``, so the
 engine fuses whole steps with it.  The "robot" stands while the mean lift target is
 positive and drifts north by the mean change of its targets, so better genomes exist
 and evolution has something to find; none of it is physics.
@@ -21,6 +21,7 @@ class StandInSimulator:
     """Kinematic toy: targets (batch, steps, 12) to a ``Rollout`` in microseconds."""
 
     name = "standin"
+    pure = True
 
     def __init__(self, diverge_above: float | None = None, mesh: Mesh | None = None):
         """Args:
@@ -30,10 +31,14 @@ class StandInSimulator:
         """
         self.diverge_above = diverge_above
         self.mesh = mesh if mesh is not None else batch_mesh()
-        self._rollout = jax.jit(self.rollout_fn)
+        self._rollout = jax.jit(self.physics)
 
-    def rollout_fn(self, targets: jax.Array) -> Rollout:
+    def physics(self, targets: jax.Array) -> Rollout:
+        """Pure: targets (batch, steps, 12) to a ``Rollout`` (no raw form to decode)."""
         return over_batch(self._kinematics, self.mesh)(targets)
+
+    def decode(self, raw: Rollout) -> Rollout:
+        return raw
 
     def _kinematics(self, targets: jax.Array) -> Rollout:
         targets = jnp.asarray(targets, jnp.float32)

@@ -1,0 +1,27 @@
+"""No decomposition (sections 4.1.2 and 4.2.3): one population whose individuals each
+hold 12 joint functions, 4 legs x 3 joints, bred by the family's own operators."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+
+from gaitjax.algorithms.base import Params
+from gaitjax.algorithms.single import OnePopulation
+from gaitjax.robot import JOINT_NAMES
+
+
+@dataclasses.dataclass(frozen=True)
+class Undecomposed(OnePopulation):
+    """A generational population of 12-joint genomes."""
+
+    def random_individuals(self, key: jax.Array):
+        leg_key, _ = jax.random.split(key)  # the split keeps composite's key stream
+        return self.family.init(leg_key, (self.population, len(JOINT_NAMES)))
+
+    def genomes(self, population):
+        return population
+
+    def vary(self, key, a, b, params: Params):
+        return self.family.vary(key, a, b, params.family)

@@ -1,0 +1,77 @@
+"""The command ``python -m gaitjax.report DIR [--no-render] [--variant LABEL=DIR ...]``."""
+
+from __future__ import annotations
+
+import ctypes.util
+import os
+import sys
+from pathlib import Path
+
+import gaitjax.report
+from gaitjax.cli import OneLineParser
+
+
+def _choose_gl() -> None:
+    """Selects OSMesa as MuJoCo's GL backend where there is no display and it is installed.
+
+    MuJoCo reads ``MUJOCO_GL`` when ``mujoco`` is first imported, so this must run before
+    that import; importing ``gaitjax.report`` does not import mujoco, the report's
+    functions do.  A ``MUJOCO_GL`` already set is left alone, and so is a machine without
+    OSMesa (asking for it there makes importing mujoco fail, and the report replays runs
+    in mujoco even when it renders nothing).
+    """
+    if (
+        "MUJOCO_GL" not in os.environ
+        and not os.environ.get("DISPLAY")
+        and ctypes.util.find_library("OSMesa")
+    ):
+        os.environ["MUJOCO_GL"] = "osmesa"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Runs the command.
+
+    Args:
+        argv: the arguments, ``sys.argv[1:]`` when None.
+
+    Returns:
+        The exit status: 0, or 2 when ``DIR`` (or a variant's) holds no finished run or
+        a run cannot be read; bad arguments exit with status 2 and one line on stderr.
+    """
+    parser = OneLineParser(
+        prog="python -m gaitjax.report", description=gaitjax.report.__doc__.split("\n")[0]
+    )
+    parser.add_argument("directory", type=Path, help="folder of <algo>/seed<k>/ run directories")
+    parser.add_argument("--no-render", action="store_true", help="skip Figure 3 (needs OpenGL)")
+    parser.add_argument(
+        "--variant",
+        action="append",
+        default=[],
+        metavar="LABEL=DIR",
+        help="compare the runs under DIR (made with another setting) with the same "
+        "algorithms' runs in DIRECTORY (repeatable)",
+    )
+    args = parser.parse_args(argv)
+    variant_dirs = {}
+    for item in args.variant:
+        label, sep, folder = item.partition("=")
+        if not sep or not label or not folder:
+            parser.error(f"--variant takes LABEL=DIR, got {item!r}")
+        if "|" in label or label in variant_dirs:
+            parser.error(f"--variant label {label!r} is repeated or holds '|'")
+        variant_dirs[label] = Path(folder)
+    _choose_gl()
+    from gaitjax.report.write import report  # imports mujoco: after _choose_gl
+
+    try:
+        written = report(args.directory, not args.no_render, variant_dirs)["written"]
+    except (FileNotFoundError, ValueError) as error:  # RunError is a ValueError
+        print(f"{parser.prog}: error: {error}", file=sys.stderr)
+        return 2
+    print((args.directory / "table1.md").read_text(), end="")
+    print(f"wrote {', '.join(written)} in {args.directory}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

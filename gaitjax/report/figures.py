@@ -1,0 +1,132 @@
+"""The report's matplotlib figures: Figure 4's trajectories and the convergence curves.
+
+The figures are built as ``matplotlib.figure.Figure`` objects, not through pyplot, so
+that making one selects no backend and registers nothing process-wide; each is saved
+as PNG through Agg.  Every run's trajectory line is labelled ``seed <k>``, and every
+convergence line with its algorithm's paper name, so what a figure shows can be read
+back from it.
+"""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from gaitjax.algorithms import ALGORITHMS, PAPER_NAMES
+from gaitjax.report.runs import Run
+from gaitjax.rundir import write_atomic
+
+#: Resolution of the saved PNGs, dots per inch.
+DPI = 110
+
+
+def save_png(fig: Figure, path: Path) -> None:
+    """Writes ``fig`` to ``path`` as PNG at ``DPI``, without a timestamp or software tag."""
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=DPI, metadata={"Software": None})
+    write_atomic(path, buffer.getvalue())
+
+
+def trajectories_figure(runs: dict[str, list[Run]], target: tuple[float, float]) -> Figure:
+    """Every run's best-gait trajectory, one panel per algorithm, on equal axes.
+
+    Args:
+        runs: runs by algorithm; the panels follow the registry's order, and an
+            algorithm without runs gets an empty panel.
+        target: the runs' target point, in block edges, drawn as a star where it is
+            not far beyond every path.
+
+    Returns:
+        A 2 x 3 grid of panels, titled with the paper's names; a run's path is the line
+        labelled ``seed <k>``, the start a black dot.
+    """
+    trajectories = {
+        algo: [r.trajectory[:, :2] / r.record["replay"]["block_edge_m"] for r in algo_runs]
+        for algo, algo_runs in runs.items()
+    }
+    target = np.asarray(target)
+    paths = np.concatenate([t for ts in trajectories.values() for t in ts])
+    # A target far beyond every path (e.g. one set out of reach) would shrink the paths
+    # to nothing: then the panels frame the paths and name the target instead.
+    target_shown = np.linalg.norm(target) <= 2 * np.linalg.norm(paths, axis=1).max()
+    points = np.concatenate([paths, [[0, 0]]] + ([target[None]] if target_shown else []))
+    low, high = points.min(axis=0) - 2, points.max(axis=0) + 2
+    # Panels at least half as wide as tall, centred on the start, so paths stay legible.
+    half_width = max(np.abs([low[0], high[0]]).max(), 0.25 * (high[1] - low[1]))
+    low[0], high[0] = -half_width, half_width
+    fig = Figure(figsize=(11, 7.5))
+    axes = fig.subplots(2, 3, sharex=True, sharey=True)
+    for ax, algo in zip(axes.flat, ALGORITHMS, strict=True):
+        for run, t in zip(runs.get(algo, []), trajectories.get(algo, []), strict=True):
+            ax.plot(t[:, 0], t[:, 1], lw=1, label=f"seed {run.seed}")
+        ax.plot(0, 0, "ko", ms=4, label="start")
+        if target_shown:
+            ax.plot(*target, "r*", ms=10, label="target")
+        ax.set_title(PAPER_NAMES[algo])
+        ax.set_xlim(low[0], high[0])
+        ax.set_ylim(low[1], high[1])
+        ax.set_aspect("equal")
+        ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("x (block edges)")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("y, north (block edges)")
+    where = "target: star" if target_shown else f"target ({target[0]:g}, {target[1]:g}) beyond"
+    fig.suptitle(f"Trajectories of each run's best gait (start: dot, {where})")
+    fig.tight_layout()
+    return fig
+
+
+def convergence_figure(runs: dict[str, list[Run]]) -> Figure:
+    """Best fitness so far against simulations: mean over seeds with a min-max band.
+
+    Args:
+        runs: runs by algorithm.
+
+    Returns:
+        One axes, log fitness: per algorithm a line labelled with its paper name (the
+        mean over its seeds at 200 budgets) and a band from its best to its worst seed.
+    """
+    fig = Figure(figsize=(8, 5))
+    ax = fig.subplots()
+    for algo, algo_runs in runs.items():
+        most = max(int(r.history[-1]["simulations"]) for r in algo_runs)
+        grid = np.linspace(0, most, 200)
+        curves = []
+        for r in algo_runs:
+            sims = np.array([int(h["simulations"]) for h in r.history])
+            best = np.array([float(h["best"]) for h in r.history])
+            index = np.searchsorted(sims, grid, side="right") - 1
+            curves.append(np.where(index >= 0, best[np.maximum(index, 0)], np.nan))
+        curves = np.array(curves)
+        valid = grid >= max(int(r.history[0]["simulations"]) for r in algo_runs)
+        mean = np.nanmean(curves[:, valid], axis=0)
+        (line,) = ax.plot(grid[valid], mean, label=PAPER_NAMES[algo])
+        ax.fill_between(
+            grid[valid],
+            np.nanmin(curves[:, valid], axis=0),
+            np.nanmax(curves[:, valid], axis=0),
+            color=line.get_color(),
+            alpha=0.15,
+        )
+    ax.set_xlabel("simulations")
+    ax.set_ylabel("best fitness so far (lower is better)")
+    ax.set_yscale("log")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend()
+    ax.set_title("Convergence: mean over seeds, band from best to worst seed")
+    fig.tight_layout()
+    return fig
+
+
+def figure4(runs: dict[str, list[Run]], target: tuple[float, float], path: Path) -> None:
+    """Writes ``trajectories_figure(runs, target)`` to ``path`` (the paper's Figure 4)."""
+    save_png(trajectories_figure(runs, target), path)
+
+
+def convergence(runs: dict[str, list[Run]], path: Path) -> None:
+    """Writes ``convergence_figure(runs)`` to ``path``."""
+    save_png(convergence_figure(runs), path)

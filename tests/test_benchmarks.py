@@ -1,0 +1,40 @@
+"""Every benchmark runs as the README documents it, from the repository root, in its
+tiny mode: a documented benchmark command cannot break silently.  The figures of a
+tiny run mean nothing; only that every code path runs and reports is tested."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+BENCHMARKS = sorted(p.name for p in (ROOT / "benchmarks").glob("*.py") if p.name != "timing.py")
+
+
+def test_every_benchmark_has_a_tiny_mode():
+    for name in BENCHMARKS:
+        assert "--tiny" in (ROOT / "benchmarks" / name).read_text(), name
+
+
+@pytest.mark.parametrize("name", BENCHMARKS)
+def test_benchmark_runs_in_tiny_mode(name, tmp_path):
+    extra = ["--markdown", str(tmp_path / "out.md")] if name == "throughput.py" else []
+    done = subprocess.run(
+        [sys.executable, f"benchmarks/{name}", "--tiny", *extra],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    # Each prints its figures as one JSON object (pretty-printed or on its last line).
+    text = done.stdout.strip()
+    figures = json.loads(text if text.startswith("{") else text.splitlines()[-1])
+    assert figures
+    if name == "throughput.py":
+        assert "ratio_to_bound" in figures["native"]
+        assert (tmp_path / "out.md").read_text().startswith("# Throughput")
