@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
+import os
 import signal
 import sys
 from collections.abc import Callable, Sequence
@@ -155,46 +156,71 @@ def _progress_bar(config: cfg.Config) -> tuple[Callable[[Progress], None], Calla
     return update, bar.close
 
 
-class Terminated(KeyboardInterrupt):
-    """SIGTERM, raised like Ctrl-C so that the run checkpoints its last step first."""
+class StopRequest:
+    """Turns the first SIGINT or SIGTERM into a request to stop after the running step.
 
+    The run then checkpoints its last step and returns; raising from the signal handler
+    instead could land anywhere, in a checkpoint write or in a callback of JAX's that
+    swallows exceptions.  A second signal acts at once (Ctrl-C raises, SIGTERM kills).
+    """
 
-def _terminate(signum, frame) -> None:
-    raise Terminated
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self):
+        self.signum: int | None = None
+        self._previous = {}
+
+    def __enter__(self) -> StopRequest:
+        self._previous = {s: signal.signal(s, self._handle) for s in self.SIGNALS}
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for s, handler in self._previous.items():
+            signal.signal(s, handler)
+
+    def _handle(self, signum, frame) -> None:
+        if self.signum is not None:
+            signal.signal(signum, signal.SIG_DFL)
+            if signum == signal.SIGINT:
+                raise KeyboardInterrupt
+            os.kill(os.getpid(), signum)
+        self.signum = signum
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     out: Path | None = None
-    previous = signal.signal(signal.SIGTERM, _terminate)
-    try:
-        if args.out is not None and args.resume is not None and args.out != args.resume:
-            raise UsageError("give either --out or --resume, not both")
-        join_processes(args)
-        config = resolve_config(args)
-        if args.resume is not None:
-            out, resume = args.resume, True
-        else:
-            stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
-            out = (
-                args.out or Path("runs") / f"{config.algo}-{config.scale}-seed{config.seed}-{stamp}"
-            )
-            resume = False
-        callback, close = (None, lambda: None) if args.quiet else _progress_bar(config)
+    with StopRequest() as stop:
         try:
-            run = run_experiment(config, out, resume=resume, callback=callback)
-        finally:
-            close()
-    except (UsageError, cfg.ConfigError, CheckpointError) as error:
-        print(f"{parser.prog}: error: {error}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt as interrupt:
-        hint = f"; continue with --resume {out}" if out is not None else ""
-        print(f"{parser.prog}: interrupted{hint}", file=sys.stderr)
-        return 128 + (signal.SIGTERM if isinstance(interrupt, Terminated) else signal.SIGINT)
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+            if args.out is not None and args.resume is not None and args.out != args.resume:
+                raise UsageError("give either --out or --resume, not both")
+            join_processes(args)
+            config = resolve_config(args)
+            if args.resume is not None:
+                out, resume = args.resume, True
+            else:
+                stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+                name = f"{config.algo}-{config.scale}-seed{config.seed}-{stamp}"
+                out, resume = args.out or Path("runs") / name, False
+            show, close = (None, lambda: None) if args.quiet else _progress_bar(config)
+
+            def callback(progress: Progress) -> bool:
+                if show is not None:
+                    show(progress)
+                return stop.signum is not None
+
+            try:
+                run = run_experiment(config, out, resume=resume, callback=callback)
+            finally:
+                close()
+        except (UsageError, cfg.ConfigError, CheckpointError) as error:
+            print(f"{parser.prog}: error: {error}", file=sys.stderr)
+            return 2
+        except KeyboardInterrupt:
+            return _interrupted(parser.prog, out, signal.SIGINT)
+    if not run.finished:
+        return _interrupted(parser.prog, out, stop.signum or signal.SIGINT)
     result = run.result
     print(
         f"{result['paper_name']}: best fitness {result['fitness']:.3f} (distance "
@@ -202,6 +228,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"{result['simulations']} simulations in {result['wall_seconds']:.0f} s; results in {out}"
     )
     return 0
+
+
+def _interrupted(prog: str, out: Path | None, signum: int) -> int:
+    resumable = out is not None and (out / "config.json").is_file()
+    hint = f"; continue with --resume {out}" if resumable else "; nothing was kept"
+    print(f"{prog}: interrupted{hint}", file=sys.stderr)
+    return 128 + signum
 
 
 if __name__ == "__main__":

@@ -42,7 +42,7 @@ class Progress:
     elapsed_s: float
 
 
-#: Called after every step; returning True stops the run there (checkpointed, so
+#: Called after every step; a truthy return stops the run there (checkpointed, so
 #: ``resume=True`` continues it).
 Callback = Callable[[Progress], bool | None]
 
@@ -128,7 +128,7 @@ def run_experiment(
         config: the resolved config.
         out: the run directory; it must not hold a run unless ``resume``.
         resume: continue from the latest checkpoint in ``out``.
-        callback: called with a ``Progress`` after every step; returning True stops
+        callback: called with a ``Progress`` after every step; a truthy return stops
             the run after that step, checkpointed.
 
     Returns:
@@ -156,7 +156,13 @@ def run_experiment(
     simulator = make_simulator(robot, dataclasses.replace(config.simulation, backend=backend))
     engine = Engine.from_config(config, simulator)
 
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        # config.json first: a directory with it can always be resumed.
+        if primary:
+            rundir.write_json(out / "config.json", record)
+    except OSError as error:
+        raise UsageError(f"cannot write the run directory {out}: {error}") from None
     checkpointer = Checkpointer(out / "checkpoints", keep=config.run.keep_checkpoints)
     try:
         state = engine.init(config.seed)
@@ -166,7 +172,6 @@ def run_experiment(
             state = engine.place(state)
         history = None
         if primary:
-            rundir.write_json(out / "config.json", record)
             try:
                 history = rundir.History(out / "history.csv", upto=done if done else None)
             except (OSError, ValueError) as error:
@@ -175,13 +180,17 @@ def run_experiment(
         start = time.perf_counter()
         schedule = _Checkpoints(config.run)
 
+        saved = done
+
         def checkpoint(step: int) -> None:
+            nonlocal saved
             if history is not None:
                 history.sync()
+            # Marked first: an interrupt during the save must not save the step again.
+            saved = step
             checkpointer.save(step, state, record["config"])
             schedule.saved()
 
-        saved = done
         try:
             while done < engine.total_steps:
                 phase = engine.schedule[done]
@@ -207,16 +216,13 @@ def run_experiment(
                 )
                 if last or stop or schedule.due(done):
                     checkpoint(done)
-                    saved = done
                 if stop and not last:
                     return RunResult(out, finished=False, steps=done, result=None)
         except BaseException:
-            # Keep the work done so far: the last finished step becomes the resume point.
+            # Keep the work done so far: the last finished step becomes the resume point,
+            # if its history row is written (else the one before, from the checkpoint).
             step = int(state.step)
-            if step > saved:
-                if history is not None and history.last_step < step:
-                    elapsed = elapsed0 + time.perf_counter() - start
-                    history.append(history_row(jax.device_get(stats), phase, elapsed))
+            if step > saved and (history is None or history.last_step == step):
                 checkpoint(step)
             raise
         finally:

@@ -182,6 +182,24 @@ def test_sigterm_checkpoints_the_last_step_and_resumes_to_the_same_result(refere
     same_result(reference_run, run)
 
 
+def test_an_interrupt_before_the_first_checkpoint_leaves_a_resumable_directory(
+    reference_run, tmp_path, monkeypatch, capsys
+):
+    import gaitjax.loop
+
+    def interrupt(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    # Ctrl-C while the checkpoint folder is being made: config.json is already there.
+    monkeypatch.setattr(gaitjax.loop, "Checkpointer", interrupt)
+    run = tmp_path / "run"
+    assert main([*SMOKE, "--out", str(run), "--quiet"]) == 128 + signal.SIGINT
+    assert f"continue with --resume {run}" in capsys.readouterr().err
+    monkeypatch.undo()
+    assert main(["--resume", str(run), "--quiet"]) == 0
+    same_result(reference_run, run)
+
+
 def _damage(step_dir: Path) -> None:
     for path in (step_dir / "state").rglob("*"):
         if path.is_file():
