@@ -54,7 +54,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--scale",
         choices=list(cfg.SCALES),
-        help="smoke: under a minute; quick (default): a few minutes on 2 CPU cores; "
+        help="smoke: under a minute; quick (default): a few minutes per run on a small CPU; "
         "paper: the sizes of section 5.2",
     )
     parser.add_argument(
