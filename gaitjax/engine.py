@@ -146,8 +146,8 @@ class Engine:
         # stays whole on every device (see gaitjax.sharding).
         mesh = simulator.mesh
         self._replicated = replicated(mesh) if mesh is not None and mesh.devices.size > 1 else None
+        # Each phase's jitted step: one function, or the (ask, tell) pair around host physics.
         self.steps: dict[str, Any] = {}
-        """Each phase's jitted step: one function, or the (ask, tell) pair around host physics."""
         for name, phase in algorithm.phases.items():
             if simulator.pure:
                 self.steps[name] = jax.jit(
