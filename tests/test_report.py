@@ -222,3 +222,30 @@ def test_the_runner_refuses_to_mix_commits_in_one_results_folder(tmp_path):
     assert "holds runs of commit deadbeef" in done.stderr
     assert len(done.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "smoke" / "gp").exists()  # nothing ran
+
+
+def test_reproduce_reruns_a_run_bit_for_bit_and_finds_a_change(results, tmp_path):
+    # gp/seed1 was interrupted and resumed by the runner: its rerun in one go is the same.
+    resumed = results / "gp" / "seed1"
+    log = tmp_path / "log.csv"
+    out = run("experiments/reproduce.py", str(resumed), "--log", str(log))
+    assert "yes" in out.splitlines()[-1]
+    changed = tmp_path / "changed"
+    subprocess.run(["cp", "-r", str(results / "sine" / "seed0"), str(changed)], check=True)
+    controls = np.load(changed / "best_controls.npy")
+    controls.flat[7] = np.nextafter(controls.flat[7], np.float32(np.inf))
+    np.save(changed / "best_controls.npy", controls)
+    done = subprocess.run(
+        [sys.executable, "experiments/reproduce.py", str(changed), "--log", str(log)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 1
+    assert "best_controls.npy" in done.stdout and "history.csv" not in done.stdout
+    with open(log) as f:
+        rows = list(csv.DictReader(f))
+    assert [r["identical"] for r in rows] == ["yes", "no"]
+    # The log is the record: a second call reruns nothing already in it.
+    again = run("experiments/reproduce.py", str(resumed), "--log", str(log))
+    assert "1 checked, 0 to rerun" in again

@@ -1,0 +1,210 @@
+"""Rerun committed runs from their own settings and check that they come out bit for bit.
+
+    python experiments/reproduce.py experiments/results/quick/gp/seed3
+    python experiments/reproduce.py experiments/results --jobs 2 --log reproduced.csv
+
+Each finished run directory (one with a ``result.json``) is rerun by the command its
+``config.json`` implies: ``--algo``, ``--scale`` and ``--seed`` with a ``--set`` for
+every setting that differs from that preset (``run.*`` settings, which say only when
+to checkpoint, are left at today's defaults).  The rerun goes to a scratch folder and
+is compared with the committed run: ``result.json`` without its wall time,
+``history.csv`` without its clock column, and the arrays of ``best_controls.npy``,
+``best_trajectory.npy`` and ``best_genome.npz`` bit for bit.  One line per run goes to
+the log (appended, so an interrupted check can be started again and skips what it has
+checked); the exit status is 1 if any run differs.
+
+It runs the code of this checkout, whatever commit made the runs: that is the point,
+a change that alters results shows here.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import csv
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from gaitjax import config as cfg  # noqa: E402
+from gaitjax.cli import OneLineParser  # noqa: E402
+from gaitjax.experiment import differing_keys  # noqa: E402
+from gaitjax.provenance import code_version  # noqa: E402
+
+#: Settings that say how to run, not what: checkpoints and threads change no result
+#: (tests/test_reliability.py and tests/test_simulation.py check this).
+HOW_TO_RUN = ("run.", "simulation.nthread")
+#: Columns of the log.
+LOG_FIELDS = ("run", "recorded_commit", "checked_commit", "identical", "differences", "seconds")
+#: Files whose every byte of data is compared as arrays.
+ARRAYS = ("best_controls.npy", "best_trajectory.npy", "best_genome.npz")
+#: What depends on the clock, not on the computation.
+CLOCK_RESULT_KEYS = ("wall_seconds",)
+CLOCK_HISTORY_COLUMNS = ("elapsed_s",)
+
+
+def finished_runs(paths: list[Path]) -> list[Path]:
+    """The run directories (holding ``result.json``) at or under ``paths``, sorted."""
+    runs: set[Path] = set()
+    for path in paths:
+        if (path / "result.json").is_file():
+            runs.add(path)
+        else:
+            runs.update(p.parent for p in path.rglob("result.json"))
+    return sorted(runs)
+
+
+def rerun_command(run: Path, out: Path) -> list[str]:
+    """The experiment command that remakes ``run`` into ``out``."""
+    recorded = json.loads((run / "config.json").read_text())["config"]
+    preset = cfg.default_config(recorded["algo"], recorded["scale"], recorded["seed"])
+    # Through JSON, as config.json was written, so that a tuple equals its list.
+    preset = json.loads(json.dumps(cfg.as_dict(preset)))
+    settings = [
+        f"{key}={_lookup(recorded, key)}"
+        for key in differing_keys(preset, recorded)
+        if not key.startswith(HOW_TO_RUN)
+    ]
+    return [
+        sys.executable,
+        "-m",
+        "gaitjax.experiment",
+        "--quiet",
+        "--algo",
+        recorded["algo"],
+        "--scale",
+        recorded["scale"],
+        "--seed",
+        str(recorded["seed"]),
+        "--out",
+        str(out),
+        *(arg for setting in settings for arg in ("--set", setting)),
+    ]
+
+
+def _lookup(tree: dict, dotted: str) -> str:
+    value = tree
+    for part in dotted.split("."):
+        value = value[part]
+    # JSON, so that lists (a target) and booleans read back as the config parses them.
+    return json.dumps(value) if isinstance(value, (list, bool)) else str(value)
+
+
+def differences(committed: Path, rerun: Path) -> list[str]:
+    """What differs between two run directories, apart from the clock; empty if nothing."""
+    found = []
+    a, b = (json.loads((d / "result.json").read_text()) for d in (committed, rerun))
+    for key in CLOCK_RESULT_KEYS:
+        a.pop(key, None)
+        b.pop(key, None)
+    if a != b:
+        keys = sorted(k for k in a.keys() | b.keys() if a.get(k) != b.get(k))
+        found.append("result.json: " + ", ".join(keys))
+    if _history(committed) != _history(rerun):
+        found.append("history.csv")
+    for name in ARRAYS:
+        if not _same_arrays(committed / name, rerun / name):
+            found.append(name)
+    return found
+
+
+def _history(run: Path) -> list[dict]:
+    with open(run / "history.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    return [{k: v for k, v in row.items() if k not in CLOCK_HISTORY_COLUMNS} for row in rows]
+
+
+def _same_arrays(a: Path, b: Path) -> bool:
+    if not a.exists() or not b.exists():
+        return a.exists() == b.exists()
+    x, y = np.load(a), np.load(b)
+    if a.suffix == ".npz":
+        return x.files == y.files and all(_bitwise(x[k], y[k]) for k in x.files)
+    return _bitwise(x, y)
+
+
+def _bitwise(x: np.ndarray, y: np.ndarray) -> bool:
+    return x.dtype == y.dtype and x.shape == y.shape and x.tobytes() == y.tobytes()
+
+
+def check(run: Path, scratch: Path, threads: int) -> dict:
+    """Rerun one run in a fresh folder under ``scratch`` and compare; the log row."""
+    start = time.perf_counter()
+    recorded = json.loads((run / "config.json").read_text()).get("code", {}).get("commit", "")
+    with tempfile.TemporaryDirectory(dir=scratch) as work:
+        out = Path(work) / "run"
+        cmd = [*rerun_command(run, out), "--set", f"simulation.nthread={threads}"]
+        proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+        if proc.returncode != 0:
+            tail = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or ["?"]
+            found = [f"exit {proc.returncode}: {tail[0]}"]
+        else:
+            found = differences(run, out)
+    return {
+        "run": _name(run),
+        "recorded_commit": recorded[:12],
+        "checked_commit": (code_version().get("commit") or "")[:12],
+        "identical": "yes" if not found else "no",
+        "differences": "; ".join(found),
+        "seconds": f"{time.perf_counter() - start:.0f}",
+    }
+
+
+def _name(run: Path) -> str:
+    """A run as the log names it: relative to the checkout where it lies inside it."""
+    try:
+        return str(run.relative_to(ROOT))
+    except ValueError:
+        return str(run)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = OneLineParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("paths", nargs="+", type=Path, help="run directories or folders of them")
+    parser.add_argument("--jobs", type=int, default=1, help="runs at once (default 1)")
+    parser.add_argument("--log", type=Path, default=None, help="CSV log to append to")
+    parser.add_argument("--scratch", type=Path, default=None, help="where reruns go")
+    args = parser.parse_args(argv)
+    if args.jobs < 1:
+        parser.error(f"--jobs must be at least 1, got {args.jobs}")
+    missing = [p for p in args.paths if not p.is_dir()]
+    if missing:
+        parser.error(f"not a directory: {missing[0]}")
+    runs = finished_runs([p.resolve() for p in args.paths])
+    if not runs:
+        parser.error("no finished runs (no result.json) under the paths given")
+    done: set[str] = set()
+    if args.log is not None and args.log.is_file():
+        with open(args.log, newline="") as f:
+            done = {row["run"] for row in csv.DictReader(f)}
+    todo = [r for r in runs if _name(r) not in done]
+    print(f"{len(runs)} runs, {len(runs) - len(todo)} checked, {len(todo)} to rerun", flush=True)
+    scratch = args.scratch or Path(tempfile.gettempdir())
+    scratch.mkdir(parents=True, exist_ok=True)
+    threads = max(1, (os.cpu_count() or 1) // args.jobs)
+    failed = 0
+    with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
+        for row in pool.map(lambda r: check(r, scratch, threads), todo):
+            failed += row["identical"] != "yes"
+            line = f"{row['identical']:3} {row['seconds']:>5} s {row['run']}  {row['differences']}"
+            print(line, flush=True)
+            if args.log is not None:
+                new = not args.log.is_file()
+                with open(args.log, "a", newline="") as f:
+                    writer = csv.DictWriter(f, LOG_FIELDS)
+                    if new:
+                        writer.writeheader()
+                    writer.writerow(row)
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
