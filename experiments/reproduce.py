@@ -36,7 +36,6 @@ sys.path.insert(0, str(ROOT))
 
 from gaitjax import config as cfg  # noqa: E402
 from gaitjax.cli import OneLineParser  # noqa: E402
-from gaitjax.experiment import differing_keys  # noqa: E402
 from gaitjax.provenance import code_version  # noqa: E402
 
 #: Settings that say how to run, not what: checkpoints and threads change no result
@@ -70,7 +69,7 @@ def rerun_command(run: Path, out: Path) -> list[str]:
     preset = json.loads(json.dumps(cfg.as_dict(preset)))
     settings = [
         f"{key}={_lookup(recorded, key)}"
-        for key in differing_keys(preset, recorded)
+        for key in cfg.differing_keys(preset, recorded)
         if not key.startswith(HOW_TO_RUN)
     ]
     return [
@@ -181,10 +180,19 @@ def main(argv: list[str] | None = None) -> int:
     runs = finished_runs([p.resolve() for p in args.paths])
     if not runs:
         parser.error("no finished runs (no result.json) under the paths given")
+    for run in runs:  # every command first, so that a bad run stops nothing half done
+        try:
+            rerun_command(run, run)
+        except (OSError, ValueError, KeyError, TypeError, AttributeError) as error:
+            parser.error(f"{run}/config.json: cannot make its command ({error})")
     done: set[str] = set()
-    if args.log is not None and args.log.is_file():
-        with open(args.log, newline="") as f:
-            done = {row["run"] for row in csv.DictReader(f)}
+    if args.log is not None:
+        try:
+            with open(args.log, "a+", newline="") as f:
+                f.seek(0)
+                done = {row.get("run") for row in csv.DictReader(f)}
+        except OSError as error:
+            parser.error(f"--log {args.log}: {error.strerror}")
     todo = [r for r in runs if _name(r) not in done]
     print(f"{len(runs)} runs, {len(runs) - len(todo)} checked, {len(todo)} to rerun", flush=True)
     scratch = args.scratch or Path(tempfile.gettempdir())
@@ -197,7 +205,7 @@ def main(argv: list[str] | None = None) -> int:
             line = f"{row['identical']:3} {row['seconds']:>5} s {row['run']}  {row['differences']}"
             print(line, flush=True)
             if args.log is not None:
-                new = not args.log.is_file()
+                new = args.log.stat().st_size == 0
                 with open(args.log, "a", newline="") as f:
                     writer = csv.DictWriter(f, LOG_FIELDS)
                     if new:
@@ -207,4 +215,10 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except OSError as error:  # a log on a full disk, a vanished scratch folder
+        where = f" ({error.filename})" if error.filename else ""
+        sys.exit(
+            print(f"reproduce.py: error: {error.strerror or error}{where}", file=sys.stderr) or 2
+        )

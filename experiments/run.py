@@ -38,9 +38,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from gaitjax import config as cfg  # noqa: E402
 from gaitjax.algorithms import ALGORITHMS  # noqa: E402
 from gaitjax.cli import OneLineParser  # noqa: E402
-from gaitjax.config import SCALES  # noqa: E402
 from gaitjax.provenance import code_version  # noqa: E402
 
 RESULTS = ROOT / "experiments" / "results"
@@ -84,9 +84,52 @@ def recorded_commits(folder: Path) -> set[str]:
     return commits
 
 
+#: More seeds than this make no experiment for one runner (and a list too long to plan).
+MAX_SEEDS = 10_000
+
+
+def planned_settings(args) -> dict[str, dict]:
+    """The settings each algorithm's runs would get (seed 0), as ``config.json`` holds them.
+
+    Raises:
+        ConfigError: a ``--set`` that the config refuses.
+    """
+    overrides = {}
+    for item in args.set:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise cfg.ConfigError(f"--set takes KEY=VALUE, got {item!r}")
+        overrides[key.strip()] = value.strip()
+    return {
+        algo: json.loads(
+            json.dumps(cfg.as_dict(cfg.override(cfg.default_config(algo, args.scale), overrides)))
+        )
+        for algo in args.algos
+    }
+
+
+def mixed_settings(folder: Path, settings: dict[str, dict]) -> str | None:
+    """Why the planned runs cannot join the runs in ``folder``; None if they can."""
+    for record in sorted(folder.glob("*/seed*/config.json")):
+        try:
+            theirs = json.loads(record.read_text())["config"]
+        except (OSError, ValueError, KeyError, TypeError):
+            return f"{record} is unreadable; move that run out of {folder} first"
+        if not isinstance(theirs, dict):
+            return f"{record} is unreadable; move that run out of {folder} first"
+        for mine in settings.values():
+            differ = cfg.experiment_differences(mine, theirs)
+            if differ:
+                return (
+                    f"{record.parent} was made with other settings for {', '.join(differ)}; "
+                    f"runs with other settings go to another --results folder"
+                )
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = OneLineParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scale", choices=list(SCALES), default="quick")
+    parser.add_argument("--scale", choices=list(cfg.SCALES), default="quick")
     parser.add_argument("--seeds", type=int, default=10, help="seeds 0..N-1 (default 10)")
     parser.add_argument("--algos", nargs="+", choices=list(ALGORITHMS), default=list(ALGORITHMS))
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="runs at once")
@@ -95,8 +138,12 @@ def main(argv: list[str] | None = None) -> int:
         "--set", action="append", default=[], metavar="KEY=VALUE", help="passed on to each run"
     )
     args = parser.parse_args(argv)
-    if args.seeds < 1 or args.jobs < 1:
-        parser.error("--seeds and --jobs must be at least 1")
+    if not 1 <= args.seeds <= MAX_SEEDS or args.jobs < 1:
+        parser.error(f"--seeds must be from 1 to {MAX_SEEDS:,} and --jobs at least 1")
+    try:
+        settings = planned_settings(args)
+    except cfg.ConfigError as error:
+        parser.error(str(error))
     threads = max(1, (os.cpu_count() or 1) // args.jobs)
     extra = [f"--set={item}" for item in args.set]
     args.results = args.results.resolve()
@@ -113,6 +160,10 @@ def main(argv: list[str] | None = None) -> int:
             "are no committed experiment",
             file=sys.stderr,
         )
+
+    clash = mixed_settings(args.results / args.scale, settings)
+    if clash:
+        parser.error(clash)
 
     todo = []
     for seed in range(args.seeds):
@@ -136,4 +187,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except OSError as error:  # an unwritable results folder, a full disk: one line
+        where = f" ({error.filename})" if error.filename else ""
+        sys.exit(print(f"run.py: error: {error.strerror or error}{where}", file=sys.stderr) or 2)

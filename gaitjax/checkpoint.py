@@ -14,10 +14,28 @@ from __future__ import annotations
 import shutil
 import time
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import orbax.checkpoint as ocp
+
+#: The file orbax writes into every finished step's folder.
+METADATA = "_CHECKPOINT_METADATA"
+
+
+def step_folders(directory: Path) -> dict[int, bool]:
+    """Each step folder in ``directory`` and whether it is complete (holds orbax's
+    metadata), read without touching anything."""
+    directory = Path(directory)
+    if not directory.is_dir():
+        return {}
+    return {int(p.name): (p / METADATA).exists() for p in directory.iterdir() if p.name.isdigit()}
+
+
+def finished_steps(directory: Path) -> list[int]:
+    """The steps whose checkpoints in ``directory`` are complete."""
+    return sorted(step for step, complete in step_folders(directory).items() if complete)
 
 
 class CheckpointError(RuntimeError):
@@ -34,8 +52,17 @@ class Checkpointer:
 
     def __init__(self, directory: str | Path, keep: int = 2):
         self.directory = Path(directory).resolve()
+        if self.directory.exists() and not self.directory.is_dir():
+            raise CheckpointError(f"{self.directory} is not a folder")
+        # A kill while orbax deletes an old step leaves it half deleted, without the
+        # metadata every finished step has: no step to restore from or to list.
+        self._move_aside(sorted(s for s, done in step_folders(self.directory).items() if not done))
         options = ocp.CheckpointManagerOptions(
-            max_to_keep=keep, enable_async_checkpointing=True, create=True
+            max_to_keep=keep,
+            enable_async_checkpointing=True,
+            create=True,
+            # A save cut short by a kill leaves a temporary folder: remove it on start.
+            cleanup_tmp_directories=True,
         )
         self._manager = ocp.CheckpointManager(self.directory, options=options)
 
@@ -58,12 +85,17 @@ class Checkpointer:
         """Returns when every save started so far is on disk."""
         self._manager.wait_until_finished()
 
-    def restore(self, template: Any) -> tuple[int, Any]:
+    def restore(
+        self, template: Any, check: Callable[[dict], None] | None = None
+    ) -> tuple[int, Any]:
         """Restores the latest readable step.
 
         Args:
             template: a state of the right structure (e.g. a fresh ``Engine.init()``), or
                 its ``jax.eval_shape``.
+            check: called with the config saved beside each step before its state is
+                read; it raises to refuse the step (say, for other settings than the
+                run's), and that error reaches the caller.
 
         Returns:
             ``(step, state)``.
@@ -77,33 +109,54 @@ class Checkpointer:
         damaged = []
         for step in reversed(steps):
             try:
-                restored = self._manager.restore(
-                    step,
-                    args=ocp.args.Composite(state=ocp.args.StandardRestore(template)),
-                )
+                config = self._manager.restore(
+                    step, args=ocp.args.Composite(config=ocp.args.JsonRestore())
+                ).config
             except Exception as error:  # noqa: BLE001 - any damage means: try the previous
-                warnings.warn(
-                    f"checkpoint {step} in {self.directory} is unreadable "
-                    f"({type(error).__name__}); falling back to an earlier one",
-                    stacklevel=2,
+                self._warn_damaged(step, error)
+                damaged.append(step)
+                continue
+            if check is not None:
+                check(config)
+            try:
+                restored = self._manager.restore(
+                    step, args=ocp.args.Composite(state=ocp.args.StandardRestore(template))
                 )
+            except Exception as error:  # noqa: BLE001
+                self._warn_damaged(step, error)
                 damaged.append(step)
                 continue
             self._set_aside(damaged)
             return step, restored.state
         raise CheckpointError(f"no readable checkpoint in {self.directory} (tried {steps})")
 
+    def _warn_damaged(self, step: int, error: Exception) -> None:
+        warnings.warn(
+            f"checkpoint {step} in {self.directory} is unreadable "
+            f"({type(error).__name__}); falling back to an earlier one",
+            stacklevel=3,
+        )
+
     def _set_aside(self, steps: list[int]) -> None:
         """Moves unreadable steps to ``damaged_checkpoints/`` beside ``checkpoints/``, so the
         run can write those steps again and nothing is deleted."""
+        if not steps:
+            return
+        self._move_aside(steps)
+        self._manager.reload()
+
+    def _move_aside(self, steps: list[int]) -> None:
         if not steps:
             return
         aside = self.directory.parent / "damaged_checkpoints"
         aside.mkdir(exist_ok=True)
         for step in steps:
             target = aside / f"{step}-{time.strftime('%Y%m%d-%H%M%S')}"
+            n = 0
+            while target.exists():
+                n += 1
+                target = target.with_name(f"{step}-{time.strftime('%Y%m%d-%H%M%S')}-{n}")
             shutil.move(str(self.directory / str(step)), target)
-        self._manager.reload()
 
     def close(self) -> None:
         """Waits for the saves in flight, then releases orbax's threads."""

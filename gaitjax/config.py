@@ -13,9 +13,12 @@ import dataclasses
 import difflib
 import functools
 import math
+import numbers
 import typing
 from collections.abc import Mapping
 from typing import Any
+
+import numpy as np
 
 from gaitjax.checks import at_least, greater_than
 from gaitjax.coordination import CoordinationConfig
@@ -77,11 +80,6 @@ class EvolutionConfig:
                 f"coordination_children ({self.coordination_children}) must not exceed "
                 f"coordination_population ({self.coordination_population})"
             )
-        if self.coordination_candidates > self.population:
-            raise ValueError(
-                f"coordination_candidates ({self.coordination_candidates}) must not exceed "
-                f"population ({self.population})"
-            )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -132,10 +130,64 @@ class Config:
             raise ValueError(f"unknown algo {self.algo!r}{hint} (one of {', '.join(ALGORITHMS)})")
         if self.scale not in SCALES:
             raise ValueError(f"unknown scale {self.scale!r} (one of {', '.join(SCALES)})")
+        if not (isinstance(self.seed, int) and 0 <= self.seed <= MAX_SEED):
+            # JAX's PRNG takes 32 bits of a seed: larger ones would alias smaller ones.
+            raise ValueError(f"seed must be a whole number from 0 to {MAX_SEED}, got {self.seed}")
+        for key, value in _leaves(self, ""):
+            _check_number(key, value)
+        if self.decomposition == "coevolution":
+            _check_coevolution(self.evolution)
 
     @property
     def decomposition(self) -> str:
         return ALGORITHMS[self.algo][1]
+
+
+#: The largest seed: JAX's default PRNG keys hold 32 bits of it (``jax.random.key``).
+MAX_SEED = 2**32 - 1
+#: Bounds for any number of the config: every float becomes a float32 and every whole
+#: number a shape or an int32 on the device.
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+FLOAT32_TINY = float(np.finfo(np.float32).tiny)
+INT32_MAX = 2**31 - 1
+
+
+def _leaves(section: Any, prefix: str):
+    for field in dataclasses.fields(section):
+        value = getattr(section, field.name)
+        if dataclasses.is_dataclass(value):
+            yield from _leaves(value, f"{prefix}{field.name}.")
+        else:
+            yield prefix + field.name, value
+
+
+def _check_number(key: str, value: Any) -> None:
+    numbers = value if isinstance(value, tuple) else (value,)
+    for x in numbers:
+        if isinstance(x, bool) or key == "seed":
+            continue
+        if isinstance(x, float) and not (math.isfinite(x) and abs(x) <= FLOAT32_MAX):
+            raise ValueError(f"{key} must be a finite float32 number, got {x}")
+        if isinstance(x, float) and x != 0 and abs(x) < FLOAT32_TINY:
+            # XLA on CPUs flushes float32 subnormals to zero: a divisor would become 0.
+            raise ValueError(f"{key} must be 0 or at least {FLOAT32_TINY:.3g} in size, got {x}")
+        if isinstance(x, int) and abs(x) > INT32_MAX:
+            raise ValueError(f"{key} must be at most {INT32_MAX} in size, got {x}")
+
+
+def _check_coevolution(e: EvolutionConfig) -> None:
+    """Checks that relate the main population to the GA; only co-evolution has a GA."""
+    if e.coordination_candidates > e.population:
+        raise ValueError(
+            f"evolution.coordination_candidates ({e.coordination_candidates}) must not "
+            f"exceed evolution.population ({e.population})"
+        )
+    if e.startup_generations + e.generations_per_phase > e.generations:
+        raise ValueError(
+            f"evolution.generations ({e.generations}) must be at least "
+            f"evolution.startup_generations + evolution.generations_per_phase "
+            f"({e.startup_generations} + {e.generations_per_phase}), or the GA never runs"
+        )
 
 
 #: Scale presets as dotted overrides: for every algorithm ("all"), then for co-evolution
@@ -248,6 +300,24 @@ def parse_value(text: str, kind: Any, key: str) -> Any:
         raise ConfigError(f"{key}: cannot read {text!r} as {_type_name(kind)}") from None
 
 
+def _typed(value: Any, kind: Any, key: str) -> Any:
+    """A typed value (from Python or a JSON file) checked against its field's type."""
+
+    def number(v: Any) -> bool:
+        return isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_))
+
+    if kind is float and number(value):
+        return float(value)
+    if kind is int and isinstance(value, numbers.Integral) and number(value):
+        return int(value)
+    if typing.get_origin(kind) is tuple and isinstance(value, (list, tuple)):
+        if len(value) == len(typing.get_args(kind)) and all(number(v) for v in value):
+            return tuple(float(v) for v in value)
+    elif kind in (bool, str) and isinstance(value, kind):
+        return value
+    raise ConfigError(f"{key}: {value!r} is not {_type_name(kind)}")
+
+
 def _finite(value: float) -> float:
     # inf and nan read as floats, but no setting means them and JSON cannot hold them.
     if not math.isfinite(value):
@@ -260,7 +330,11 @@ def _type_name(kind: Any) -> str:
         return f"{len(typing.get_args(kind))} comma-separated finite numbers"
     if kind is float:
         return "a finite float"
-    return getattr(kind, "__name__", str(kind))
+    return {int: "a whole number", bool: "true or false", str: "text"}.get(kind, str(kind))
+
+
+#: Keys that pick a preset (``default_config``): set when a config is made, never after.
+PRESET_KEYS = ("algo", "scale")
 
 
 def override(config: Any, overrides: Mapping[str, Any]) -> Any:
@@ -278,11 +352,17 @@ def override(config: Any, overrides: Mapping[str, Any]) -> Any:
         A new, checked config.
 
     Raises:
-        ConfigError: unknown key (with the nearest known one), unreadable value, or a
-            value out of range.
+        ConfigError: unknown key (with the nearest known one), unreadable value, a
+            value out of range, or a change of ``algo`` or ``scale``.
     """
     changes: dict[str, Any] = {}
     for key, value in overrides.items():
+        if key in PRESET_KEYS and value != getattr(config, key):
+            # Relabelling would leave the old preset's sizes under the new name.
+            raise ConfigError(
+                f"{key} selects a preset and cannot be overridden; choose it with "
+                f"--{key} (or default_config(algo, scale))"
+            )
         section, node = config, changes
         *path, leaf = key.split(".")
         for name in path:
@@ -297,7 +377,9 @@ def override(config: Any, overrides: Mapping[str, Any]) -> Any:
             raise ConfigError(f"{key} is a section; set one of its keys, e.g. {example}")
         kind = _field_types(type(section))[leaf]
         node[leaf] = (
-            parse_value(value, kind, key) if isinstance(value, str) and kind is not str else value
+            parse_value(value, kind, key)
+            if isinstance(value, str) and kind is not str
+            else _typed(value, kind, key)
         )
     return _apply(config, changes, "")
 
@@ -325,6 +407,57 @@ def _unknown_key_message(key: str) -> str:
     return f"unknown config key {key!r}{hint}"
 
 
+def differing_keys(a: Mapping, b: Mapping, prefix: str = "") -> list[str]:
+    """Dotted keys whose values differ between two nested dicts (e.g. two ``as_dict``)."""
+    out = []
+    for key in sorted(set(a) | set(b)):
+        x, y = a.get(key), b.get(key)
+        if isinstance(x, Mapping) and isinstance(y, Mapping):
+            out += differing_keys(x, y, f"{prefix}{key}.")
+        elif x != y:
+            out.append(prefix + key)
+    return out
+
+
+#: Settings that may differ between the runs of one experiment: the seed, and how a
+#: run was driven (checkpoints, threads), which changes no result.
+FREE_KEYS = ("seed", "run.", "simulation.nthread")
+#: What may also differ between its algorithms: the algorithm and its population sizes.
+PER_ALGORITHM_KEYS = ("algo", "evolution.")
+
+
+#: Settings that only some algorithms read, by family or decomposition (the
+#: ``ALGORITHMS`` grid): the others' runs may hold any value of them.
+READ_ONLY_BY = {
+    "gp.": "gp",
+    "gait.cyclic_time": "gp",  # sine patterns are periodic by construction
+    "sine.": "sine",
+    "coordination.": "coevolution",
+    "evolution.coordination_": "coevolution",
+    "evolution.startup_generations": "coevolution",
+    "evolution.generations_per_phase": "coevolution",
+    "evolution.link_unconditionally": "coevolution",
+}
+
+
+def reads(algo: str, key: str) -> bool:
+    """Whether runs of ``algo`` read the setting ``key`` (a dotted key)."""
+    readers = [who for prefix, who in READ_ONLY_BY.items() if key.startswith(prefix)]
+    return not readers or any(who in ALGORITHMS.get(algo, ()) for who in readers)
+
+
+def experiment_differences(a: Mapping, b: Mapping) -> list[str]:
+    """The settings (of two ``as_dict`` trees) that keep two runs out of one experiment:
+    those both runs read, apart from the seed, how they were driven and, between
+    algorithms, their population sizes."""
+    free = FREE_KEYS if a.get("algo") == b.get("algo") else (*FREE_KEYS, *PER_ALGORITHM_KEYS)
+    return [
+        key
+        for key in differing_keys(a, b)
+        if not key.startswith(free) and reads(a.get("algo"), key) and reads(b.get("algo"), key)
+    ]
+
+
 def as_dict(config: Any) -> dict[str, Any]:
     """The config as plain JSON-ready nested dicts."""
     return dataclasses.asdict(config)
@@ -342,4 +475,8 @@ def from_dict(data: Mapping[str, Any]) -> Config:
                 flat[prefix + name] = tuple(value) if isinstance(value, list) else value
 
     walk(data, "")
-    return override(Config(), flat)
+    try:
+        base = Config(**{k: flat.pop(k) for k in PRESET_KEYS if k in flat})
+    except (TypeError, ValueError) as error:
+        raise ConfigError(f"config: {error}") from None
+    return override(base, flat)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
+import logging
 import os
 import signal
 import sys
@@ -26,18 +27,6 @@ from gaitjax.errors import UsageError
 from gaitjax.grid import ALGORITHMS
 from gaitjax.loop import Progress, run_experiment
 from gaitjax.sim.common import BACKENDS
-
-
-def differing_keys(a: dict, b: dict, prefix: str = "") -> list[str]:
-    """Dotted keys whose values differ between two nested dicts."""
-    out = []
-    for key in sorted(set(a) | set(b)):
-        x, y = a.get(key), b.get(key)
-        if isinstance(x, dict) and isinstance(y, dict):
-            out += differing_keys(x, y, f"{prefix}{key}.")
-        elif x != y:
-            out.append(prefix + key)
-    return out
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -107,6 +96,9 @@ def resolve_config(args: argparse.Namespace) -> cfg.Config:
         if not sep or not key.strip():
             raise cfg.ConfigError(f"--set takes KEY=VALUE, got {item!r}")
         overrides[key.strip()] = value.strip()
+    for flag, key in (("seed", "seed"), ("backend", "simulation.backend")):
+        if getattr(args, flag) is not None and key in overrides:
+            raise UsageError(f"give the {flag} once: --{flag} or --set {key}=, not both")
     if args.resume is not None:
         saved = args.resume / "config.json"
         if not saved.is_file():
@@ -124,8 +116,10 @@ def resolve_config(args: argparse.Namespace) -> cfg.Config:
             "simulation.backend": args.backend,
         }
         overrides = {**{k: v for k, v in asked.items() if v is not None}, **overrides}
+        presets = {k: overrides.pop(k) for k in cfg.PRESET_KEYS if k in overrides}
         config = cfg.override(base, overrides)
-        changed = differing_keys(cfg.as_dict(base), cfg.as_dict(config))
+        changed = cfg.differing_keys(cfg.as_dict(base), cfg.as_dict(config))
+        changed = sorted({*changed, *(k for k, v in presets.items() if v != getattr(base, k))})
         if changed:
             raise UsageError(
                 f"--resume {args.resume}: the run was made with other settings for "
@@ -143,9 +137,12 @@ def resolve_config(args: argparse.Namespace) -> cfg.Config:
 def _progress_bar(config: cfg.Config) -> tuple[Callable[[Progress], None], Callable[[], None]]:
     from tqdm import tqdm
 
-    bar = tqdm(desc=config.algo, unit="step", dynamic_ncols=True)
+    bar = None  # made at the first step: a run refused before it shows no empty bar
 
     def update(p: Progress) -> None:
+        nonlocal bar
+        if bar is None:
+            bar = tqdm(desc=config.algo, unit="step", dynamic_ncols=True)
         bar.total = p.total_steps
         bar.n = p.step
         bar.set_postfix_str(
@@ -153,7 +150,11 @@ def _progress_bar(config: cfg.Config) -> tuple[Callable[[Progress], None], Calla
         )
         bar.refresh()
 
-    return update, bar.close
+    def close() -> None:
+        if bar is not None:
+            bar.close()
+
+    return update, close
 
 
 class StopRequest:
@@ -190,6 +191,9 @@ class StopRequest:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    # orbax logs through absl, warnings included, when it lists or cleans checkpoint
+    # folders; the command says what matters in its own words.
+    logging.getLogger("absl").setLevel(logging.ERROR)
     out: Path | None = None
     with StopRequest() as stop:
         try:
@@ -216,6 +220,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                 close()
         except (UsageError, cfg.ConfigError, CheckpointError) as error:
             print(f"{parser.prog}: error: {error}", file=sys.stderr)
+            return 2
+        except OSError as error:
+            # Whatever the system refused (a full disk, a vanished folder): one line.
+            where = f" ({error.filename})" if error.filename else ""
+            print(f"{parser.prog}: error: {error.strerror or error}{where}", file=sys.stderr)
             return 2
         except KeyboardInterrupt:
             return _interrupted(parser.prog, out, signal.SIGINT)

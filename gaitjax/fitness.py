@@ -24,6 +24,9 @@ import jax.numpy as jnp
 from gaitjax.checks import at_least, greater_than
 from gaitjax.robot import BLOCK_EDGE, CONTROL_HZ
 
+#: The largest worst fitness: float32 holds every whole number up to 2**24 exactly.
+WORST_FITNESS_MAX = 2**24
+
 
 @dataclasses.dataclass(frozen=True)
 class FitnessConfig:
@@ -63,6 +66,18 @@ class FitnessConfig:
         at_least(self, penalty=0, startup_seconds=0, control_hz=1)
         if len(self.target) != 2:
             raise ValueError(f"target must be two numbers (x, y), got {self.target}")
+        if self.walking_steps < 1:
+            raise ValueError(
+                f"walking_seconds x control_hz must give at least one control step, got "
+                f"{self.walking_seconds} x {self.control_hz}"
+            )
+        if not self.worst_fitness <= WORST_FITNESS_MAX:
+            # Fitness is float32: beyond 2**24 adding 1 may change nothing, and a diverged
+            # simulation would tie with the worst that did not diverge.
+            raise ValueError(
+                f"distance_cap + penalty x walking steps + 1 (the worst fitness) must be at "
+                f"most {WORST_FITNESS_MAX}, got {self.worst_fitness:.6g}"
+            )
 
     @property
     def startup_steps(self) -> int:

@@ -9,21 +9,26 @@ end, and when interrupted, so a resumed run ends exactly as an uninterrupted one
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import json
 import time
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import jax
+import numpy as np
 
 from gaitjax import config as cfg
 from gaitjax import rundir
-from gaitjax.checkpoint import Checkpointer
+from gaitjax.checkpoint import Checkpointer, CheckpointError, finished_steps
 from gaitjax.engine import Engine, RunState, StepStats
 from gaitjax.errors import UsageError
 from gaitjax.genome import GENOME_FILE, save_genome
 from gaitjax.grid import PAPER_NAMES
+from gaitjax.memory import check_fits
 from gaitjax.provenance import resumed_record, run_record
 from gaitjax.robot import load_robot
 from gaitjax.sim import make_simulator, resolve_backend
@@ -91,7 +96,8 @@ def result_record(config: cfg.Config, engine: Engine, state: RunState, wall_s: f
         "fitness": float(best.fitness),
         "distance": float(best.distance),
         "penalty": float(best.penalty),
-        "final_xy": [float(v) for v in final_xy],
+        # null where the best simulation diverged (all of them did): JSON has no NaN.
+        "final_xy": [float(v) if np.isfinite(v) else None for v in final_xy],
         "gait": engine.builder.describe(best.gait),
         "simulations": int(state.simulations),
         "diverged": int(state.diverged),
@@ -115,6 +121,113 @@ class _Checkpoints:
         self.last = time.monotonic()
 
 
+def _check_directory(out: Path, resume: bool) -> None:
+    """Refuses a start in a run's directory, a resume where there is none, or a non-folder."""
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"{out} is not a folder")
+    if not resume and rundir.holds_run(out):
+        raise UsageError(f"{out} already holds a run; use --resume {out} to continue it")
+    inside = next((p for p in out.absolute().parents if rundir.is_run_directory(p)), None)
+    if inside is not None:
+        raise UsageError(f"{out} lies inside the run directory {inside}; choose another")
+    if resume and not rundir.holds_run(out):
+        raise UsageError(f"{out} holds no run to resume (no {rundir.CONFIG})")
+
+
+@contextlib.contextmanager
+def _claim(out: Path, resume: bool):
+    """Holds the run directory's lock; tidies what killed processes left behind."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        lock = rundir.RunLock(out)
+    except OSError as error:
+        raise UsageError(f"cannot write the run directory {out}: {error.strerror}") from None
+    try:
+        lock.__enter__()
+    except OSError as error:
+        raise UsageError(f"cannot lock the run directory {out}: {error.strerror}") from None
+    try:
+        # Checked again under the lock: another start may have got there first.
+        _check_directory(out, resume)
+        rundir.remove_temporaries(out)
+        if not resume:
+            aside = rundir.set_aside_orphans(out)
+            if aside is not None:
+                warnings.warn(
+                    f"{out} held files of a run without {rundir.CONFIG} (a start that was "
+                    f"cut short); moved them to {aside.name}/",
+                    stacklevel=3,
+                )
+        yield
+    finally:
+        lock.__exit__()
+
+
+def _restart_warning(out: Path) -> None:
+    """A resume without any checkpoint: refused for a finished run, else said aloud."""
+    if (out / "result.json").exists():
+        raise UsageError(
+            f"{out} holds a finished run whose checkpoints are gone; there is nothing to "
+            f"resume (its result.json stands)"
+        )
+    try:
+        rows = max(0, len(rundir.read_history(out / "history.csv")))
+    except (OSError, ValueError):
+        rows = 0
+    if rows:
+        warnings.warn(
+            f"{out} has no checkpoint: the run starts again from its first step "
+            f"(the {rows} steps in its history.csv are redone)",
+            stacklevel=4,
+        )
+
+
+def _write(write: Callable, path: Path, value: Any) -> None:
+    try:
+        write(path, value)
+    except OSError as error:
+        raise UsageError(f"cannot write {path}: {error.strerror}") from None
+
+
+def _read_json(path: Path) -> dict:
+    try:
+        record = json.loads(path.read_text())
+        if not isinstance(record, dict) or not isinstance(record.get("config"), dict):
+            raise ValueError
+        return record
+    except OSError as error:
+        raise UsageError(f"cannot read {path}: {error.strerror}") from None
+    except ValueError:  # also UnicodeDecodeError and JSONDecodeError
+        raise UsageError(f"{path}: not a run's config.json (unreadable)") from None
+
+
+def _refuse_other_settings(config: cfg.Config, saved: dict, out: Path, where: str) -> None:
+    """Refuses to resume ``out`` with ``config`` unless it equals the ``saved`` settings.
+
+    Args:
+        where: "" for the run's ``config.json``, "checkpoint" for the config saved with
+            a checkpoint (which ``config.json`` must then match: it was edited).
+    """
+    try:
+        theirs = cfg.from_dict(saved)
+    except cfg.ConfigError as error:
+        what = f"the config of a checkpoint in {out}" if where else f"{out / rundir.CONFIG}"
+        raise UsageError(f"{what}: {error}") from None
+    changed = cfg.differing_keys(cfg.as_dict(theirs), cfg.as_dict(config))
+    if not changed:
+        return
+    keys = ", ".join(changed)
+    if where:
+        raise UsageError(
+            f"{out / rundir.CONFIG} differs from the settings its checkpoints were made "
+            f"with, in {keys}; undo the edit to resume"
+        )
+    raise UsageError(
+        f"--resume {out}: the run was made with other settings for {keys}; resume it "
+        f"without changing them"
+    )
+
+
 def run_experiment(
     config: cfg.Config,
     out: Path,
@@ -136,46 +249,82 @@ def run_experiment(
         written.
 
     Raises:
-        UsageError: bad model file, or ``out`` already holds a run and ``resume`` is False.
+        UsageError: bad model file; ``out`` already holds a run and ``resume`` is False,
+            or holds none, or another run's settings, and ``resume`` is True; ``out``
+            is in use by another process, or cannot be written.
+        ConfigError: the settings cannot fit in this machine's memory.
         KeyboardInterrupt: interrupted; the last finished step is checkpointed first.
     """
     out = Path(out)
     # In a multi-process run every process computes the same replicated state; process
     # 0 writes the run's files, all take part in checkpoints (orbax coordinates them).
     primary = jax.process_index() == 0
-    if primary and not resume and rundir.holds_run(out):
-        raise UsageError(f"{out} already holds a run; use --resume {out} to continue it")
+    if primary:
+        _check_directory(out, resume)
     try:
         robot = load_robot(config.simulation.model_file, config.fitness.control_hz)
     except (FileNotFoundError, ValueError) as error:
         raise UsageError(str(error)) from None
+    check_fits(config, robot)
     backend = resolve_backend(config.simulation.backend)
     record = run_record(config, robot, backend)
-    if resume and (out / "config.json").is_file():
-        record = resumed_record(out / "config.json", record)
     simulator = make_simulator(robot, dataclasses.replace(config.simulation, backend=backend))
     engine = Engine.from_config(config, simulator)
 
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        # config.json first: a directory with it can always be resumed.
+    with contextlib.ExitStack() as claimed:
         if primary:
-            rundir.write_json(out / "config.json", record)
-    except OSError as error:
-        raise UsageError(f"cannot write the run directory {out}: {error}") from None
-    checkpointer = Checkpointer(out / "checkpoints", keep=config.run.keep_checkpoints)
+            claimed.enter_context(_claim(out, resume))
+        if resume:
+            _refuse_other_settings(config, _read_json(out / rundir.CONFIG)["config"], out, "")
+            record = resumed_record(out / rundir.CONFIG, record)
+        elif primary:
+            _write(rundir.write_json, out / rundir.CONFIG, record)
+        return _run(config, out, resume, callback, engine, record, primary)
+
+
+def _run(
+    config: cfg.Config,
+    out: Path,
+    resume: bool,
+    callback: Callback | None,
+    engine: Engine,
+    record: dict,
+    primary: bool,
+) -> RunResult:
+    """The run itself, in a claimed directory whose ``config.json`` is written (fresh)."""
+    folder = out / "checkpoints"
+    if folder.exists() and not folder.is_dir():
+        raise UsageError(f"cannot use {out}: {folder} is not a folder")
+    if resume and primary and not finished_steps(folder):
+        _restart_warning(out)
     try:
-        state = engine.init(config.seed)
+        checkpointer = Checkpointer(folder, keep=config.run.keep_checkpoints)
+    except CheckpointError as error:
+        raise UsageError(f"cannot use {out}: {error}") from None
+    try:
         done = 0
         if resume and checkpointer.steps():
-            done, state = checkpointer.restore(jax.eval_shape(lambda: engine.init(config.seed)))
+            done, state = checkpointer.restore(
+                jax.eval_shape(lambda: engine.init(config.seed)),
+                check=lambda saved: _refuse_other_settings(config, saved, out, "checkpoint"),
+            )
             state = engine.place(state)
+        else:
+            state = engine.init(config.seed)
         history = None
         if primary:
             try:
-                history = rundir.History(out / "history.csv", upto=done if done else None)
-            except (OSError, ValueError) as error:
+                last = (float(state.best.fitness), int(state.simulations)) if done else None
+                history = rundir.History(
+                    out / "history.csv", upto=done if done else None, last=last
+                )
+            except OSError as error:
+                raise UsageError(f"cannot write {out / 'history.csv'}: {error.strerror}") from None
+            except ValueError as error:
                 raise UsageError(f"cannot resume {out}: {error}") from None
+        if resume and primary:
+            # The resumed record (first start, resumes) once checkpoint and history agree.
+            _write(rundir.write_json, out / rundir.CONFIG, record)
         elapsed0 = history.elapsed if history is not None else 0.0
         start = time.perf_counter()
         schedule = _Checkpoints(config.run)
@@ -234,8 +383,8 @@ def run_experiment(
     result = result_record(config, engine, state, wall)
     if primary:
         best = jax.device_get(state.best)
-        rundir.write_npy(out / "best_controls.npy", best.controls)
-        rundir.write_npy(out / "best_trajectory.npy", best.trajectory)
-        save_genome(out / GENOME_FILE, best.gait)
-        rundir.write_json(out / "result.json", result)
+        _write(rundir.write_npy, out / "best_controls.npy", best.controls)
+        _write(rundir.write_npy, out / "best_trajectory.npy", best.trajectory)
+        _write(save_genome, out / GENOME_FILE, best.gait)
+        _write(rundir.write_json, out / "result.json", result)
     return RunResult(out, finished=True, steps=done, result=result)

@@ -6,6 +6,7 @@
     best_controls.npy   (steps, 12) joint targets of the best gait, start-up included
     best_trajectory.npy (steps, 3) the tracked position of its simulation, metres
     checkpoints/<step>/ orbax checkpoints of the whole evolution state
+    .lock               held (``fcntl.flock``) by the process running in the directory
 
 Every file but the history is written to a temporary name and renamed, so a killed
 run never leaves a half-written one; the history is appended row by row, and a resumed
@@ -15,14 +16,18 @@ run cuts it back to its checkpoint's step (``History``).
 from __future__ import annotations
 
 import csv
+import fcntl
 import io
 import json
 import os
 import tempfile
+import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from gaitjax.errors import UsageError
 
 HISTORY_COLUMNS = (
     "step",
@@ -83,20 +88,32 @@ class History:
         upto: None to start a new history; else the step a run resumes from: rows of
             later steps (written after that checkpoint, or cut short by a kill) are
             dropped.
+        last: the checkpoint's best fitness and simulations at ``upto``, which its row
+            must hold.
 
     Raises:
-        ValueError: resuming and the file lacks a row of a step up to ``upto``.
+        ValueError: resuming and the file lacks a row of a step up to ``upto``, holds a
+            row that is no history's, or disagrees with ``last``; nothing is written.
     """
 
-    def __init__(self, path: Path, upto: int | None = None):
+    def __init__(self, path: Path, upto: int | None = None, last: tuple[float, int] | None = None):
         self.path = Path(path)
         kept: list[list[str]] = []
         if upto is not None:
             with open(self.path, newline="") as file:
-                rows = list(csv.reader(file))[1:]
+                header, *rows = list(csv.reader(file)) or [[]]
+            if tuple(header) != HISTORY_COLUMNS:
+                raise ValueError(f"{self.path}: its header is not {','.join(HISTORY_COLUMNS)}")
             kept = [r for r in rows if len(r) == len(HISTORY_COLUMNS) and _step(r) <= upto]
             if [_step(r) for r in kept] != list(range(1, upto + 1)):
                 raise ValueError(f"{self.path}: does not hold the rows of steps 1 to {upto}")
+            check_history(kept, self.path)
+            if last is not None and kept and (float(kept[-1][4]), int(kept[-1][3])) != last:
+                raise ValueError(
+                    f"{self.path}: the row of step {upto} does not match its checkpoint "
+                    f"(best {kept[-1][4]} and {kept[-1][3]} simulations, against "
+                    f"{last[0]} and {last[1]}); it was edited"
+                )
         buffer = io.StringIO()
         writer = csv.writer(buffer, lineterminator="\n")
         writer.writerow(HISTORY_COLUMNS)
@@ -123,6 +140,26 @@ class History:
         self._file.close()
 
 
+def check_history(rows: list[list[str]], path: Path) -> None:
+    """Raises ValueError unless ``rows`` read as a run's history: whole counts, finite
+    values, a best fitness that never rises, simulations and a clock that never fall.
+    """
+    last = None
+    for number, row in enumerate(rows, start=2):  # line numbers: the header is line 1
+        try:
+            step, generation, simulations, diverged = (int(row[i]) for i in (0, 2, 3, 7))
+            best, batch_best, mean, elapsed = (float(row[i]) for i in (4, 5, 6, 8))
+        except ValueError:
+            raise ValueError(f"{path}: line {number} is not a history row") from None
+        if not all(np.isfinite((best, batch_best, mean, elapsed))) or elapsed < 0:
+            raise ValueError(f"{path}: line {number} holds a non-finite value or time")
+        if min(generation, simulations, diverged) < 0 or not row[1]:
+            raise ValueError(f"{path}: line {number} holds a negative count or no phase")
+        if last is not None and (best > last[0] or simulations < last[1] or elapsed < last[2]):
+            raise ValueError(f"{path}: line {number} does not follow from the line before")
+        last = (best, simulations, elapsed)
+
+
 def _step(row: list[str]) -> int:
     try:
         return int(row[0])
@@ -135,7 +172,94 @@ def read_history(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(file))
 
 
+CONFIG = "config.json"
+LOCK = ".lock"
+#: What a run writes besides ``config.json``; without a ``config.json`` it is no run's.
+RUN_FILES = (
+    "checkpoints",
+    "history.csv",
+    "result.json",
+    "best_controls.npy",
+    "best_trajectory.npy",
+    "best_genome.npz",
+)
+
+
 def holds_run(directory: Path) -> bool:
-    """Whether ``directory`` already holds (part of) a run."""
+    """Whether ``directory`` holds a run: its ``config.json``, written first and atomically."""
+    return (Path(directory) / CONFIG).is_file()
+
+
+def is_run_directory(directory: Path) -> bool:
+    """Whether ``directory`` is a run's (its ``config.json`` and ``history.csv``): a folder
+    merely holding some ``config.json`` is not."""
+    return holds_run(directory) and (Path(directory) / "history.csv").is_file()
+
+
+class RunLock:
+    """An exclusive OS lock on a run directory, held while a process runs in it.
+
+    ``fcntl.flock`` on ``<directory>/.lock``: the OS drops it when its process dies,
+    however it dies, so a killed run never leaves a directory locked.
+
+    Raises:
+        UsageError: on entry, when another process holds the lock.
+    """
+
+    def __init__(self, directory: Path):
+        self.path = Path(directory) / LOCK
+        self._file = None
+
+    def __enter__(self) -> RunLock:
+        file = open(self.path, "a")  # noqa: SIM115 - held until __exit__
+        try:
+            fcntl.flock(file.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            file.close()
+            raise UsageError(
+                f"{self.path.parent} is in use by another gaitjax process; wait for it to "
+                f"finish, or stop it first"
+            ) from None
+        self._file = file
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+
+def remove_temporaries(directory: Path) -> list[Path]:
+    """Deletes the temporary files of atomic writes cut short by a kill; returns them."""
+    found = [p for p in Path(directory).glob(".*.*") if p.name != LOCK and _is_temporary(p)]
+    for path in found:
+        path.unlink(missing_ok=True)
+    return found
+
+
+def _is_temporary(path: Path) -> bool:
+    # ``write_atomic`` names them ".<target>.<random>" beside their target.
+    return path.is_file() and any(path.name.startswith(f".{n}.") for n in (CONFIG, *RUN_FILES))
+
+
+def set_aside_orphans(directory: Path) -> Path | None:
+    """Moves a run's files that have no ``config.json`` into ``orphaned-<time>/``.
+
+    They are the remains of a start killed before its ``config.json`` was written (or of
+    a run whose ``config.json`` was deleted): no run can resume from them, and a new
+    run must not mix with them, but nothing is deleted.
+
+    Returns:
+        The folder they went to, or None if there were none.
+    """
     directory = Path(directory)
-    return any((directory / name).exists() for name in ("config.json", "checkpoints"))
+    found = [directory / n for n in RUN_FILES if (directory / n).exists()]
+    if not found:
+        return None
+    stamp, n = time.strftime("%Y%m%d-%H%M%S"), 0
+    while (aside := directory / f"orphaned-{stamp}{f'-{n}' if n else ''}").exists():
+        n += 1
+    aside.mkdir()
+    for path in found:
+        os.replace(path, aside / path.name)
+    return aside

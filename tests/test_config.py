@@ -65,7 +65,7 @@ def test_related_fields_are_checked_together():
         ("evolution.populaton", "5", "did you mean evolution.population"),
         ("evolution.population", "-3", "evolution: population must be at least 2"),
         ("evolution.generations", "0", "generations must be at least 1"),
-        ("evolution.population", "many", "cannot read 'many' as int"),
+        ("evolution.population", "many", "cannot read 'many' as a whole number"),
         ("fitness.penalty", "-1", "penalty must be at least 0"),
         ("gait.period", "0", "period must be greater than 0"),
         ("simulation.backend", "gpu", "backend must be one of"),

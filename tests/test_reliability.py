@@ -72,7 +72,7 @@ def same_result(a: Path, b: Path) -> None:
         (["--set", "evolution.populaton=5"], "did you mean evolution.population"),
         (["--set", "evolution.population=-3"], "population must be at least 2"),
         (["--set", "evolution.generations=0"], "generations must be at least 1"),
-        (["--set", "evolution.population=ten"], "cannot read 'ten' as int"),
+        (["--set", "evolution.population=ten"], "cannot read 'ten' as a whole number"),
         (["--set", "evolution.coordination_children=60"], "must not exceed"),
         (["--set", "evolution.coordination_candidates=900"], "must not exceed"),
         (["--set", "fitness.walking_seconds=-1"], "walking_seconds must be greater than 0"),
@@ -290,7 +290,8 @@ def test_diverged_simulations_get_the_worst_fitness_and_are_counted(
 # -- fuzzing --------------------------------------------------------------------------
 
 
-@settings(max_examples=300, deadline=2000)
+# No deadline: the first example compiles the validity check, seconds on a loaded machine.
+@settings(max_examples=300, deadline=None)
 @given(st.text(max_size=60))
 def test_parse_of_arbitrary_text_only_raises_value_error(text):
     try:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import ctypes.util
 import io
+import json
 import os
 import subprocess
 import sys
@@ -133,6 +134,78 @@ def test_report_of_an_empty_folder_is_a_clear_error(tmp_path):
     assert done.returncode == 2 and "no finished runs" in done.stderr
 
 
+def _damage_result(run):
+    (run / "result.json").write_text("{broken")
+
+
+def _drop_fitness(run):
+    record = json.loads((run / "result.json").read_text())
+    del record["fitness"]
+    (run / "result.json").write_text(json.dumps(record))
+
+
+def _other_target(run):
+    record = json.loads((run / "config.json").read_text())
+    record["config"]["fitness"]["target"] = [0.0, 400.0]
+    (run / "config.json").write_text(json.dumps(record))
+
+
+def _misnamed(run):
+    run.rename(run.parent / "seed7")
+
+
+def _edit_json(name, key, value):
+    def edit(run):
+        record = json.loads((run / name).read_text())
+        record[key] = value
+        (run / name).write_text(json.dumps(record))
+
+    return edit
+
+
+def _edit_history(column, value):
+    def edit(run):
+        with open(run / "history.csv", newline="") as f:
+            rows = list(csv.DictReader(f))
+        rows[-1][column] = value
+        with open(run / "history.csv", "w", newline="") as f:
+            writer = csv.DictWriter(f, rows[0].keys())
+            writer.writeheader()
+            writer.writerows(rows)
+
+    return edit
+
+
+@pytest.mark.parametrize(
+    ("damage", "needle"),
+    [
+        (_damage_result, "unreadable run"),
+        (_drop_fitness, "'fitness' is missing"),
+        (_other_target, "other settings for fitness.target"),
+        (_misnamed, "holds the run of sine seed 1"),
+        (_edit_json("result.json", "fitness", 0.5), "fitness is not distance + penalty"),
+        (_edit_json("result.json", "seed", 7), "result.json's seed is not config.json's"),
+        (_edit_history("best", "0.1"), "not history.csv's last best"),
+        (_edit_history("best", "nan"), "non-finite"),
+        (_edit_history("simulations", "99999"), "simulations differ"),
+    ],
+)
+def test_report_refuses_damaged_or_mixed_runs_in_one_line(results, tmp_path, damage, needle):
+    copy = tmp_path / "smoke"
+    subprocess.run(["cp", "-r", str(results), str(copy)], check=True)
+    # A stray copy of a run directory is no run of the report's.
+    subprocess.run(["cp", "-r", str(copy / "gp" / "seed0"), str(copy / "gp" / "seed0.bak")])
+    damage(copy / "sine" / "seed1")
+    done = subprocess.run(
+        [sys.executable, "-m", "gaitjax.report", str(copy), "--no-render"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
+    assert done.returncode == 2, done.stderr
+    assert needle in done.stderr and done.stderr.count("\n") == 1, done.stderr
+
+
 def test_report_compares_a_variant_with_the_default(results, tmp_path):
     from gaitjax.report import report
 
@@ -249,3 +322,48 @@ def test_reproduce_reruns_a_run_bit_for_bit_and_finds_a_change(results, tmp_path
     # The log is the record: a second call reruns nothing already in it.
     again = run("experiments/reproduce.py", str(resumed), "--log", str(log))
     assert "1 checked, 0 to rerun" in again
+
+
+def test_the_runner_refuses_other_settings_in_one_results_folder(results, tmp_path):
+    folder = tmp_path / "r"
+    folder.mkdir()
+    subprocess.run(["cp", "-r", str(results), str(folder / "smoke")], check=True)
+    for args, needle in [
+        (["--set", "fitness.target=0,30"], "other settings for fitness.target"),
+        (["--seeds", "4000000000"], "--seeds must be from 1 to 10,000"),
+        (["--set", "fitness.penalty=nan"], "cannot read 'nan'"),
+    ]:
+        done = subprocess.run(
+            [
+                sys.executable,
+                "experiments/run.py",
+                "--scale",
+                "smoke",
+                "--results",
+                str(folder),
+                "--algos",
+                "sine",
+                *args,
+            ],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+        )
+        assert done.returncode == 2 and needle in done.stderr, done.stderr
+        # One line of error (a dirty checkout adds a line of warning before it).
+        errors = [line for line in done.stderr.splitlines() if not line.startswith("warning:")]
+        assert len(errors) == 1, done.stderr
+
+
+def test_reproduce_refuses_an_unreadable_run_before_any_rerun(results, tmp_path):
+    copy = tmp_path / "run"
+    subprocess.run(["cp", "-r", str(results / "sine" / "seed0"), str(copy)], check=True)
+    (copy / "config.json").write_text("{")
+    done = subprocess.run(
+        [sys.executable, "experiments/reproduce.py", str(copy), "--log", str(tmp_path)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 2 and "cannot make its command" in done.stderr, done.stderr
+    assert done.stderr.count("\n") == 1

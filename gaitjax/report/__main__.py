@@ -68,6 +68,10 @@ def main(argv: list[str] | None = None) -> int:
     except (FileNotFoundError, ValueError) as error:  # RunError is a ValueError
         print(f"{parser.prog}: error: {error}", file=sys.stderr)
         return 2
+    except OSError as error:  # an unwritable folder, a full disk
+        where = f" ({error.filename})" if error.filename else ""
+        print(f"{parser.prog}: error: {error.strerror or error}{where}", file=sys.stderr)
+        return 2
     print((args.directory / "table1.md").read_text(), end="")
     print(f"wrote {', '.join(written)} in {args.directory}")
     return 0

@@ -103,7 +103,8 @@ class NativeSimulator:
 
     def close(self) -> None:
         """Stops the thread pool."""
-        if self._pool is not None:
+        # getattr: __del__ also runs on an instance whose __init__ failed (no memory).
+        if getattr(self, "_pool", None) is not None:
             self._pool.close()
             self._pool = None
 

@@ -1,0 +1,390 @@
+"""Hostile input at the edges: one run per directory, no stuck directories, settings
+checked before any file is written, run-file edits refused, OS errors in one line."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from gaitjax import config as cfg
+from gaitjax import rundir
+from gaitjax.config import keys as config_keys
+from gaitjax.errors import UsageError
+from gaitjax.experiment import main
+from gaitjax.loop import run_experiment
+from gaitjax.memory import check_fits, estimate_bytes
+from gaitjax.robot import load_robot
+
+ROOT = Path(__file__).resolve().parent.parent
+#: The cheapest real run: sine, no decomposition, smoke scale, native physics.
+SINE = ["--algo", "sine", "--scale", "smoke", "--backend", "native", "--seed", "3", "--quiet"]
+
+
+def fails_cleanly(argv: list[str], capsys, *needles: str) -> str:
+    """Runs the CLI; asserts exit status 2 and one line of error naming ``needles``."""
+    try:
+        code = main(argv)
+    except SystemExit as exit_info:
+        code = exit_info.code
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    for needle in needles:
+        assert needle in err, err
+    return err
+
+
+def listing(directory: Path) -> dict[str, float]:
+    return {str(p): p.stat().st_mtime_ns for p in sorted(directory.rglob("*"))}
+
+
+@pytest.fixture(scope="module")
+def stopped_run(tmp_path_factory, stop_after):
+    """A sine smoke run stopped after 2 of its 4 steps, checkpointed at both: resumable."""
+    run = tmp_path_factory.mktemp("stopped") / "run"
+    config = cfg.override(cfg.default_config("sine", "smoke", seed=3), {"run.checkpoint_every": 1})
+    assert not run_experiment(config, run, callback=stop_after(2)).finished
+    return run
+
+
+def copy_of(run: Path, tmp_path: Path) -> Path:
+    target = tmp_path / "copy"
+    subprocess.run(["cp", "-r", str(run), str(target)], check=True)
+    return target
+
+
+# -- one run per directory -------------------------------------------------------------
+
+
+def test_a_locked_directory_is_refused_for_a_start_and_a_resume(stopped_run, tmp_path, capsys):
+    fresh = tmp_path / "fresh"
+    fresh.mkdir()
+    with rundir.RunLock(fresh):
+        fails_cleanly([*SINE, "--out", str(fresh)], capsys, "in use by another gaitjax process")
+    assert not rundir.holds_run(fresh)
+    run = copy_of(stopped_run, tmp_path)
+    before = listing(run)
+    with rundir.RunLock(run):
+        fails_cleanly(["--resume", str(run), "--quiet"], capsys, "in use")
+    assert listing(run) == before
+
+
+def test_a_lock_dies_with_its_process(tmp_path):
+    """A killed run leaves its lock file, but not the lock."""
+    holder = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import sys, time; from gaitjax.rundir import RunLock;"
+            " lock = RunLock(sys.argv[1]).__enter__(); print('locked', flush=True);"
+            " time.sleep(60)",
+            str(tmp_path),
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+        cwd=ROOT,
+    )
+    assert holder.stdout.readline().strip() == "locked"
+    with pytest.raises(UsageError, match="in use"), rundir.RunLock(tmp_path):
+        pass
+    holder.kill()
+    holder.wait()
+    with rundir.RunLock(tmp_path):
+        pass
+
+
+def test_two_starts_at_once_on_one_directory_give_one_run(tmp_path):
+    out = tmp_path / "run"
+    command = [sys.executable, "-m", "gaitjax.experiment", *SINE, "--out", str(out)]
+    procs = [
+        subprocess.Popen(
+            command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        )
+        for _ in range(2)
+    ]
+    outcomes = [(p.wait(timeout=300), *p.communicate()) for p in procs]
+    codes = sorted(code for code, _, _ in outcomes)
+    assert codes == [0, 2], outcomes
+    refused = next(err for code, _, err in outcomes if code == 2)
+    assert "in use" in refused or "already holds a run" in refused, refused
+    assert refused.count("\n") == 1
+    result = json.loads((out / "result.json").read_text())
+    assert len(rundir.read_history(out / "history.csv")) == 4
+    assert result["simulations"] == 32
+
+
+# -- no stuck directories ---------------------------------------------------------------
+
+
+def test_a_start_cut_short_before_config_json_can_be_started_again(tmp_path, capsys):
+    out = tmp_path / "run"
+    (out / "checkpoints" / "1").mkdir(parents=True)
+    (out / "history.csv").write_text("step\n1\n")
+    fails_cleanly(["--resume", str(out), "--quiet"], capsys, "holds no run to resume")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert main([*SINE, "--out", str(out)]) == 0
+    assert any("moved them to orphaned-" in str(w.message) for w in caught)
+    (aside,) = out.glob("orphaned-*")
+    assert (aside / "checkpoints" / "1").is_dir() and (aside / "history.csv").is_file()
+    assert (out / "result.json").is_file()
+
+
+def test_temporaries_of_killed_writes_are_removed_on_resume(stopped_run, tmp_path):
+    run = copy_of(stopped_run, tmp_path)
+    stray = [run / ".config.json.x1y2", run / ".result.json.abc"]
+    for path in stray:
+        path.write_text("half")
+    orbax_tmp = run / "checkpoints" / "7.orbax-checkpoint-tmp-123"
+    orbax_tmp.mkdir()
+    keep = run / ".my_notes.txt"
+    keep.write_text("mine")
+    assert main(["--resume", str(run), "--quiet"]) == 0
+    assert not any(p.exists() for p in stray) and not orbax_tmp.exists()
+    assert keep.read_text() == "mine"
+
+
+# -- run-file edits between a kill and a resume -------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("key", "edit"),
+    [
+        ("fitness.target", lambda c: c["fitness"].update(target=[5.0, 30.0])),
+        ("evolution.population", lambda c: c["evolution"].update(population=12)),
+    ],
+)
+def test_an_edited_config_json_is_refused_naming_the_key(stopped_run, tmp_path, capsys, key, edit):
+    run = copy_of(stopped_run, tmp_path)
+    record = json.loads((run / "config.json").read_text())
+    edit(record["config"])
+    (run / "config.json").write_text(json.dumps(record))
+    before = listing(run)
+    fails_cleanly(["--resume", str(run), "--quiet"], capsys, "differs from the settings", key)
+    assert listing(run) == before
+
+
+def test_resume_from_python_with_other_settings_names_the_keys(stopped_run, tmp_path):
+    run = copy_of(stopped_run, tmp_path)
+    other = cfg.override(cfg.default_config("sine", "smoke", seed=3), {"sine.sigma": 0.2})
+    with pytest.raises(UsageError, match="other settings for .*sine.sigma"):
+        run_experiment(other, run, resume=True)
+
+
+@pytest.mark.parametrize(
+    ("content", "needle"),
+    [
+        ("{not json", "unreadable"),
+        ('{"config": {"algo": "sine", "fitness": {"penalty": NaN}}}', "penalty"),
+        ('{"config": {"algo": "nope"}}', "unknown algo"),
+        ("[1, 2]", "unreadable"),
+        ('{"config": {"algo": "sine", "evolution": {"population": 8.0}}}', "not a whole number"),
+        (b"\xff\xfe", "unreadable"),
+    ],
+)
+def test_a_damaged_config_json_is_one_line(stopped_run, tmp_path, capsys, content, needle):
+    run = copy_of(stopped_run, tmp_path)
+    path = run / "config.json"
+    path.write_bytes(content if isinstance(content, bytes) else content.encode())
+    fails_cleanly(["--resume", str(run), "--quiet"], capsys, needle)
+
+
+@pytest.mark.parametrize(
+    ("line", "edit"),
+    [
+        (3, lambda row: row[:4] + ["nan"] + row[5:]),  # a NaN best
+        (3, lambda row: row[:4] + ["1.0"] + row[5:]),  # a best the next row rises from
+        (3, lambda row: row[:-1] + ["inf"]),  # an infinite clock
+        (1, lambda row: ["a", "b", "c"]),  # another header
+    ],
+)
+def test_an_edited_history_is_refused_on_resume(stopped_run, tmp_path, capsys, line, edit):
+    run = copy_of(stopped_run, tmp_path)
+    lines = (run / "history.csv").read_text().splitlines()
+    lines[line - 1] = ",".join(edit(lines[line - 1].split(",")))
+    (run / "history.csv").write_text("\n".join(lines) + "\n")
+    before = listing(run)
+    fails_cleanly(["--resume", str(run), "--quiet"], capsys, "cannot resume", "history.csv")
+    assert listing(run) == before
+
+
+def test_a_resume_without_checkpoints_is_refused_when_finished_and_said_when_not(
+    stopped_run, tmp_path, capsys
+):
+    killed = copy_of(stopped_run, tmp_path)
+    subprocess.run(["rm", "-rf", str(killed / "checkpoints")], check=True)
+    with pytest.warns(UserWarning, match="the 2 steps in its history.csv are redone"):
+        assert main(["--resume", str(killed), "--quiet"]) == 0
+    # Now finished: without its checkpoints there is nothing to resume, and it stays.
+    subprocess.run(["rm", "-rf", str(killed / "checkpoints")], check=True)
+    before = listing(killed)
+    fails_cleanly(["--resume", str(killed), "--quiet"], capsys, "finished run whose checkpoints")
+    assert listing(killed) == before
+
+
+def test_a_half_deleted_checkpoint_is_set_aside(stopped_run, tmp_path, capsys):
+    run = copy_of(stopped_run, tmp_path)
+    (latest,) = [p for p in (run / "checkpoints").iterdir() if p.name == "2"]
+    (latest / "_CHECKPOINT_METADATA").unlink()
+    assert main(["--resume", str(run), "--quiet"]) == 0
+    assert capsys.readouterr().err == ""  # no orbax (absl) warnings
+    assert [p.name.split("-")[0] for p in (run / "damaged_checkpoints").iterdir()] == ["2"]
+
+
+def test_a_run_inside_another_runs_directory_is_refused(stopped_run, capsys):
+    fails_cleanly([*SINE, "--out", str(stopped_run / "checkpoints" / "x")], capsys, "lies inside")
+
+
+# -- the operating system says no ---------------------------------------------------------
+
+
+def test_os_refusals_are_one_line(stopped_run, tmp_path, capsys):
+    a_file = tmp_path / "file"
+    a_file.write_text("x")
+    fails_cleanly([*SINE, "--out", str(a_file)], capsys, "is not a folder")
+    # With a progress bar too: a refused run draws none.
+    fails_cleanly([a for a in SINE if a != "--quiet"] + ["--out", str(a_file)], capsys, "folder")
+    fails_cleanly([*SINE, "--out", "/dev/null"], capsys, "is not a folder")
+    fails_cleanly([*SINE, "--out", str(a_file / "run")], capsys, "cannot write the run directory")
+    fails_cleanly([*SINE, "--out", str(tmp_path / ("x" * 300))], capsys, "File name too long")
+    fails_cleanly([*SINE, "--out", "/proc/gaitjax-run"], capsys, "cannot write the run directory")
+    run = copy_of(stopped_run, tmp_path)
+    subprocess.run(["rm", "-rf", str(run / "checkpoints")], check=True)
+    (run / "checkpoints").write_text("not a folder")
+    fails_cleanly(["--resume", str(run), "--quiet"], capsys, "is not a folder")
+
+
+# -- settings checked before any file is written -------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--set", "fitness.penalty=1e39"], "worst fitness"),
+        (["--set", "fitness.distance_cap=1e30"], "worst fitness"),
+        (["--set", "gait.period=1e39"], "finite float32"),
+        (["--set", "fitness.block_edge=1e-45"], "must be 0 or at least 1.18e-38"),
+        (["--set", "fitness.walking_seconds=0.001"], "at least one control step"),
+        (["--set", "evolution.population=50000000"], "GiB of memory"),
+        (["--set", "fitness.penalty=0", "--set", "fitness.walking_seconds=1e6"], "GiB of memory"),
+        (["--set", "evolution.tournament_size=3000000000"], "at most 2147483647"),
+        (["--seed", "4294967296"], "seed must be a whole number from 0 to 4294967295"),
+        (["--seed", str(2**64)], "seed must be"),
+        (["--seed", "-1"], "seed must be"),
+        (["--set", "simulation.nthread=100000"], "GiB of memory"),
+        (["--set", "evolution.tournament_size=300000000"], "GiB of memory"),
+        (["--set", "simulation.backend=mjx"], "give the backend once"),
+        (["--set", "seed=4"], "give the seed once"),
+        (["--set", "scale=paper"], "selects a preset"),
+        (["--set", "algo=gp"], "selects a preset"),
+    ],
+)
+def test_hostile_settings_are_refused_before_any_file(args, needle, tmp_path, capsys):
+    out = tmp_path / "run"
+    fails_cleanly([*SINE, "--out", str(out), *args], capsys, needle)
+    assert not out.exists()
+
+
+def test_the_ga_population_counts_in_the_memory_estimate():
+    config = cfg.default_config("sine_coevolution", "smoke")
+    robot = load_robot(config.simulation.model_file, config.fitness.control_hz)
+    big = cfg.override(config, {"evolution.coordination_population": 10**9})
+    with pytest.raises(cfg.ConfigError, match="GiB of memory"):
+        check_fits(big, robot, available=24 * 2**30)
+    # The one-population algorithms have no GA: the setting costs them nothing.
+    single = cfg.override(
+        cfg.default_config("sine", "smoke"), {"evolution.coordination_population": 10**9}
+    )
+    check_fits(single, robot, available=2**30)
+
+
+def test_cross_field_checks_name_both_fields():
+    coevolution = cfg.default_config("gp_coevolution", "smoke")
+    with pytest.raises(cfg.ConfigError, match="or the GA never runs"):
+        cfg.override(coevolution, {"evolution.startup_generations": 4})
+    # The GA's settings bind co-evolution only: population 2 suits the others.
+    for algo in ("gp", "sine_composite"):
+        assert cfg.override(cfg.default_config(algo, "smoke"), {"evolution.population": 2})
+
+
+def test_the_memory_estimate_is_a_lower_bound_that_grows_with_the_batch():
+    config = cfg.default_config("gp", "paper")
+    robot = load_robot(config.simulation.model_file, config.fitness.control_hz)
+    small = estimate_bytes(config, robot)
+    # Measured (README, Performance): 814 MB resident at population 500, 1.9 GB at 4,096.
+    assert 100e6 < small < 814e6
+    big = cfg.override(config, {"evolution.population": 4096})
+    assert estimate_bytes(big, robot) > 4 * small and estimate_bytes(big, robot) < 1.9e9
+    with pytest.raises(cfg.ConfigError, match="GiB of memory"):
+        check_fits(config, robot, available=small - 1)
+    check_fits(config, robot, available=small)
+
+
+#: Values a hostile user types, for any key.
+HOSTILE = [
+    "0",
+    "-1",
+    "1",
+    "2",
+    "0.5",
+    "-0.0",
+    "1e-45",
+    "1e38",
+    "1e39",
+    "nan",
+    "inf",
+    "-inf",
+    "3000000000",
+    "true",
+    "",
+    "x",
+    "1,2",
+    "1e9",
+]
+#: Keys the fuzz leaves out: the model file (tested above) and the backend (MJX compiles
+#: for a minute at these shapes).
+NOT_FUZZED = ("simulation.model_file", "simulation.backend", "algo", "scale")
+
+
+@settings(
+    max_examples=14,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
+@given(
+    algo=st.sampled_from(["sine", "gp_coevolution"]),
+    changes=st.dictionaries(
+        st.sampled_from([k for k in config_keys() if k not in NOT_FUZZED]),
+        st.sampled_from(HOSTILE),
+        min_size=1,
+        max_size=2,
+    ),
+)
+def test_fuzzed_settings_give_a_clean_error_or_a_finite_run(algo, changes, tmp_path_factory):
+    """One of three outcomes: refused naming the key, or a finished run with finite results."""
+    try:
+        config = cfg.override(cfg.default_config(algo, "smoke"), changes)
+        robot = load_robot(config.simulation.model_file, config.fitness.control_hz)
+        check_fits(config, robot)
+    except cfg.ConfigError as error:
+        message = str(error)
+        assert "\n" not in message
+        assert any(k.split(".")[-1] in message or k.split(".")[0] in message for k in changes)
+        return
+    out = tmp_path_factory.mktemp("fuzz") / "run"
+    result = run_experiment(config, out).result
+    assert math.isfinite(result["fitness"]) and math.isfinite(result["distance"])
+    assert all(math.isfinite(v) for v in result["final_xy"])
+    assert np.isfinite(np.load(out / "best_controls.npy")).all()
+    assert os.path.getsize(out / "history.csv") > 0
