@@ -34,7 +34,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="python -m gaitjax.experiment",
         description="Evolve a walking gait for the crab quadruped with one of the six "
         "algorithms of Cerny & Kubalik (Table 1).",
-        epilog="Config keys for --set: " + ", ".join(cfg.keys()),
+        epilog="Config keys for --set: "
+        + ", ".join(k for k in cfg.keys(None) if k not in cfg.PRESET_KEYS),
     )
     parser.add_argument(
         "--algo", choices=list(ALGORITHMS), help="algorithm (default: gp_coevolution)"
@@ -214,6 +215,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                     show(progress)
                 return stop.signum is not None
 
+            already = resume and (out / "result.json").is_file()
             try:
                 run = run_experiment(config, out, resume=resume, callback=callback)
             finally:
@@ -232,7 +234,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _interrupted(parser.prog, out, stop.signum or signal.SIGINT)
     result = run.result
     print(
-        f"{result['paper_name']}: best fitness {result['fitness']:.3f} (distance "
+        f"{'already finished: ' if already else ''}{result['paper_name']}: best fitness "
+        f"{result['fitness']:.3f} (distance "
         f"{result['distance']:.3f}, penalty {result['penalty']:.0f}) after "
         f"{result['simulations']} simulations in {result['wall_seconds']:.0f} s; results in {out}"
     )

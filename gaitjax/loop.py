@@ -182,6 +182,15 @@ def _restart_warning(out: Path) -> None:
         )
 
 
+def _finished_result(out: Path) -> dict | None:
+    """A finished run's ``result.json``; None if it has none that reads (it is rewritten)."""
+    try:
+        result = json.loads((out / "result.json").read_text())
+    except (OSError, ValueError):
+        return None
+    return result if isinstance(result, dict) and "fitness" in result else None
+
+
 def _write(write: Callable, path: Path, value: Any) -> None:
     try:
         write(path, value)
@@ -309,12 +318,19 @@ def _run(
                 check=lambda saved: _refuse_other_settings(config, saved, out, "checkpoint"),
             )
             state = engine.place(state)
+            finished = _finished_result(out) if done == engine.total_steps else None
+            if finished is not None:  # its files stand as they are
+                return RunResult(out, finished=True, steps=done, result=finished)
         else:
             state = engine.init(config.seed)
         history = None
         if primary:
             try:
-                last = (float(state.best.fitness), int(state.simulations)) if done else None
+                last = (
+                    (float(state.best.fitness), int(state.simulations), int(state.diverged))
+                    if done
+                    else None
+                )
                 history = rundir.History(
                     out / "history.csv", upto=done if done else None, last=last
                 )

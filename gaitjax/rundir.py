@@ -88,8 +88,9 @@ class History:
         upto: None to start a new history; else the step a run resumes from: rows of
             later steps (written after that checkpoint, or cut short by a kill) are
             dropped.
-        last: the checkpoint's best fitness and simulations at ``upto``, which its row
-            must hold.
+        last: the checkpoint's best fitness, simulations and diverged simulations at
+            ``upto``: the row of ``upto`` must hold the first two, and the rows up to it
+            sum to the third.
 
     Raises:
         ValueError: resuming and the file lacks a row of a step up to ``upto``, holds a
@@ -108,11 +109,12 @@ class History:
             if [_step(r) for r in kept] != list(range(1, upto + 1)):
                 raise ValueError(f"{self.path}: does not hold the rows of steps 1 to {upto}")
             check_history(kept, self.path)
-            if last is not None and kept and (float(kept[-1][4]), int(kept[-1][3])) != last:
+            held = kept and (float(kept[-1][4]), int(kept[-1][3]), sum(int(r[7]) for r in kept))
+            if last is not None and held and held != last:
                 raise ValueError(
-                    f"{self.path}: the row of step {upto} does not match its checkpoint "
-                    f"(best {kept[-1][4]} and {kept[-1][3]} simulations, against "
-                    f"{last[0]} and {last[1]}); it was edited"
+                    f"{self.path}: its rows up to step {upto} do not match its checkpoint "
+                    f"(best, simulations and diverged simulations {held}, against "
+                    f"{last}); it was edited"
                 )
         buffer = io.StringIO()
         writer = csv.writer(buffer, lineterminator="\n")

@@ -206,6 +206,7 @@ def test_a_damaged_config_json_is_one_line(stopped_run, tmp_path, capsys, conten
         (3, lambda row: row[:4] + ["1.0"] + row[5:]),  # a best the next row rises from
         (3, lambda row: row[:-1] + ["inf"]),  # an infinite clock
         (1, lambda row: ["a", "b", "c"]),  # another header
+        (2, lambda row: row[:7] + ["3"] + row[8:]),  # diverged simulations the state lacks
     ],
 )
 def test_an_edited_history_is_refused_on_resume(stopped_run, tmp_path, capsys, line, edit):
@@ -230,6 +231,16 @@ def test_a_resume_without_checkpoints_is_refused_when_finished_and_said_when_not
     before = listing(killed)
     fails_cleanly(["--resume", str(killed), "--quiet"], capsys, "finished run whose checkpoints")
     assert listing(killed) == before
+
+
+def test_resuming_a_finished_run_changes_nothing(stopped_run, tmp_path, capsys):
+    run = copy_of(stopped_run, tmp_path)
+    assert main(["--resume", str(run), "--quiet"]) == 0
+    capsys.readouterr()
+    before = listing(run)
+    assert main(["--resume", str(run), "--quiet"]) == 0
+    assert capsys.readouterr().out.startswith("already finished: Sine")
+    assert listing(run) == before
 
 
 def test_a_half_deleted_checkpoint_is_set_aside(stopped_run, tmp_path, capsys):
