@@ -61,12 +61,15 @@ class GaitConfig:
         GP pattern repeats with the period.  The paper's phase "covers all possible
         shifts within one period of the corresponding single-leg motion" (section
         3.2.1), which reads as a periodic leg motion; it never says how GP's trees get
-        a period.  Off by default (raw time, the reading our first results used); the
-        servos' speed limit smooths the jump at each wrap.
+        a period.  On by default since the MX-64 rerun (issue 12): with raw time (off,
+        the reading of our first results) GP_co-evolution's mean best was 26.68 over 10
+        quick-scale seeds, with cyclic time 16.63 (Mann-Whitney p = 0.003), and raw
+        time makes a phase shift no shift "within one period".  The servos' speed limit
+        smooths the jump at each wrap.
     """
 
     period: float = 2.0
-    cyclic_time: bool = False
+    cyclic_time: bool = True
 
     def __post_init__(self):
         greater_than(self, period=0)
