@@ -57,6 +57,11 @@ MAX_SPEED = 20.0
 _log = logging.getLogger(__name__)
 
 
+#: How closely (block edges) a replay must end where the run recorded: the run and the
+#: replay run the same float64 physics, so only an edit moves it by more.
+REPLAY_TOLERANCE = 1e-3
+
+
 def _scale_friction(factor: float) -> Callable[[mujoco.MjModel], None]:
     def apply(model: mujoco.MjModel) -> None:
         # Contacts take the larger sliding friction of their two geoms: scale all.
@@ -302,7 +307,7 @@ def _load_run(run: Path, steps: int | None = None) -> tuple[dict[str, Any], np.n
             are not finite numbers shaped (steps, 12), or a model that is not the one
             the run was made with.
     """
-    for name in ("config.json", "best_controls.npy"):
+    for name in ("config.json", "best_controls.npy", "result.json"):
         if not (run / name).is_file():
             raise RunError(f"{run} is no finished run (no {name})")
     try:
@@ -318,19 +323,29 @@ def _load_run(run: Path, steps: int | None = None) -> tuple[dict[str, Any], np.n
         raise RunError(f"{run / 'config.json'}: replay.model_file must name a model")
     if not isinstance(substeps, int) or isinstance(substeps, bool) or substeps < 1:
         raise RunError(f"{run / 'config.json'}: replay.substeps must be a whole number >= 1")
-    if not isinstance(control_hz, int | float) or not 0 < control_hz < math.inf:
+    if (
+        not isinstance(control_hz, int | float)
+        or isinstance(control_hz, bool)
+        or not 0 < control_hz < math.inf
+    ):
         raise RunError(f"{run / 'config.json'}: replay.control_hz must be a positive number")
     path = model_path(model_file)
     if not path.is_file():
         raise RunError(f"{run}: its model {model_file} is not found")
     recorded = facts.get("model_sha256")
-    if recorded is not None and recorded != model_sha256(path):
+    if not isinstance(recorded, str):
+        raise RunError(f"{run / 'config.json'}: no replay.model_sha256, so no model to trust")
+    if recorded != model_sha256(path):
         raise RunError(f"{run}: {path} is not the model the run was made with (sha256 differs)")
     try:
         controls = np.load(run / "best_controls.npy", allow_pickle=False)
     except (OSError, ValueError, EOFError) as error:
         raise RunError(f"{run / 'best_controls.npy'}: unreadable ({error})") from None
-    if controls.dtype.kind != "f" or controls.ndim != 2 or controls.shape[1] != 12:
+    if (
+        controls.dtype not in (np.float32, np.float64)
+        or controls.ndim != 2
+        or controls.shape[1] != 12
+    ):
         raise RunError(
             f"{run / 'best_controls.npy'}: expected floats shaped (steps, 12), got "
             f"{controls.dtype}{list(controls.shape)}"
@@ -350,8 +365,26 @@ def check_run(run: Path) -> GapReport:
     try:
         result = replay(facts["model_file"], controls, facts["substeps"], facts["control_hz"])
     except ValueError as error:  # MuJoCo's XML errors
-        raise RunError(f"{run}: {str(error).splitlines()[0]}") from None
+        raise RunError(f"{run}: {str(error).splitlines()[0] or error}") from None
+    _check_replays_to_result(Path(run), result)
     return gap_report(result)
+
+
+def _check_replays_to_result(run: Path, result: Replay) -> None:
+    """The nominal replay must end where the run's ``result.json`` says its best gait
+    ended: controls, substeps or timestep edited since would replay another gait."""
+    try:
+        recorded = json.loads((run / "result.json").read_text())["final_xy"]
+        recorded = np.asarray(recorded, dtype=float).reshape(2)
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        raise RunError(f"{run / 'result.json'}: no readable final_xy ({error})") from None
+    replayed = result.position[0, -1, :2] / BLOCK_EDGE
+    if result.diverged[0] or not np.allclose(replayed, recorded, atol=REPLAY_TOLERANCE):
+        raise RunError(
+            f"{run}: best_controls.npy does not replay to result.json's final position "
+            f"({replayed.round(3).tolist()} against {recorded.round(3).tolist()} block edges); "
+            f"the run's files disagree"
+        )
 
 
 def format_report(run: Path, report: GapReport) -> str:

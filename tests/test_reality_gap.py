@@ -10,7 +10,7 @@ import pytest
 from conftest import REFERENCE
 
 from gaitjax import reality_gap as gap
-from gaitjax.robot import DEFAULT_MODEL, DEFAULT_MODEL_FILE
+from gaitjax.robot import BLOCK_EDGE, DEFAULT_MODEL, DEFAULT_MODEL_FILE, model_path, model_sha256
 from gaitjax.sanity import standing_pose
 
 STEPS = 1500
@@ -119,11 +119,21 @@ def test_a_gait_that_does_not_walk_north_has_nothing_to_retain():
     assert report.diverged == ()
 
 
-def make_run(folder, controls, **replay):
+def make_run(folder, controls, recorded_controls=None, **replay):
+    """A run directory whose result.json holds where ``recorded_controls`` (default:
+    ``controls``) end, as a run records it."""
     folder.mkdir()
-    facts = {"model_file": DEFAULT_MODEL, "substeps": 2, "control_hz": 125, **replay}
+    sha = model_sha256(model_path(DEFAULT_MODEL))
+    facts = {"model_file": DEFAULT_MODEL, "substeps": 2, "control_hz": 125, "model_sha256": sha}
+    facts.update(replay)
     (folder / "config.json").write_text(json.dumps({"replay": facts}))
     np.save(folder / "best_controls.npy", controls)
+    recorded = controls if recorded_controls is None else recorded_controls
+    final_xy = [0.0, 0.0]
+    if recorded.ndim == 2 and recorded.shape[1] == 12 and np.isfinite(recorded).all():
+        nominal = gap.replay(DEFAULT_MODEL, recorded.astype(np.float64), 2, 125)
+        final_xy = (nominal.position[0, -1, :2] / BLOCK_EDGE).tolist()
+    (folder / "result.json").write_text(json.dumps({"final_xy": final_xy}))
     return folder
 
 
@@ -157,6 +167,10 @@ GOOD = shuffle_gait()[:250]
         (GOOD, {"substeps": "2"}, None),
         (GOOD, {"model_file": None}, None),
         (GOOD, {"model_sha256": "0" * 64}, None),  # made on another model
+        (GOOD, {"model_sha256": None}, None),  # no model to trust
+        (GOOD, {"control_hz": True}, None),
+        (GOOD, {"substeps": 4}, None),  # replays another gait than the run's
+        (GOOD.astype(np.float16), {}, None),  # lost precision
         (GOOD, {}, "[1, 2]"),  # no record
         (GOOD, {}, "{oops"),  # no JSON
         (GOOD, {}, '{"replay": null}'),
@@ -171,3 +185,9 @@ def test_the_command_refuses_a_damaged_run_in_one_line(
     assert gap.main([str(run)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("python -m gaitjax.reality_gap: error:")
+
+
+def test_controls_that_are_not_the_runs_are_refused(tmp_path, capsys):
+    run = make_run(tmp_path / "run", GOOD[:100], recorded_controls=GOOD)
+    assert gap.main([str(run)]) == 2
+    assert "does not replay to result.json's final position" in capsys.readouterr().err
