@@ -35,7 +35,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from gaitjax import config as cfg  # noqa: E402
-from gaitjax.cli import OneLineParser  # noqa: E402
+from gaitjax.cli import OneLineParser, os_error_line  # noqa: E402
 from gaitjax.provenance import code_version  # noqa: E402
 
 #: Settings that say how to run, not what: checkpoints and threads change no result
@@ -218,7 +218,4 @@ if __name__ == "__main__":
     try:
         sys.exit(main())
     except OSError as error:  # a log on a full disk, a vanished scratch folder
-        where = f" ({error.filename})" if error.filename else ""
-        sys.exit(
-            print(f"reproduce.py: error: {error.strerror or error}{where}", file=sys.stderr) or 2
-        )
+        sys.exit(print(f"reproduce.py: error: {os_error_line(error)}", file=sys.stderr) or 2)

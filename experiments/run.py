@@ -40,7 +40,7 @@ sys.path.insert(0, str(ROOT))
 
 from gaitjax import config as cfg  # noqa: E402
 from gaitjax.algorithms import ALGORITHMS  # noqa: E402
-from gaitjax.cli import OneLineParser  # noqa: E402
+from gaitjax.cli import OneLineParser, os_error_line  # noqa: E402
 from gaitjax.provenance import code_version  # noqa: E402
 
 RESULTS = ROOT / "experiments" / "results"
@@ -190,5 +190,4 @@ if __name__ == "__main__":
     try:
         sys.exit(main())
     except OSError as error:  # an unwritable results folder, a full disk: one line
-        where = f" ({error.filename})" if error.filename else ""
-        sys.exit(print(f"run.py: error: {error.strerror or error}{where}", file=sys.stderr) or 2)
+        sys.exit(print(f"run.py: error: {os_error_line(error)}", file=sys.stderr) or 2)

@@ -22,7 +22,7 @@ import jax
 
 from gaitjax import config as cfg
 from gaitjax.checkpoint import CheckpointError
-from gaitjax.cli import OneLineParser
+from gaitjax.cli import OneLineParser, os_error_line
 from gaitjax.errors import UsageError
 from gaitjax.grid import ALGORITHMS
 from gaitjax.loop import Progress, run_experiment
@@ -225,8 +225,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 2
         except OSError as error:
             # Whatever the system refused (a full disk, a vanished folder): one line.
-            where = f" ({error.filename})" if error.filename else ""
-            print(f"{parser.prog}: error: {error.strerror or error}{where}", file=sys.stderr)
+            print(f"{parser.prog}: error: {os_error_line(error)}", file=sys.stderr)
             return 2
         except KeyboardInterrupt:
             return _interrupted(parser.prog, out, signal.SIGINT)

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 import gaitjax.report
-from gaitjax.cli import OneLineParser
+from gaitjax.cli import OneLineParser, os_error_line
 
 
 def _choose_gl() -> None:
@@ -69,8 +69,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{parser.prog}: error: {error}", file=sys.stderr)
         return 2
     except OSError as error:  # an unwritable folder, a full disk
-        where = f" ({error.filename})" if error.filename else ""
-        print(f"{parser.prog}: error: {error.strerror or error}{where}", file=sys.stderr)
+        print(f"{parser.prog}: error: {os_error_line(error)}", file=sys.stderr)
         return 2
     print((args.directory / "table1.md").read_text(), end="")
     print(f"wrote {', '.join(written)} in {args.directory}")
