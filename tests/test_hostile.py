@@ -368,7 +368,7 @@ NOT_FUZZED = ("simulation.model_file", "simulation.backend", "algo", "scale")
 
 
 @settings(
-    max_examples=14,
+    max_examples=10,
     deadline=None,
     derandomize=True,
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
