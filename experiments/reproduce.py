@@ -64,6 +64,7 @@ def finished_runs(paths: list[Path]) -> list[Path]:
 def rerun_command(run: Path, out: Path) -> list[str]:
     """The experiment command that remakes ``run`` into ``out``."""
     recorded = json.loads((run / "config.json").read_text())["config"]
+    cfg.from_dict(recorded)  # refuses what the experiment would refuse (ConfigError)
     preset = cfg.default_config(recorded["algo"], recorded["scale"], recorded["seed"])
     # Through JSON, as config.json was written, so that a tuple equals its list.
     preset = json.loads(json.dumps(cfg.as_dict(preset)))
@@ -190,7 +191,13 @@ def main(argv: list[str] | None = None) -> int:
         try:
             with open(args.log, "a+", newline="") as f:
                 f.seek(0)
-                done = {row.get("run") for row in csv.DictReader(f)}
+                reader = csv.DictReader(f)
+                rows = list(reader)
+                if reader.fieldnames not in (None, list(LOG_FIELDS)) or any(
+                    row.get("identical") not in ("yes", "no") for row in rows
+                ):
+                    parser.error(f"--log {args.log}: not a log of this command")
+                done = {row["run"] for row in rows}
         except OSError as error:
             parser.error(f"--log {args.log}: {error.strerror}")
     todo = [r for r in runs if _name(r) not in done]

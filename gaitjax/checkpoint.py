@@ -55,8 +55,11 @@ class Checkpointer:
         if self.directory.exists() and not self.directory.is_dir():
             raise CheckpointError(f"{self.directory} is not a folder")
         # A kill while orbax deletes an old step leaves it half deleted, without the
-        # metadata every finished step has: no step to restore from or to list.
-        self._move_aside(sorted(s for s, done in step_folders(self.directory).items() if not done))
+        # metadata every finished step has; it is set aside once a restore succeeds (a
+        # refused resume must leave the directory as it was).
+        self._half_deleted = sorted(
+            s for s, done in step_folders(self.directory).items() if not done
+        )
         options = ocp.CheckpointManagerOptions(
             max_to_keep=keep,
             enable_async_checkpointing=True,
@@ -126,7 +129,7 @@ class Checkpointer:
                 self._warn_damaged(step, error)
                 damaged.append(step)
                 continue
-            self._set_aside(damaged)
+            self._set_aside(damaged + [s for s in self._half_deleted if s not in damaged])
             return step, restored.state
         raise CheckpointError(f"no readable checkpoint in {self.directory} (tried {steps})")
 

@@ -332,7 +332,10 @@ def _run(
                     else None
                 )
                 history = rundir.History(
-                    out / "history.csv", upto=done if done else None, last=last
+                    out / "history.csv",
+                    upto=done if done else None,
+                    last=last,
+                    phases=list(engine.schedule),
                 )
             except OSError as error:
                 raise UsageError(f"cannot write {out / 'history.csv'}: {error.strerror}") from None

@@ -91,13 +91,20 @@ class History:
         last: the checkpoint's best fitness, simulations and diverged simulations at
             ``upto``: the row of ``upto`` must hold the first two, and the rows up to it
             sum to the third.
+        phases: the run's schedule, one phase per step, which the rows must follow.
 
     Raises:
         ValueError: resuming and the file lacks a row of a step up to ``upto``, holds a
             row that is no history's, or disagrees with ``last``; nothing is written.
     """
 
-    def __init__(self, path: Path, upto: int | None = None, last: tuple[float, int] | None = None):
+    def __init__(
+        self,
+        path: Path,
+        upto: int | None = None,
+        last: tuple[float, int, int] | None = None,
+        phases: list[str] | None = None,
+    ):
         self.path = Path(path)
         kept: list[list[str]] = []
         if upto is not None:
@@ -109,6 +116,8 @@ class History:
             if [_step(r) for r in kept] != list(range(1, upto + 1)):
                 raise ValueError(f"{self.path}: does not hold the rows of steps 1 to {upto}")
             check_history(kept, self.path)
+            if phases is not None and [r[1] for r in kept] != phases[:upto]:
+                raise ValueError(f"{self.path}: its phases are not the run's schedule")
             held = kept and (float(kept[-1][4]), int(kept[-1][3]), sum(int(r[7]) for r in kept))
             if last is not None and held and held != last:
                 raise ValueError(

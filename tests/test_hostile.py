@@ -207,6 +207,7 @@ def test_a_damaged_config_json_is_one_line(stopped_run, tmp_path, capsys, conten
         (3, lambda row: row[:-1] + ["inf"]),  # an infinite clock
         (1, lambda row: ["a", "b", "c"]),  # another header
         (2, lambda row: row[:7] + ["3"] + row[8:]),  # diverged simulations the state lacks
+        (2, lambda row: row[:1] + ["foo"] + row[2:]),  # a phase the schedule lacks
     ],
 )
 def test_an_edited_history_is_refused_on_resume(stopped_run, tmp_path, capsys, line, edit):
@@ -247,6 +248,15 @@ def test_a_half_deleted_checkpoint_is_set_aside(stopped_run, tmp_path, capsys):
     run = copy_of(stopped_run, tmp_path)
     (latest,) = [p for p in (run / "checkpoints").iterdir() if p.name == "2"]
     (latest / "_CHECKPOINT_METADATA").unlink()
+    # A refused resume leaves even the half-deleted folder where it was.
+    record = json.loads((run / "config.json").read_text())
+    saved = json.dumps(record)
+    record["config"]["sine"]["sigma"] = 0.3
+    (run / "config.json").write_text(json.dumps(record))
+    before = listing(run)
+    fails_cleanly(["--resume", str(run), "--quiet"], capsys, "differs from the settings")
+    assert listing(run) == before
+    (run / "config.json").write_text(saved)
     assert main(["--resume", str(run), "--quiet"]) == 0
     assert capsys.readouterr().err == ""  # no orbax (absl) warnings
     assert [p.name.split("-")[0] for p in (run / "damaged_checkpoints").iterdir()] == ["2"]

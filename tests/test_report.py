@@ -367,3 +367,21 @@ def test_reproduce_refuses_an_unreadable_run_before_any_rerun(results, tmp_path)
     )
     assert done.returncode == 2 and "cannot make its command" in done.stderr, done.stderr
     assert done.stderr.count("\n") == 1
+    # A config.json the experiment would refuse, and a log of something else.
+    subprocess.run(["cp", str(results / "sine" / "seed0" / "config.json"), str(copy)], check=True)
+    record = json.loads((copy / "config.json").read_text())
+    record["config"]["evolution"]["population"] = 8.0
+    (copy / "config.json").write_text(json.dumps(record))
+    other = tmp_path / "other.csv"
+    other.write_text("foo,bar\n1,2\n")
+    for args, needle in [
+        ([str(copy)], "not a whole number"),
+        ([str(results / "sine" / "seed0"), "--log", str(other)], "not a log"),
+    ]:
+        done = subprocess.run(
+            [sys.executable, "experiments/reproduce.py", *args],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+        )
+        assert done.returncode == 2 and needle in done.stderr, done.stderr
