@@ -12,13 +12,14 @@ steps stay, so a damaged latest one falls back to the one before.
 from __future__ import annotations
 
 import shutil
-import time
 import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import orbax.checkpoint as ocp
+
+from gaitjax.rundir import unused_path
 
 #: The file orbax writes into every finished step's folder.
 METADATA = "_CHECKPOINT_METADATA"
@@ -154,12 +155,7 @@ class Checkpointer:
         aside = self.directory.parent / "damaged_checkpoints"
         aside.mkdir(exist_ok=True)
         for step in steps:
-            target = aside / f"{step}-{time.strftime('%Y%m%d-%H%M%S')}"
-            n = 0
-            while target.exists():
-                n += 1
-                target = target.with_name(f"{step}-{time.strftime('%Y%m%d-%H%M%S')}-{n}")
-            shutil.move(str(self.directory / str(step)), target)
+            shutil.move(str(self.directory / str(step)), unused_path(aside, str(step)))
 
     def close(self) -> None:
         """Waits for the saves in flight, then releases orbax's threads."""

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import datetime
-import json
 import logging
 import os
 import signal
@@ -21,6 +20,7 @@ from pathlib import Path
 import jax
 
 from gaitjax import config as cfg
+from gaitjax import rundir
 from gaitjax.checkpoint import CheckpointError
 from gaitjax.cli import OneLineParser, os_error_line
 from gaitjax.errors import UsageError
@@ -105,11 +105,9 @@ def resolve_config(args: argparse.Namespace) -> cfg.Config:
         if not saved.is_file():
             raise UsageError(f"{args.resume} holds no run to resume (no config.json)")
         try:
-            base = cfg.from_dict(json.loads(saved.read_text())["config"])
+            base = cfg.from_dict(rundir.read_record(saved)["config"])
         except cfg.ConfigError as error:
             raise UsageError(f"{saved}: {error}") from None
-        except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError, AttributeError):
-            raise UsageError(f"{saved}: not a run's config.json (unreadable)") from None
         asked = {
             "algo": args.algo,
             "seed": args.seed,

@@ -139,14 +139,9 @@ def _claim(out: Path, resume: bool):
     """Holds the run directory's lock; tidies what killed processes left behind."""
     try:
         out.mkdir(parents=True, exist_ok=True)
-        lock = rundir.RunLock(out)
     except OSError as error:
         raise UsageError(f"cannot write the run directory {out}: {error.strerror}") from None
-    try:
-        lock.__enter__()
-    except OSError as error:
-        raise UsageError(f"cannot lock the run directory {out}: {error.strerror}") from None
-    try:
+    with rundir.RunLock(out):
         # Checked again under the lock: another start may have got there first.
         _check_directory(out, resume)
         rundir.remove_temporaries(out)
@@ -159,8 +154,6 @@ def _claim(out: Path, resume: bool):
                     stacklevel=3,
                 )
         yield
-    finally:
-        lock.__exit__()
 
 
 def _restart_warning(out: Path) -> None:
@@ -171,7 +164,7 @@ def _restart_warning(out: Path) -> None:
             f"resume (its result.json stands)"
         )
     try:
-        rows = max(0, len(rundir.read_history(out / "history.csv")))
+        rows = len(rundir.read_history(out / "history.csv"))
     except (OSError, ValueError):
         rows = 0
     if rows:
@@ -196,18 +189,6 @@ def _write(write: Callable, path: Path, value: Any) -> None:
         write(path, value)
     except OSError as error:
         raise UsageError(f"cannot write {path}: {error.strerror}") from None
-
-
-def _read_json(path: Path) -> dict:
-    try:
-        record = json.loads(path.read_text())
-        if not isinstance(record, dict) or not isinstance(record.get("config"), dict):
-            raise ValueError
-        return record
-    except OSError as error:
-        raise UsageError(f"cannot read {path}: {error.strerror}") from None
-    except ValueError:  # also UnicodeDecodeError and JSONDecodeError
-        raise UsageError(f"{path}: not a run's config.json (unreadable)") from None
 
 
 def _refuse_other_settings(config: cfg.Config, saved: dict, out: Path, where: str) -> None:
@@ -284,7 +265,9 @@ def run_experiment(
         if primary:
             claimed.enter_context(_claim(out, resume))
         if resume:
-            _refuse_other_settings(config, _read_json(out / rundir.CONFIG)["config"], out, "")
+            _refuse_other_settings(
+                config, rundir.read_record(out / rundir.CONFIG)["config"], out, ""
+            )
             record = resumed_record(out / rundir.CONFIG, record)
         elif primary:
             _write(rundir.write_json, out / rundir.CONFIG, record)

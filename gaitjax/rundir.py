@@ -214,7 +214,8 @@ class RunLock:
     however it dies, so a killed run never leaves a directory locked.
 
     Raises:
-        UsageError: on entry, when another process holds the lock.
+        UsageError: on entry, when another process holds the lock or the lock file
+            cannot be made.
     """
 
     def __init__(self, directory: Path):
@@ -222,7 +223,12 @@ class RunLock:
         self._file = None
 
     def __enter__(self) -> RunLock:
-        file = open(self.path, "a")  # noqa: SIM115 - held until __exit__
+        try:
+            file = open(self.path, "a")  # noqa: SIM115 - held until __exit__
+        except OSError as error:
+            raise UsageError(
+                f"cannot lock the run directory {self.path.parent}: {error.strerror}"
+            ) from None
         try:
             fcntl.flock(file.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
@@ -253,6 +259,31 @@ def _is_temporary(path: Path) -> bool:
     return path.is_file() and any(path.name.startswith(f".{n}.") for n in (CONFIG, *RUN_FILES))
 
 
+def unused_path(directory: Path, stem: str) -> Path:
+    """``<directory>/<stem>-<time>``, with a counter where that name is taken."""
+    stamp, n = time.strftime("%Y%m%d-%H%M%S"), 0
+    while (path := Path(directory) / f"{stem}-{stamp}{f'-{n}' if n else ''}").exists():
+        n += 1
+    return path
+
+
+def read_record(path: Path) -> dict:
+    """A run's ``config.json`` record, which holds a ``config`` object.
+
+    Raises:
+        UsageError: it cannot be read, or is no run's record.
+    """
+    try:
+        record = json.loads(Path(path).read_text())
+    except OSError as error:
+        raise UsageError(f"cannot read {path}: {error.strerror}") from None
+    except ValueError:  # also UnicodeDecodeError and JSONDecodeError
+        raise UsageError(f"{path}: not a run's config.json (unreadable)") from None
+    if not isinstance(record, dict) or not isinstance(record.get("config"), dict):
+        raise UsageError(f"{path}: not a run's config.json (unreadable)")
+    return record
+
+
 def set_aside_orphans(directory: Path) -> Path | None:
     """Moves a run's files that have no ``config.json`` into ``orphaned-<time>/``.
 
@@ -267,9 +298,7 @@ def set_aside_orphans(directory: Path) -> Path | None:
     found = [directory / n for n in RUN_FILES if (directory / n).exists()]
     if not found:
         return None
-    stamp, n = time.strftime("%Y%m%d-%H%M%S"), 0
-    while (aside := directory / f"orphaned-{stamp}{f'-{n}' if n else ''}").exists():
-        n += 1
+    aside = unused_path(directory, "orphaned")
     aside.mkdir()
     for path in found:
         os.replace(path, aside / path.name)
