@@ -1,6 +1,7 @@
 """The crab-like quadruped of Černý & Kubalík (section 2, Fig. 2) as a MuJoCo model.
 
-The model lives in ``assets/crab_quadruped.xml``; its header comment describes the
+The model ships as package data, ``gaitjax/assets/crab_quadruped.xml`` (the repository's
+``assets/`` links to it); its header comment describes the
 blocks, the legs and what every joint does.  This module names the parts the rest
 of gaitjax relies on (joint order, the tracked site, the sensors) and loads the
 model with checks, so that a wrong or edited model fails with a clear message
@@ -11,18 +12,20 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import importlib.resources
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
-#: The repository's ``assets/`` folder, where the shipped models live.
-ASSETS = Path(__file__).resolve().parent.parent / "assets"
+#: The package's ``assets/`` folder, where the shipped models live.  gaitjax installs as
+#: plain files (a wheel is unpacked, ``zip-safe`` is off), so the resource is a folder.
+ASSETS = Path(str(importlib.resources.files("gaitjax").joinpath("assets")))
 
 #: Name of the default model in ``ASSETS``; run files record models by such names.
 DEFAULT_MODEL = "crab_quadruped.xml"
 
-#: Default model file, shipped in the repository's ``assets/`` folder.
+#: Default model file, shipped in the package's ``assets/`` folder.
 DEFAULT_MODEL_FILE = ASSETS / DEFAULT_MODEL
 
 #: Edge of one cube block in metres; fitness distances are measured in block edges.
