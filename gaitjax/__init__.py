@@ -7,4 +7,89 @@ the four legs, and the two co-evolve.  Whole populations are simulated at once i
 MuJoCo, through MJX or through MuJoCo's own C engine.
 """
 
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
 __version__ = "0.1.0"
+
+#: The public API: name -> the module that defines it.  Imported on first use, so
+#: that ``import gaitjax`` stays quick and starts no JAX (the command line sets up
+#: XLA's logging before JAX starts).
+_EXPORTS = {
+    # A robot and its physics.
+    "load_robot": "gaitjax.robot",
+    "Robot": "gaitjax.robot",
+    "make_simulator": "gaitjax.sim",
+    "SimulationConfig": "gaitjax.sim",
+    # Settings.
+    "Config": "gaitjax.config",
+    "default_config": "gaitjax.config",
+    "override": "gaitjax.config",
+    "ConfigError": "gaitjax.config",
+    "ALGORITHMS": "gaitjax.grid",
+    # Evolution: a whole run, or the pieces of one.
+    "run_experiment": "gaitjax.loop",
+    "Progress": "gaitjax.loop",
+    "RunResult": "gaitjax.loop",
+    "make_algorithm": "gaitjax.algorithms",
+    "make_builder": "gaitjax.algorithms",
+    "Engine": "gaitjax.engine",
+    # One gait, one run directory.
+    "evaluate_gait": "gaitjax.api",
+    "Score": "gaitjax.api",
+    "read_run": "gaitjax.api",
+    "RunFiles": "gaitjax.api",
+    "FitnessConfig": "gaitjax.fitness",
+    "evaluate_fitness": "gaitjax.fitness",
+}
+
+#: Literal, so that linters and type checkers read it; a test checks it is ``_EXPORTS``.
+__all__ = [
+    "ALGORITHMS",
+    "Config",
+    "ConfigError",
+    "Engine",
+    "FitnessConfig",
+    "Progress",
+    "Robot",
+    "RunFiles",
+    "RunResult",
+    "Score",
+    "SimulationConfig",
+    "default_config",
+    "evaluate_fitness",
+    "evaluate_gait",
+    "load_robot",
+    "make_algorithm",
+    "make_builder",
+    "make_simulator",
+    "override",
+    "read_run",
+    "run_experiment",
+]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(_EXPORTS[name]), name)
+        globals()[name] = value  # once imported, a plain attribute
+        return value
+    raise AttributeError(f"module 'gaitjax' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})
+
+
+if TYPE_CHECKING:  # what type checkers and IDEs see
+    from gaitjax.algorithms import make_algorithm, make_builder
+    from gaitjax.api import RunFiles, Score, evaluate_gait, read_run
+    from gaitjax.config import Config, ConfigError, default_config, override
+    from gaitjax.engine import Engine
+    from gaitjax.fitness import FitnessConfig, evaluate_fitness
+    from gaitjax.grid import ALGORITHMS
+    from gaitjax.loop import Progress, RunResult, run_experiment
+    from gaitjax.robot import Robot, load_robot
+    from gaitjax.sim import SimulationConfig, make_simulator

@@ -7,6 +7,11 @@ the history is the run's ``history.csv`` up to that step.  Saves are asynchronou
 background.  Orbax writes a step into a temporary folder and renames it when
 complete, so a killed run never leaves a half-written checkpoint; the last ``keep``
 steps stay, so a damaged latest one falls back to the one before.
+
+Orbax notes in each step's ``commit_success.txt`` the absolute path it wrote to; only
+the file's presence means anything, so once the saves are done the note is rewritten
+to name the step folder alone (``forget_paths``), and a run directory carries no
+machine's paths and reads the same wherever it is moved.
 """
 
 from __future__ import annotations
@@ -23,6 +28,18 @@ from gaitjax.rundir import unused_path
 
 #: The file orbax writes into every finished step's folder.
 METADATA = "_CHECKPOINT_METADATA"
+
+#: Orbax's marker of a committed step (and of each of its items).
+COMMIT_MARKER = "commit_success.txt"
+
+
+def forget_paths(directory: Path) -> None:
+    """Rewrites orbax's commit markers under ``directory`` to name no absolute path."""
+    for marker in Path(directory).glob(f"*/**/{COMMIT_MARKER}"):
+        step = marker.relative_to(directory).parts[0]
+        note = f"Checkpoint commit was successful to step {step}"
+        if marker.read_text() != note:
+            marker.write_text(note)
 
 
 def step_folders(directory: Path) -> dict[int, bool]:
@@ -88,6 +105,7 @@ class Checkpointer:
     def wait(self) -> None:
         """Returns when every save started so far is on disk."""
         self._manager.wait_until_finished()
+        forget_paths(self.directory)
 
     def restore(
         self, template: Any, check: Callable[[dict], None] | None = None
@@ -161,3 +179,4 @@ class Checkpointer:
         """Waits for the saves in flight, then releases orbax's threads."""
         self._manager.wait_until_finished()
         self._manager.close()
+        forget_paths(self.directory)

@@ -12,8 +12,10 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import functools
+import inspect
 import math
 import numbers
+import re
 import typing
 from collections.abc import Mapping
 from typing import Any
@@ -109,7 +111,13 @@ class RunConfig:
 
 @dataclasses.dataclass(frozen=True)
 class Config:
-    """A whole run.  ``algo`` is a key of ``gaitjax.algorithms.ALGORITHMS``."""
+    """A whole run.
+
+    Attributes:
+        algo: the algorithm, a key of ``gaitjax.algorithms.ALGORITHMS`` (Table 1).
+        scale: the preset of population sizes and simulation lengths, a key of ``SCALES``.
+        seed: the random seed; a run is a function of its config, seed included.
+    """
 
     algo: str = "gp_coevolution"
     scale: str = "quick"
@@ -190,16 +198,25 @@ def _check_coevolution(e: EvolutionConfig) -> None:
         )
 
 
-#: Scale presets as dotted overrides: for every algorithm ("all"), then for co-evolution
-#: or for the one-population algorithms ("single").  ``paper`` is section 5.2; the
+#: Scale presets as dotted overrides, smallest first: for every algorithm ("all"), then
+#: for co-evolution or for the one-population algorithms ("single").  ``paper`` is section 5.2; the
 #: one-population algorithms get 600 x 250 there, which the paper chose so that they
 #: spend at least the simulations of co-evolution; the smaller scales keep that ratio
 #: (about 1.3).
 SCALES: dict[str, dict[str, dict[str, Any]]] = {
-    "paper": {
-        "all": {},
-        "coevolution": {},
-        "single": {"evolution.population": 600, "evolution.generations": 250},
+    # Plumbing only: tiny populations and 1.6 s simulations, well under a minute.
+    "smoke": {
+        "all": {"fitness.startup_seconds": 0.4, "fitness.walking_seconds": 1.2},
+        "coevolution": {
+            "evolution.population": 8,
+            "evolution.generations": 4,
+            "evolution.coordination_population": 4,
+            "evolution.startup_generations": 2,
+            "evolution.generations_per_phase": 1,
+            "evolution.coordination_children": 2,
+            "evolution.coordination_candidates": 2,
+        },
+        "single": {"evolution.population": 8, "evolution.generations": 4},
     },
     # 3,800 and 5,000 simulations, a few minutes per run on one CPU core with the native
     # backend, so that 6 algorithms x 10 seeds fit in a few hours on a small machine.
@@ -228,19 +245,11 @@ SCALES: dict[str, dict[str, dict[str, Any]]] = {
         },
         "single": {"evolution.population": 180, "evolution.generations": 70},
     },
-    # Plumbing only: tiny populations and 1.6 s simulations, well under a minute.
-    "smoke": {
-        "all": {"fitness.startup_seconds": 0.4, "fitness.walking_seconds": 1.2},
-        "coevolution": {
-            "evolution.population": 8,
-            "evolution.generations": 4,
-            "evolution.coordination_population": 4,
-            "evolution.startup_generations": 2,
-            "evolution.generations_per_phase": 1,
-            "evolution.coordination_children": 2,
-            "evolution.coordination_candidates": 2,
-        },
-        "single": {"evolution.population": 8, "evolution.generations": 4},
+    # Section 5.2.
+    "paper": {
+        "all": {},
+        "coevolution": {},
+        "single": {"evolution.population": 600, "evolution.generations": 250},
     },
 }
 
@@ -276,6 +285,73 @@ def keys(config: Any = None, prefix: str = "") -> list[str]:
         else:
             out.append(prefix + field.name)
     return out
+
+
+@dataclasses.dataclass(frozen=True)
+class KeyHelp:
+    """One settable key, for ``--help``: its type, its value in a config, its meaning."""
+
+    key: str
+    kind: str
+    value: Any
+    meaning: str
+
+
+def key_help(config: Any = None, prefix: str = "") -> list[KeyHelp]:
+    """Every dotted key of a config (default: ``Config()``) with its type, value and meaning.
+
+    The meaning is the first sentence of the field's entry in its section's
+    ``Attributes:`` docstring: the docstrings are the one place a setting is explained.
+    """
+    config = Config() if config is None else config
+    meanings = _attribute_docs(type(config))
+    out = []
+    for field in dataclasses.fields(config):
+        value = getattr(config, field.name)
+        if dataclasses.is_dataclass(value):
+            out += key_help(value, f"{prefix}{field.name}.")
+        else:
+            kind = _field_types(type(config))[field.name]
+            out.append(
+                KeyHelp(
+                    prefix + field.name,
+                    _short_type(kind),
+                    value,
+                    _first_sentence(meanings.get(field.name, "")),
+                )
+            )
+    return out
+
+
+@functools.cache
+def _attribute_docs(cls: type) -> dict[str, str]:
+    """Field name -> its text in the class docstring's Google-style ``Attributes:`` block."""
+    doc = inspect.getdoc(cls) or ""
+    _, found, block = doc.partition("Attributes:\n")
+    out: dict[str, str] = {}
+    name = None
+    for line in block.splitlines() if found else []:
+        entry = re.match(r"^    (\w+)(?: \([^)]*\))?: (.*)", line)
+        if entry:
+            name = entry.group(1)
+            out[name] = entry.group(2)
+        elif name and line.startswith("        "):
+            out[name] += " " + line.strip()
+        elif line.strip():
+            break  # the block ended
+    return out
+
+
+def _first_sentence(text: str) -> str:
+    # A sentence ends at a full stop before two spaces (the docstrings' habit), or
+    # before a capital or an opening bracket: "e.g. x" and "section 5.2" end none.
+    return re.split(r"(?<=\.)(?:\s{2,}|\s+(?=[A-Z(]))", text.strip(), maxsplit=1)[0]
+
+
+def _short_type(kind: Any) -> str:
+    if typing.get_origin(kind) is tuple:
+        return ",".join(["float"] * len(typing.get_args(kind)))
+    return {int: "int", float: "float", bool: "bool", str: "text"}.get(kind, str(kind))
 
 
 def parse_value(text: str, kind: Any, key: str) -> Any:

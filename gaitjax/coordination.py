@@ -50,7 +50,7 @@ class CoordinationConfig:
     Whether direction bits evolve is the family's choice (``Family.directions``).
 
     Attributes:
-        tournament_size: section 5.2.
+        tournament_size: tournament of the GA population (section 5.2: 3).
         crossover_rate: probability that a child comes from crossover rather than a copy
             of its first parent.  Not in the paper; 0.9 is the customary GA value.
         mutation_rate: per-gene probability of a bit flip or a fresh phase.  Not in the

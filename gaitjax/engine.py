@@ -168,6 +168,16 @@ class Engine:
     def total_steps(self) -> int:
         return len(self.schedule)
 
+    @property
+    def total_generations(self) -> int:
+        """Generations of the main population over the whole schedule."""
+        return sum(int(self.algorithm.phases[p].counts_generation) for p in self.schedule)
+
+    @property
+    def planned_simulations(self) -> int:
+        """Simulations over the whole schedule."""
+        return sum(self.algorithm.phases[p].batch for p in self.schedule)
+
     def init(self, seed: int) -> RunState:
         """The state before the first step: random populations, nothing simulated."""
         key, init_key = jax.random.split(jax.random.PRNGKey(seed))

@@ -10,32 +10,54 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import json
 import logging
 import os
 import signal
 import sys
+import textwrap
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import jax
 
 from gaitjax import config as cfg
-from gaitjax import rundir
+from gaitjax import jit_cache, rundir
 from gaitjax.checkpoint import CheckpointError
 from gaitjax.cli import OneLineParser, os_error_line
 from gaitjax.errors import UsageError
 from gaitjax.grid import ALGORITHMS
-from gaitjax.loop import Progress, run_experiment
+from gaitjax.loop import Progress, Start, run_experiment
 from gaitjax.sim.common import BACKENDS
 
+#: The program name of the command when run as a module.
+PROG = "python -m gaitjax.experiment"
 
-def build_parser() -> argparse.ArgumentParser:
+
+def keys_help(width: int = 100) -> str:
+    """The ``--set`` keys with type, default and meaning, from the config's docstrings."""
+    lines = [
+        "config keys for --set KEY=VALUE (type, default for gp_coevolution at quick scale;",
+        "population sizes follow --algo and --scale: --print-config shows a run's config):",
+    ]
+    for item in cfg.key_help(cfg.default_config()):
+        if item.key in cfg.PRESET_KEYS:
+            continue
+        value = ",".join(map(str, item.value)) if isinstance(item.value, tuple) else item.value
+        lines.append(f"  {item.key} ({item.kind}, {value})")
+        lines += textwrap.wrap(
+            item.meaning, width, initial_indent=" " * 6, subsequent_indent=" " * 6
+        )
+    return "\n".join(lines)
+
+
+def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     parser = OneLineParser(
-        prog="python -m gaitjax.experiment",
-        description="Evolve a walking gait for the crab quadruped with one of the six "
+        prog=prog,
+        description="Evolve a walking gait for the crab quadruped with one of the six\n"
         "algorithms of Cerny & Kubalik (Table 1).",
-        epilog="Config keys for --set: "
-        + ", ".join(k for k in cfg.keys(None) if k not in cfg.PRESET_KEYS),
+        epilog=keys_help(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument(
         "--algo", choices=list(ALGORITHMS), help="algorithm (default: gp_coevolution)"
@@ -44,8 +66,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--scale",
         choices=list(cfg.SCALES),
-        help="smoke: under a minute; quick (default): a few minutes per run on a small CPU; "
-        "paper: the sizes of section 5.2",
+        help="run size, smallest first: smoke (plumbing, well under a minute), quick "
+        "(default; 4 to 8 minutes a run on one CPU core), medium (about 2.5 times quick), "
+        "paper (the sizes of section 5.2, some 30 times quick)",
     )
     parser.add_argument(
         "--backend",
@@ -64,7 +87,19 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="override a config key, e.g. --set evolution.population=64 (repeatable)",
     )
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--quiet", action="store_true", help="no start-up line or progress bar")
+    parser.add_argument(
+        "--print-config",
+        action="store_true",
+        help="print the resolved config (with --resume: the run's) as JSON and exit",
+    )
+    parser.add_argument(
+        "--no-compile-cache",
+        action="store_true",
+        help=f"do not use JAX's persistent compilation cache (default: on, in "
+        f"${jit_cache.VARIABLE} or ~/.cache/gaitjax/jax; {jit_cache.VARIABLE}=off also "
+        f"turns it off)",
+    )
     distributed = parser.add_argument_group(
         "multi-host runs (jax.distributed; start the same command on every host)"
     )
@@ -133,6 +168,20 @@ def resolve_config(args: argparse.Namespace) -> cfg.Config:
     return cfg.override(config, overrides)
 
 
+def _start_line(prog: str, config: cfg.Config, start: Start) -> str:
+    """The line a run starts with: where it goes, how big it is, that it compiles."""
+    where = (
+        f"resuming {start.directory} at step {start.steps_done}"
+        if start.steps_done
+        else (f"run directory {start.directory}")
+    )
+    return (
+        f"{prog}: {config.algo} {config.scale} seed {config.seed}; {where}; backend "
+        f"{start.backend}; {start.total_steps} steps, {start.total_generations} generations, "
+        f"{start.planned_simulations:,} simulations planned; compiling..."
+    )
+
+
 def _progress_bar(config: cfg.Config) -> tuple[Callable[[Progress], None], Callable[[], None]]:
     from tqdm import tqdm
 
@@ -141,11 +190,12 @@ def _progress_bar(config: cfg.Config) -> tuple[Callable[[Progress], None], Calla
     def update(p: Progress) -> None:
         nonlocal bar
         if bar is None:
-            bar = tqdm(desc=config.algo, unit="step", dynamic_ncols=True)
-        bar.total = p.total_steps
-        bar.n = p.step
+            bar = tqdm(desc=config.algo, unit="gen", dynamic_ncols=True)
+        bar.total = p.total_generations
+        bar.n = p.generation
         bar.set_postfix_str(
-            f"gen {p.generation} sims {p.simulations} best {p.best:.3f}", refresh=False
+            f"best {p.best:.3f} step {p.step}/{p.total_steps} sims {p.simulations:,}",
+            refresh=False,
         )
         bar.refresh()
 
@@ -187,8 +237,9 @@ class StopRequest:
         self.signum = signum
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
+    """Runs the command; returns its exit status (2 for bad input)."""
+    parser = build_parser(prog)
     args = parser.parse_args(argv)
     # orbax logs through absl, warnings included, when it lists or cleans checkpoint
     # folders; the command says what matters in its own words.
@@ -200,6 +251,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                 raise UsageError("give either --out or --resume, not both")
             join_processes(args)
             config = resolve_config(args)
+            if args.print_config:
+                print(json.dumps(cfg.as_dict(config), indent=2))
+                return 0
+            cache = None if args.no_compile_cache else jit_cache.directory()
+            jit_cache.enable(cache, parser.prog)
             if args.resume is not None:
                 out, resume = args.resume, True
             else:
@@ -213,9 +269,15 @@ def main(argv: Sequence[str] | None = None) -> int:
                     show(progress)
                 return stop.signum is not None
 
+            def announce(start: Start) -> None:
+                if not args.quiet:
+                    print(_start_line(parser.prog, config, start), file=sys.stderr, flush=True)
+
             already = resume and (out / "result.json").is_file()
             try:
-                run = run_experiment(config, out, resume=resume, callback=callback)
+                run = run_experiment(
+                    config, out, resume=resume, callback=callback, on_start=announce
+                )
             finally:
                 close()
         except (UsageError, cfg.ConfigError, CheckpointError) as error:

@@ -51,6 +51,9 @@ class Family(Protocol):
     def describe(self, genome: Any) -> list:
         """One individual's joint functions (joints, ...) in readable form."""
 
+    def from_description(self, joints: list) -> Any:
+        """The genome (joints, ...) of ``describe``'s readable form (formulas, parameters)."""
+
 
 class GPParams(NamedTuple):
     """Traced GP variation parameters."""
@@ -112,6 +115,11 @@ class GPFamily:
     def describe(self, genome: gp.Programs) -> list:
         return gp.to_infix(genome)
 
+    def from_description(self, joints: list) -> gp.Programs:
+        # Formulas print constants exactly as float32 (``gp.to_infix``), so parsing the
+        # readable form gives back the very program.
+        return gp.parse(list(joints), self.config.max_len)
+
 
 @dataclasses.dataclass(frozen=True)
 class SineFamily:
@@ -145,6 +153,15 @@ class SineFamily:
             {name: round(float(v), 6) for name, v in zip(sine.PARAMS, joint, strict=True)}
             for joint in values
         ]
+
+    def from_description(self, joints: list) -> jax.Array:
+        try:
+            rows = [[float(joint[name]) for name in sine.PARAMS] for joint in joints]
+        except (KeyError, TypeError, ValueError):
+            raise ValueError(
+                f"sine joints must each give {', '.join(sine.PARAMS)} as numbers"
+            ) from None
+        return jnp.asarray(np.asarray(rows, np.float32))
 
 
 def make_family(name: str, gp_config: gp.GPConfig, sine_config: sine.SineConfig) -> Family:

@@ -52,20 +52,22 @@ class DecomposedGait(NamedTuple):
 
 @dataclasses.dataclass(frozen=True)
 class GaitConfig:
-    """Attributes:
-    period: gait period in seconds over which a phase of 1 shifts a leg.  2 s is the
-        period of sin(pi t), the simplest periodic pattern GP's primitive set builds
-        (it has the terminal pi, section 3.1.1), and of the hand-written sanity gait.
-    cyclic_time: feed the joint functions of families that are not periodic by
-        construction (GP) the time wrapped over ``period``, ``tau mod period``, so every
-        GP pattern repeats with the period.  The paper's phase "covers all possible
-        shifts within one period of the corresponding single-leg motion" (section
-        3.2.1), which reads as a periodic leg motion; it never says how GP's trees get
-        a period.  On by default since the MX-64 rerun (issue 12): with raw time (off,
-        the reading of our first results) GP_co-evolution's mean best was 26.68 over 10
-        quick-scale seeds, with cyclic time 16.63 (Mann-Whitney p = 0.003), and raw
-        time makes a phase shift no shift "within one period".  The servos' speed limit
-        smooths the jump at each wrap.
+    """How leg patterns become joint targets over time (sections 3.1.1, 3.2.1).
+
+    Attributes:
+        period: gait period in seconds over which a phase of 1 shifts a leg.  2 s is the
+            period of sin(pi t), the simplest periodic pattern GP's primitive set builds
+            (it has the terminal pi, section 3.1.1), and of the hand-written sanity gait.
+        cyclic_time: feed the joint functions of families that are not periodic by
+            construction (GP) the time wrapped over ``period``, ``tau mod period``, so every
+            GP pattern repeats with the period.  The paper's phase "covers all possible
+            shifts within one period of the corresponding single-leg motion" (section
+            3.2.1), which reads as a periodic leg motion; it never says how GP's trees get
+            a period.  On by default since the MX-64 rerun (issue 12): with raw time (off,
+            the reading of our first results) GP_co-evolution's mean best was 26.68 over 10
+            quick-scale seeds, with cyclic time 16.63 (Mann-Whitney p = 0.003), and raw
+            time makes a phase shift no shift "within one period".  The servos' speed limit
+            smooths the jump at each wrap.
     """
 
     period: float = 2.0
@@ -154,6 +156,12 @@ def assemble_full(joint_values: JointValues, genomes: Any, times: jax.Array) -> 
     return _to_targets(joint_values(genomes, tau))
 
 
+def _check_joints(genome: Any, joints: int) -> None:
+    found = jax.tree.leaves(genome)[0].shape[0]
+    if found != joints:
+        raise ValueError(f"the gait needs {joints} joint functions, got {found}")
+
+
 @dataclasses.dataclass(frozen=True)
 class GaitBuilder:
     """Turns complete gaits into joint targets for the whole simulation.
@@ -189,6 +197,35 @@ class GaitBuilder:
         if isinstance(gaits, DecomposedGait):
             return assemble_decomposed(self.joint_values, gaits, times, self.period)
         return assemble_full(self.joint_values, gaits, times)
+
+    def from_description(self, description: dict) -> Any:
+        """The gait of ``describe``'s readable form: ``{"joints": [12 joints]}``, or
+        ``{"leg": [3 joints], "coordination": {"direction": [4 bits], "phase": [4]}}``.
+
+        Raises:
+            ValueError: the description is not of that form (the message says how).
+        """
+        if not isinstance(description, dict) or not (
+            {"joints"} <= set(description) or ({"leg", "coordination"} <= set(description))
+        ):
+            raise ValueError('a gait is {"joints": [...]} or {"leg": [...], "coordination": {...}}')
+        if "joints" in description:
+            genome = self.family.from_description(description["joints"])
+            _check_joints(genome, len(LEG_JOINTS) * N_LEGS)
+            return genome
+        leg = self.family.from_description(description["leg"])
+        _check_joints(leg, len(LEG_JOINTS))
+        coordination = description["coordination"]
+        try:
+            direction = np.asarray(coordination["direction"], np.int32)
+            phase = np.asarray(coordination["phase"], np.float32)
+        except (KeyError, TypeError, ValueError):
+            raise ValueError("coordination must give 4 direction bits and 4 phases") from None
+        if direction.shape != (N_LEGS,) or phase.shape != (N_LEGS,):
+            raise ValueError("coordination must give 4 direction bits and 4 phases")
+        if not (np.isin(direction, (0, 1)).all() and ((phase >= 0) & (phase <= 1)).all()):
+            raise ValueError("direction bits must be 0 or 1 and phases lie in [0, 1]")
+        return DecomposedGait(leg, Coordination(jnp.asarray(direction), jnp.asarray(phase)))
 
     def describe(self, one_gait: Any) -> dict:
         """A readable form of one gait: formulas or sine parameters, and its coordination."""

@@ -42,6 +42,7 @@ class Progress:
     total_steps: int
     phase: str
     generation: int
+    total_generations: int
     simulations: int
     best: float
     elapsed_s: float
@@ -50,6 +51,27 @@ class Progress:
 #: Called after every step; a truthy return stops the run there (checkpointed, so
 #: ``resume=True`` continues it).
 Callback = Callable[[Progress], bool | None]
+
+
+@dataclasses.dataclass(frozen=True)
+class Start:
+    """What ``on_start`` receives once the run is set up, before its first step compiles.
+
+    Attributes:
+        directory: the run directory.
+        backend: the physics backend the run uses (``auto`` resolved).
+        steps_done: steps already done (a resumed run), else 0.
+        total_steps: steps of the schedule.
+        total_generations: generations of the main population in the schedule.
+        planned_simulations: simulations in the schedule.
+    """
+
+    directory: Path
+    backend: str
+    steps_done: int
+    total_steps: int
+    total_generations: int
+    planned_simulations: int
 
 
 @dataclasses.dataclass(frozen=True)
@@ -224,6 +246,7 @@ def run_experiment(
     *,
     resume: bool = False,
     callback: Callback | None = None,
+    on_start: Callable[[Start], None] | None = None,
 ) -> RunResult:
     """Runs (or resumes) an experiment in the run directory ``out``.
 
@@ -233,6 +256,7 @@ def run_experiment(
         resume: continue from the latest checkpoint in ``out``.
         callback: called with a ``Progress`` after every step; a truthy return stops
             the run after that step, checkpointed.
+        on_start: called with a ``Start`` once, before the first step (which compiles).
 
     Returns:
         The ``RunResult``; when finished, ``result.json`` and the best gait's files are
@@ -271,7 +295,7 @@ def run_experiment(
             record = resumed_record(out / rundir.CONFIG, record)
         elif primary:
             _write(rundir.write_json, out / rundir.CONFIG, record)
-        return _run(config, out, resume, callback, engine, record, primary)
+        return _run(config, out, resume, callback, on_start, engine, record, primary)
 
 
 def _run(
@@ -279,6 +303,7 @@ def _run(
     out: Path,
     resume: bool,
     callback: Callback | None,
+    on_start: Callable[[Start], None] | None,
     engine: Engine,
     record: dict,
     primary: bool,
@@ -328,6 +353,17 @@ def _run(
             # The resumed record (first start, resumes) once checkpoint and history agree.
             _write(rundir.write_json, out / rundir.CONFIG, record)
         elapsed0 = history.elapsed if history is not None else 0.0
+        if on_start is not None and done < engine.total_steps:
+            on_start(
+                Start(
+                    directory=out,
+                    backend=record["backend"],
+                    steps_done=done,
+                    total_steps=engine.total_steps,
+                    total_generations=engine.total_generations,
+                    planned_simulations=engine.planned_simulations,
+                )
+            )
         start = time.perf_counter()
         schedule = _Checkpoints(config.run)
 
@@ -359,6 +395,7 @@ def _run(
                             total_steps=engine.total_steps,
                             phase=phase,
                             generation=int(stats.generation),
+                            total_generations=engine.total_generations,
                             simulations=int(stats.simulations),
                             best=float(stats.best),
                             elapsed_s=elapsed,

@@ -6,6 +6,9 @@ MJX uses the one reference batch below and its results are computed once.
 
 from __future__ import annotations
 
+import os
+import tempfile
+
 import numpy as np
 import pytest
 
@@ -13,6 +16,11 @@ from gaitjax.fitness import FitnessConfig
 from gaitjax.robot import load_robot
 from gaitjax.sanity import sanity_gait, standing_pose
 from gaitjax.sim.common import SimulationConfig
+
+# The commands' compilation cache (gaitjax.jit_cache) goes to a folder of this test
+# session, not the user's: set before any test starts a command, inherited by
+# subprocesses, so a session's runs of one shape compile it once.
+os.environ.setdefault("GAITJAX_COMPILE_CACHE", tempfile.mkdtemp(prefix="gaitjax-test-jit-"))
 
 BACKENDS = ("native", "mjx")
 

@@ -1,0 +1,58 @@
+"""The ``gaitjax`` command: ``gaitjax run|grid|report|replay|demo ...``.
+
+Each subcommand is a module's own command line, under one name:
+
+- ``run``: evolve a gait (``python -m gaitjax.experiment``);
+- ``grid``: the runner of many runs, seeds x algorithms (``experiments/run.py``);
+- ``report``: Table 1, statistics and figures from a folder of runs;
+- ``replay``: re-simulate a run's best gait from its genome, check it, watch it;
+- ``demo``: simulate the hand-written sanity gait.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import sys
+from collections.abc import Sequence
+
+#: Subcommand -> (module whose ``main(argv, prog)`` runs it, one-line description).
+COMMANDS = {
+    "run": ("gaitjax.experiment", "evolve a gait with one of the six algorithms"),
+    "grid": ("gaitjax.runner", "run algorithms x seeds, skipping finished runs"),
+    "report": ("gaitjax.report.__main__", "Table 1, statistics and figures from runs"),
+    "replay": ("gaitjax.replay", "re-simulate a run's best gait; check, film or view it"),
+    "demo": ("gaitjax.demo", "simulate the hand-written sanity gait"),
+}
+
+
+def _usage() -> str:
+    lines = ["usage: gaitjax COMMAND [ARGS ...]   (gaitjax COMMAND --help for its options)", ""]
+    lines += [f"  {name:<8}{text}" for name, (_, text) in COMMANDS.items()]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Runs ``gaitjax COMMAND ...``; returns the exit status (2 for an unknown command)."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    if not args or args[0] in ("-h", "--help"):
+        sys.stdout.write(_usage())
+        return 0 if args else 2
+    name, rest = args[0], args[1:]
+    if name not in COMMANDS:
+        sys.stderr.write(
+            f"gaitjax: error: unknown command {name!r} (choose from {', '.join(COMMANDS)})\n"
+        )
+        return 2
+    # XLA logs two lines of "Target machine feature +prefer-no-gather is not supported"
+    # at error level for every program loaded from the compilation cache: those are
+    # LLVM tuning hints, not CPU features (openxla/xla#44565), and the programs run.
+    # Its error logs are read only when XLA starts, so this goes before jax's import;
+    # a level the user set stands.  Errors still reach Python as exceptions.
+    os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
+    module = importlib.import_module(COMMANDS[name][0])
+    return module.main(rest, prog=f"gaitjax {name}") or 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,145 @@
+"""The Python API's own functions: score one gait, read one run directory.
+
+Everything else a user needs is a function of its own module, exported by
+``gaitjax/__init__.py``: ``load_robot``, ``make_simulator``, ``default_config`` and
+``override``, ``run_experiment``, ``make_algorithm``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gaitjax import config as cfg
+from gaitjax import rundir
+from gaitjax.algorithms import make_builder
+from gaitjax.errors import UsageError
+from gaitjax.fitness import evaluate_fitness
+from gaitjax.genome import GENOME_FILE, controls_of, run_gait
+from gaitjax.robot import load_robot
+from gaitjax.sim import Simulator, make_simulator
+
+
+@dataclasses.dataclass(frozen=True)
+class Score:
+    """One gait's simulation, scored as a run scores it.
+
+    Attributes:
+        fitness: the fitness, minimised (distance + penalty).
+        distance: distance of the final position from the target, block edges.
+        penalty: the posture penalty.
+        diverged: whether the simulation diverged (its fitness is then the worst).
+        controls: the joint targets simulated, (steps, 12) radians.
+        trajectory: the tracked site's position per control step, (steps, 3) metres.
+    """
+
+    fitness: float
+    distance: float
+    penalty: float
+    diverged: bool
+    controls: np.ndarray
+    trajectory: np.ndarray
+
+
+def evaluate_gait(
+    gait: Any, config: cfg.Config | None = None, simulator: Simulator | None = None
+) -> Score:
+    """Simulates one gait and scores it, exactly as a run of ``config`` would.
+
+    Args:
+        gait: a gait pytree of ``config``'s algorithm, or its readable form as
+            ``result.json`` holds it: ``{"joints": [12 formulas or sine parameter
+            dicts]}``, or ``{"leg": [3 ...], "coordination": {"direction": [4 bits],
+            "phase": [4 numbers in [0, 1]]}}``.  A formula is text such as
+            ``"sin(t * pi) * 0.5"``; a sine joint is ``{"amplitude", "centre",
+            "frequency", "phase"}``.
+        config: the settings (algorithm family, time base, fitness, model); default
+            ``default_config()``.  A sine gait needs a sine algorithm's config.
+        simulator: the physics to use; default the config's backend on its model.
+
+    Returns:
+        The ``Score``.
+
+    Raises:
+        ValueError: the gait is not of the config's algorithm or not readable.
+    """
+    config = cfg.default_config() if config is None else config
+    builder = make_builder(config)
+    if isinstance(gait, dict):
+        gait = builder.from_description(gait)
+    if simulator is None:
+        robot = load_robot(config.simulation.model_file, config.fitness.control_hz)
+        simulator = make_simulator(robot, config.simulation)
+    controls = controls_of(builder, gait)
+    rollout = simulator.rollout(controls[None])
+    fitness = evaluate_fitness(rollout.position, rollout.diverged, config.fitness)
+    return Score(
+        fitness=float(fitness.total[0]),
+        distance=float(fitness.distance[0]),
+        penalty=float(fitness.penalty[0]),
+        diverged=bool(fitness.diverged[0]),
+        controls=controls,
+        trajectory=np.asarray(rollout.position[0]),
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class RunFiles:
+    """A run directory's contents, read (``read_run``).
+
+    Attributes:
+        path: the run directory.
+        config: its settings.
+        record: ``config.json`` as a whole (versions, code commit, model sha256).
+        history: ``history.csv``, one dict of text per step.
+        result: ``result.json`` where the run finished, else None.
+        gait: the best gait at full precision (``best_genome.npz``), else None.
+        controls: the best gait's joint targets (``best_controls.npy``), else None.
+        trajectory: its tracked positions in metres (``best_trajectory.npy``), else None.
+    """
+
+    path: Path
+    config: cfg.Config
+    record: dict
+    history: list[dict]
+    result: dict | None
+    gait: Any
+    controls: np.ndarray | None
+    trajectory: np.ndarray | None
+
+    @property
+    def finished(self) -> bool:
+        return self.result is not None
+
+
+def read_run(path: str | Path) -> RunFiles:
+    """Reads a run directory (finished or not) made by ``gaitjax run``.
+
+    Raises:
+        ValueError: ``path`` holds no run, or a file of it is unreadable.
+    """
+    path = Path(path)
+    if not (path / rundir.CONFIG).is_file():
+        raise ValueError(f"{path} holds no run (no {rundir.CONFIG})")
+    try:
+        record = rundir.read_record(path / rundir.CONFIG)
+        config = cfg.from_dict(record["config"])
+        history = (
+            rundir.read_history(path / "history.csv") if (path / "history.csv").is_file() else []
+        )
+        finished = (path / "result.json").is_file()
+        result = json.loads((path / "result.json").read_text()) if finished else None
+        gait = run_gait(path)[1] if (path / GENOME_FILE).is_file() else None
+        arrays = {
+            name: np.load(path / f"best_{name}.npy")
+            if (path / f"best_{name}.npy").is_file()
+            else None
+            for name in ("controls", "trajectory")
+        }
+    except (OSError, ValueError, KeyError, TypeError, UsageError) as error:
+        raise ValueError(f"{path}: unreadable run ({error})") from None
+    return RunFiles(path, config, record, history, result, gait, **arrays)

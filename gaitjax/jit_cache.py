@@ -1,0 +1,86 @@
+"""JAX's persistent compilation cache, on by default for gaitjax's commands.
+
+A run's first step compiles the whole generation (ask, physics, tell), which takes
+seconds; the cache keeps the compiled programs on disk, so that the next run of the
+same shapes loads them instead.  A loaded program is the very executable that was
+compiled, so results do not change.  The programs are machine code for this CPU, so
+each CPU model and feature set gets its own subfolder (``machine_tag``): a cache in a
+home folder shared by different hosts never runs one host's code on another.
+
+Commands turn it on (never an import: it is process-wide state) in ``directory()``:
+``$GAITJAX_COMPILE_CACHE``, else ``$XDG_CACHE_HOME/gaitjax/jax``, else
+``~/.cache/gaitjax/jax``; the variable set to ``off`` (or a command's
+``--no-compile-cache``) turns it off.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.metadata
+import os
+import platform
+import sys
+from pathlib import Path
+
+import jax
+
+#: The environment variable naming the cache folder, or ``off``.
+VARIABLE = "GAITJAX_COMPILE_CACHE"
+
+#: Programs that compile faster than this (seconds) are not worth a file.
+MIN_COMPILE_SECONDS = 0.2
+
+
+def directory() -> Path | None:
+    """The cache folder the environment asks for, or None where it says ``off``."""
+    chosen = os.environ.get(VARIABLE, "").strip()
+    if chosen.lower() == "off":
+        return None
+    if chosen:
+        return Path(chosen).expanduser()
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "gaitjax" / "jax"
+
+
+def machine_tag() -> str:
+    """A short name for this machine's CPU (model and features) and jaxlib version."""
+    cpu = platform.processor()
+    try:
+        with open("/proc/cpuinfo") as info:
+            # The model and the flags of the first core are the machine's.
+            cpu = "".join(
+                line for line in info if line.startswith(("model name", "flags", "Features"))
+            )[:8192]
+    except OSError:
+        pass
+    try:
+        jaxlib = importlib.metadata.version("jaxlib")
+    except importlib.metadata.PackageNotFoundError:
+        jaxlib = "unknown"
+    text = f"{platform.machine()}|{cpu}|{jaxlib}"
+    return f"{platform.machine()}-{hashlib.sha256(text.encode()).hexdigest()[:12]}"
+
+
+def enable(folder: Path | None, prog: str) -> Path | None:
+    """Turns the cache on in ``folder`` (None: leaves it off); returns the folder used.
+
+    A folder that cannot be made leaves the cache off with a one-line warning on
+    stderr: the cache saves time, and a run goes on without it.
+    """
+    if folder is None:
+        return None
+    folder = folder / machine_tag()
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        if not os.access(folder, os.W_OK):
+            raise PermissionError(13, "Permission denied", str(folder))
+    except OSError as error:
+        print(
+            f"{prog}: warning: compilation cache off, cannot use {folder} "
+            f"({error.strerror or error})",
+            file=sys.stderr,
+        )
+        return None
+    jax.config.update("jax_compilation_cache_dir", str(folder))
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", MIN_COMPILE_SECONDS)
+    return folder

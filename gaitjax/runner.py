@@ -1,0 +1,250 @@
+"""The grid runner: algorithms x seeds at one scale, ``gaitjax grid`` (or ``experiments/run.py``).
+
+    gaitjax grid --scale quick --results results       # 6 x 10 runs, some 3 to 4 h on 2 cores
+    gaitjax grid --scale medium --seeds 10 --algos gp_coevolution sine
+    gaitjax report results/quick                      # Table 1, tests, figures
+
+Runs go to ``<results>/<scale>/<algo>/seed<k>/`` (the run directory of ``gaitjax run``),
+their logs to ``<results>/<scale>/logs/``.  A run that finished is skipped and an
+interrupted one resumed, so the command can simply be started again.  ``--jobs`` runs
+go on at once, each with ``cores / jobs`` simulation threads: on a CPU one
+single-threaded run per core keeps every core busy, including while a run does its
+(single-threaded) JAX work.  A progress bar counts the runs, with an ETA.
+
+All runs of one results folder must come from one commit of the code (each run records
+its commit in ``config.json``): the runner refuses to add runs made by another commit,
+and warns when the checkout has uncommitted changes.  To finish an experiment after
+the code moved on, run the runner of a checkout of the experiment's commit, e.g.
+``git worktree add ../exp COMMIT && python ../exp/experiments/run.py --results
+experiments/results``: each run is a ``python -m gaitjax.experiment`` process started in
+the checkout of the gaitjax that runs the runner, so it runs that code, whatever is
+installed.
+
+Scales (``gaitjax.config.SCALES``): ``smoke`` for tests; ``quick`` 4 to 8 minutes a run
+on one core of this 2-core machine (the MX-64 robot); ``medium`` about 2.5 times that;
+``paper`` as section 5.2, some 30 times a quick run.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import gaitjax
+from gaitjax import config as cfg
+from gaitjax.cli import OneLineParser, os_error_line
+from gaitjax.grid import ALGORITHMS
+from gaitjax.provenance import code_version
+
+#: The program name when run as a module.
+PROG = "python -m gaitjax.runner"
+
+#: Where each run's process starts: the checkout of the gaitjax running the runner
+#: (where ``python -m gaitjax.experiment`` imports this same code), or, for an installed
+#: gaitjax, the working directory.
+_PACKAGE_PARENT = Path(gaitjax.__file__).resolve().parent.parent
+CHECKOUT = _PACKAGE_PARENT if (_PACKAGE_PARENT / "pyproject.toml").is_file() else None
+
+
+def run_dir(results: Path, scale: str, algo: str, seed: int) -> Path:
+    return results / scale / algo / f"seed{seed}"
+
+
+def command(run: Path, algo: str, scale: str, seed: int, threads: int, extra: list[str]) -> list:
+    """The experiment command for one run: resume it if it started, else start it."""
+    base = [sys.executable, "-m", "gaitjax.experiment", "--quiet"]
+    out = str(where_runs_start(run))
+    if (run / "config.json").exists():
+        return [*base, "--resume", out]
+    return [
+        *base,
+        *("--algo", algo, "--scale", scale, "--seed", str(seed), "--out", out),
+        *("--set", f"simulation.nthread={threads}"),
+        *extra,
+    ]
+
+
+def where_runs_start(path: Path) -> Path:
+    """``path`` as the runs see it: relative to the folder they start in where it lies
+    inside, so that their logs and messages name no machine's folders."""
+    base = Path(CHECKOUT or Path.cwd()).resolve()
+    path = Path(path).resolve()
+    return path.relative_to(base) if path.is_relative_to(base) else path
+
+
+def shown(cmd: list) -> str:
+    """The command as its log shows it, with ``python`` for this interpreter's path."""
+    return " ".join("python" if arg == sys.executable else str(arg) for arg in cmd)
+
+
+def run_one(run: Path, cmd: list, log: Path) -> tuple[Path, int, float]:
+    start = time.perf_counter()
+    log.parent.mkdir(parents=True, exist_ok=True)
+    with open(log, "a") as out:
+        out.write(f"$ {shown(cmd)}\n")
+        out.flush()
+        code = subprocess.run(cmd, cwd=CHECKOUT, stdout=out, stderr=subprocess.STDOUT).returncode
+    return run, code, time.perf_counter() - start
+
+
+def recorded_commits(folder: Path) -> set[str]:
+    """The code commits recorded by the runs under ``folder``."""
+    commits = set()
+    for record in folder.glob("*/seed*/config.json"):
+        try:
+            commits.add(json.loads(record.read_text())["code"]["commit"])
+        except (OSError, ValueError, KeyError, TypeError):
+            commits.add("unknown")
+    return commits
+
+
+#: More seeds than this make no experiment for one runner (and a list too long to plan).
+MAX_SEEDS = 10_000
+
+
+def planned_settings(args) -> dict[str, dict]:
+    """The settings each algorithm's runs would get (seed 0), as ``config.json`` holds them.
+
+    Raises:
+        ConfigError: a ``--set`` that the config refuses.
+    """
+    overrides = {}
+    for item in args.set:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise cfg.ConfigError(f"--set takes KEY=VALUE, got {item!r}")
+        overrides[key.strip()] = value.strip()
+    return {
+        algo: json.loads(
+            json.dumps(cfg.as_dict(cfg.override(cfg.default_config(algo, args.scale), overrides)))
+        )
+        for algo in args.algos
+    }
+
+
+def mixed_settings(folder: Path, settings: dict[str, dict]) -> str | None:
+    """Why the planned runs cannot join the runs in ``folder``; None if they can."""
+    for record in sorted(folder.glob("*/seed*/config.json")):
+        try:
+            theirs = json.loads(record.read_text())["config"]
+        except (OSError, ValueError, KeyError, TypeError):
+            return f"{record} is unreadable; move that run out of {folder} first"
+        if not isinstance(theirs, dict):
+            return f"{record} is unreadable; move that run out of {folder} first"
+        for mine in settings.values():
+            differ = cfg.experiment_differences(mine, theirs)
+            if differ:
+                return (
+                    f"{record.parent} was made with other settings for {', '.join(differ)}; "
+                    f"runs with other settings go to another --results folder"
+                )
+    return None
+
+
+def main(
+    argv: list[str] | None = None, prog: str = PROG, default_results: Path = Path("results")
+) -> int:
+    """Runs the grid; returns the exit status: 0, 1 if a run failed, 2 for bad input."""
+    try:
+        return _main(argv, prog, default_results)
+    except OSError as error:  # an unwritable results folder, a full disk: one line
+        print(f"{prog}: error: {os_error_line(error)}", file=sys.stderr)
+        return 2
+
+
+def _main(argv: list[str] | None, prog: str, default_results: Path) -> int:
+    parser = OneLineParser(
+        prog=prog,
+        description="Run algorithms x seeds at one scale: finished runs are skipped and "
+        "interrupted ones resumed, so the command can simply be started again.",
+    )
+    parser.add_argument(
+        "--scale", choices=list(cfg.SCALES), default="quick", help="run size (default: quick)"
+    )
+    parser.add_argument("--seeds", type=int, default=10, help="seeds 0..N-1 (default: 10)")
+    parser.add_argument(
+        "--algos",
+        nargs="+",
+        choices=list(ALGORITHMS),
+        default=list(ALGORITHMS),
+        help="algorithms (default: all six)",
+    )
+    parser.add_argument(
+        "--jobs", type=int, default=os.cpu_count() or 1, help="runs at once (default: one per core)"
+    )
+    parser.add_argument(
+        "--results",
+        type=Path,
+        default=default_results,
+        help=f"results folder (default: {default_results})",
+    )
+    parser.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", help="passed on to each run"
+    )
+    args = parser.parse_args(argv)
+    if not 1 <= args.seeds <= MAX_SEEDS or args.jobs < 1:
+        parser.error(f"--seeds must be from 1 to {MAX_SEEDS:,} and --jobs at least 1")
+    try:
+        settings = planned_settings(args)
+    except cfg.ConfigError as error:
+        parser.error(str(error))
+    threads = max(1, (os.cpu_count() or 1) // args.jobs)
+    extra = [f"--set={item}" for item in args.set]
+    args.results = args.results.resolve()
+    code = code_version()
+    others = recorded_commits(args.results / args.scale) - {code["commit"]}
+    if others:
+        parser.error(
+            f"{args.results / args.scale} holds runs of commit {', '.join(sorted(others))}; "
+            f"this checkout is at {code['commit']}: finish them from a checkout of that commit"
+        )
+    if code["dirty"]:
+        print(
+            "warning: the checkout has uncommitted changes; its runs record dirty=true and "
+            "are no committed experiment",
+            file=sys.stderr,
+        )
+
+    clash = mixed_settings(args.results / args.scale, settings)
+    if clash:
+        parser.error(clash)
+
+    todo = []
+    for seed in range(args.seeds):
+        for algo in args.algos:
+            run = run_dir(args.results, args.scale, algo, seed)
+            if (run / "result.json").exists():
+                continue
+            log = args.results / args.scale / "logs" / f"{algo}-seed{seed}.log"
+            todo.append((run, command(run, algo, args.scale, seed, threads, extra), log))
+    total = args.seeds * len(args.algos)
+    print(f"{total - len(todo)} of {total} runs already done; {len(todo)} to run", flush=True)
+    return _run_all(todo, args.jobs, args.results)
+
+
+def _run_all(todo: list, jobs: int, results: Path) -> int:
+    """Runs the jobs, ``jobs`` at once, with a bar over runs; 1 if any failed."""
+    from tqdm import tqdm
+
+    failed = 0
+    with (
+        tqdm(total=len(todo), unit="run", dynamic_ncols=True, disable=not todo) as bar,
+        concurrent.futures.ThreadPoolExecutor(max_workers=jobs) as pool,
+    ):
+        futures = [pool.submit(run_one, *job) for job in todo]
+        for future in concurrent.futures.as_completed(futures):
+            run, code, seconds = future.result()
+            status = "done" if code == 0 else f"FAILED (exit {code}; see its log)"
+            bar.write(f"{run.relative_to(results)}: {status} in {seconds:.0f} s")
+            failed += code != 0
+            bar.update(1)
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

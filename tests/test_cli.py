@@ -1,0 +1,214 @@
+"""The ``gaitjax`` command, ``--help``, ``--print-config``, the compilation cache, the
+Python API of ``gaitjax/__init__.py`` and the package as a wheel installs it."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+import gaitjax
+from gaitjax import config as cfg
+from gaitjax import jit_cache
+from gaitjax.__main__ import COMMANDS
+from gaitjax.__main__ import main as gaitjax_main
+from gaitjax.experiment import main as experiment_main
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_every_config_key_has_a_type_a_default_and_a_meaning():
+    helps = cfg.key_help(cfg.default_config())
+    assert [h.key for h in helps] == cfg.keys()
+    for h in helps:
+        assert h.kind in ("int", "float", "bool", "text", "float,float"), h
+        assert len(h.meaning) > 10 and h.meaning.endswith("."), h
+
+
+def test_help_lists_every_settable_key_with_its_meaning(capsys):
+    with pytest.raises(SystemExit) as done:
+        experiment_main(["--help"])
+    assert done.value.code == 0
+    text = capsys.readouterr().out
+    for h in cfg.key_help(cfg.default_config()):
+        if h.key not in cfg.PRESET_KEYS:
+            assert f"  {h.key} ({h.kind}, " in text
+    assert "the main population: single-leg patterns" in text  # a docstring's words
+    assert "{smoke,quick,medium,paper}" in text  # sizes in order
+
+
+def test_print_config_shows_the_resolved_config_and_runs_nothing(capsys, tmp_path):
+    argv = ["--algo", "sine", "--scale", "smoke", "--set", "sine.eta=7", "--print-config"]
+    assert experiment_main([*argv, "--out", str(tmp_path / "r")]) == 0
+    shown = json.loads(capsys.readouterr().out)
+    expected = cfg.override(cfg.default_config("sine", "smoke"), {"sine.eta": 7.0})
+    assert shown == json.loads(json.dumps(cfg.as_dict(expected)))
+    assert not (tmp_path / "r").exists()
+
+
+def test_the_gaitjax_command_lists_and_dispatches_its_subcommands(capsys):
+    assert gaitjax_main(["--help"]) == 0
+    listing = capsys.readouterr().out
+    assert all(f"  {name}" in listing for name in COMMANDS)
+    assert gaitjax_main(["rum"]) == 2
+    error = capsys.readouterr().err
+    assert error.count("\n") == 1 and "unknown command 'rum'" in error
+    assert gaitjax_main([]) == 2
+    assert "usage: gaitjax COMMAND" in capsys.readouterr().out
+    assert gaitjax_main(["run", "--algo", "gp", "--scale", "smoke", "--print-config"]) == 0
+    assert json.loads(capsys.readouterr().out)["algo"] == "gp"
+    with pytest.raises(SystemExit) as done:
+        gaitjax_main(["grid", "--seeds", "x"])
+    assert done.value.code == 2
+    assert capsys.readouterr().err.startswith("gaitjax grid: error: ")
+
+
+def test_the_cache_folder_follows_the_environment(monkeypatch, tmp_path):
+    monkeypatch.setenv(jit_cache.VARIABLE, "off")
+    assert jit_cache.directory() is None
+    monkeypatch.setenv(jit_cache.VARIABLE, str(tmp_path / "c"))
+    assert jit_cache.directory() == tmp_path / "c"
+    monkeypatch.delenv(jit_cache.VARIABLE)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert jit_cache.directory() == tmp_path / "xdg" / "gaitjax" / "jax"
+    assert jit_cache.machine_tag() == jit_cache.machine_tag()  # one name per machine
+
+
+def test_an_unusable_cache_folder_is_a_warning_not_a_failure(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    assert jit_cache.enable(blocker / "cache", "gaitjax run") is None
+    warning = capsys.readouterr().err
+    assert (
+        warning.startswith("gaitjax run: warning: compilation cache off")
+        and warning.count("\n") == 1
+    )
+
+
+def test_the_api_exports_what_it_lists_and_imports_no_jax():
+    assert gaitjax.__all__ == sorted(gaitjax._EXPORTS)
+    for name in gaitjax.__all__:
+        assert getattr(gaitjax, name) is not None
+    code = "import sys, gaitjax; print('jax' in sys.modules)"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == "False"
+    with pytest.raises(AttributeError):
+        gaitjax.no_such_thing  # noqa: B018
+
+
+def _readme_python_example() -> str:
+    text = (ROOT / "README.md").read_text()
+    section = text.split("\n## Python API\n", 1)[1]
+    return re.search(r"```python\n(.*?)```", section, re.S).group(1)
+
+
+def test_the_readme_python_example_runs(tmp_path):
+    done = subprocess.run(
+        [sys.executable, "-c", _readme_python_example()],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    run = tmp_path / "runs" / "mine"
+    assert (run / "result.json").is_file()
+    assert "True" in done.stdout
+    # No file of the run names the machine's folders: a moved run reads the same.
+    for path in run.rglob("*"):
+        if path.is_file():
+            assert str(tmp_path).encode() not in path.read_bytes(), path
+
+
+def test_a_readable_gait_evaluates_as_its_genome():
+    config = cfg.default_config("gp_composite", "smoke")
+    builder = gaitjax.make_builder(config)
+    description = {
+        "leg": ["sin(pi * t) * 0.6", "0.8", "cos(pi * t) * 0.4"],
+        "coordination": {"direction": [0, 1, 0, 1], "phase": [0, 0.5, 0.5, 0]},
+    }
+    gait = builder.from_description(description)
+    assert builder.describe(gait)["leg"] == description["leg"]
+    for bad, needle in [
+        ({"leg": ["t", "t"], "coordination": description["coordination"]}, "3 joint"),
+        (
+            {
+                "leg": description["leg"],
+                "coordination": {"direction": [2, 0, 0, 0], "phase": [0] * 4},
+            },
+            "0 or 1",
+        ),
+        ({"legs": []}, "a gait is"),
+        ({"joints": ["t +"] * 12}, "position"),
+    ]:
+        with pytest.raises(ValueError, match=needle):
+            builder.from_description(bad)
+
+
+def test_the_wheel_ships_the_model_and_runs_outside_the_checkout(tmp_path):
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--no-deps",
+            "--no-build-isolation",
+            "-q",
+            "-w",
+            str(tmp_path / "dist"),
+            str(ROOT),
+        ],
+        check=True,
+        capture_output=True,
+    )
+    (wheel,) = (tmp_path / "dist").glob("gaitjax-*.whl")
+    names = zipfile.ZipFile(wheel).namelist()
+    assert "gaitjax/assets/crab_quadruped.xml" in names and "gaitjax/py.typed" in names
+    entry = (
+        zipfile.ZipFile(wheel)
+        .read(next(n for n in names if n.endswith("entry_points.txt")))
+        .decode()
+    )
+    assert "gaitjax = gaitjax.__main__:main" in entry
+    site = tmp_path / "site"
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "install",
+            "--no-deps",
+            "-q",
+            "--target",
+            str(site),
+            str(wheel),
+        ],
+        check=True,
+        capture_output=True,
+    )
+    env = {**os.environ, "PYTHONPATH": str(site)}
+    where = subprocess.run(
+        [sys.executable, "-c", "import gaitjax.robot as r; print(r.DEFAULT_MODEL_FILE)"],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.strip()
+    assert Path(where).is_relative_to(site) and Path(where).is_file()
+    demo = subprocess.run(
+        [sys.executable, "-m", "gaitjax", "demo", "--backend", "native"],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+    )
+    assert demo.returncode == 0, demo.stderr[-2000:]
+    assert "the sanity gait ends at" in demo.stdout
