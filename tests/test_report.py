@@ -7,6 +7,7 @@ import ctypes.util
 import io
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -18,7 +19,19 @@ from PIL import Image
 from gaitjax import config as cfg
 from gaitjax.algorithms import ALGORITHMS, PAPER_NAMES
 from gaitjax.loop import run_experiment
-from gaitjax.report import convergence_figure, load_runs, trajectories_figure
+from gaitjax.report import (
+    Experiment,
+    ReportWarning,
+    Run,
+    caveats_of,
+    convergence_figure,
+    holm,
+    load_runs,
+    mann_whitney,
+    trajectories_figure,
+)
+from gaitjax.report.caveats import not_the_paper
+from gaitjax.report.groups import as_json
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -50,6 +63,22 @@ def results(tmp_path_factory, stop_after):
     again = run("experiments/run.py", "--scale", "smoke", "--seeds", "2", "--results", str(results))
     assert "12 of 12 runs already done; 0 to run" in again
     return results / "smoke"
+
+
+def report_cli(folder: Path, cwd: Path = ROOT) -> subprocess.CompletedProcess:
+    """``python -m gaitjax.report FOLDER --no-render`` of this checkout, output captured."""
+    return subprocess.run(
+        [sys.executable, "-m", "gaitjax.report", str(folder), "--no-render"],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
+
+
+def value(text: str) -> float:
+    """A number of the report's CSV files: ``n/a`` reads as NaN."""
+    return float("nan") if text == "n/a" else float(text)
 
 
 def osmesa_available() -> bool:
@@ -119,11 +148,13 @@ def test_report_writes_table1_tests_and_figures(results):
         gaps = list(csv.DictReader(f))
     assert len(gaps) == 12 and {row["seed"] for row in gaps} == {"0", "1"}
     for row in gaps:
-        retained = [float(row[name]) for name in ("friction x0.7", "mass x1.2", "low-pass 5 Hz")]
+        retained = [value(row[name]) for name in ("friction x0.7", "mass x1.2", "low-pass 5 Hz")]
         walks = float(row["nominal"]) >= 1.0
         assert all(np.isfinite(retained)) == walks
         if walks:
-            assert float(row["worst"]) <= min(retained)
+            assert value(row["worst"]) <= min(retained)
+        else:
+            assert row["worst"] == "n/a"  # no value, and no "nan"
         assert 0 < float(row["peak_joint_speed"]) < 50
 
 
@@ -210,7 +241,10 @@ def test_report_compares_a_variant_with_the_default(results, tmp_path):
     from gaitjax.report import report
 
     # The runs against themselves: equal samples, U = n1 n2 / 2 and p = 1.
-    out = report(results, render=False, variant_dirs={"same": results})
+    with pytest.warns(ReportWarning) as caught:
+        out = report(results, render=False, variant_dirs={"same": results})
+    assert [str(w.message) for w in caught if w.category is ReportWarning] == out["caveats"]
+    assert out["caveats"][0].startswith("fewer than 5 runs per algorithm (2 each)")
     rows = out["variants"]
     assert len(rows) == 6 and all(row["variant"] == "same" for row in rows)
     assert all(row["U"] == 2.0 and row["p"] == 1.0 for row in rows)
@@ -385,3 +419,220 @@ def test_reproduce_refuses_an_unreadable_run_before_any_rerun(results, tmp_path)
             text=True,
         )
         assert done.returncode == 2 and needle in done.stderr, done.stderr
+
+
+# The report of any folder: the runs/ of gaitjax.experiment, single runs, reruns,
+# settings grouped into variants; Holm's adjustment; warnings; n/a.
+
+#: The stamp of a run directory name of ``python -m gaitjax.experiment``.
+STAMP = "20250101-000000"
+
+
+def experiment_name(algo: str, seed: int) -> str:
+    """The name ``python -m gaitjax.experiment`` gives a smoke run by default."""
+    return f"{algo}-smoke-seed{seed}-{STAMP}"
+
+
+def flat_copy(results: Path, folder: Path, algos=tuple(ALGORITHMS), seeds=(0, 1)) -> Path:
+    """The runner's runs copied into ``folder`` as the experiment names them."""
+    folder.mkdir(parents=True, exist_ok=True)
+    for algo in algos:
+        for seed in seeds:
+            shutil.copytree(results / algo / f"seed{seed}", folder / experiment_name(algo, seed))
+    return folder
+
+
+def set_config(run: Path, key: str, setting) -> None:
+    record = json.loads((run / "config.json").read_text())
+    *path, leaf = key.split(".")
+    section = record["config"]
+    for name in path:
+        section = section[name]
+    section[leaf] = setting
+    (run / "config.json").write_text(json.dumps(record))
+
+
+def read_csv(path: Path) -> list[dict]:
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def warnings_of(done: subprocess.CompletedProcess) -> list[str]:
+    prefix = "python -m gaitjax.report: warning: "
+    lines = done.stderr.splitlines()
+    assert all(line.startswith(prefix) for line in lines), done.stderr  # one line each
+    return [line.removeprefix(prefix) for line in lines]
+
+
+def test_report_reads_the_runs_folder_of_the_experiment_command(results, tmp_path):
+    from gaitjax.report import report
+
+    # `python -m gaitjax.report runs/` where the experiment's default --out put its runs,
+    # beside an unfinished run (no result.json) and a hidden folder.
+    runs = flat_copy(results, tmp_path / "runs")
+    unfinished = runs / experiment_name("gp", 5)
+    shutil.copytree(runs / experiment_name("gp", 0), unfinished)
+    (unfinished / "result.json").unlink()
+    shutil.copytree(runs / experiment_name("gp", 0), runs / ".trash" / "gp-copy")
+    done = report_cli(Path("runs"), cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    notes = warnings_of(done)
+    assert any(f"1 run directory left out: runs/{unfinished.name} (unfinished" in n for n in notes)
+    # The same numbers as the runner's layout of the same runs.
+    with pytest.warns(ReportWarning):
+        report(results, render=False)
+    for name in ("table1.csv", "mannwhitney.csv", "equal_budget.csv"):
+        assert (runs / name).read_text() == (results / name).read_text(), name
+    assert [row["seed"] for row in read_csv(runs / "reality_gap.csv")] == ["0", "1"] * 6
+    assert "left out: runs/" in (runs / "table1.md").read_text()
+    # A run directory on its own is a folder of one run.
+    single = report_cli(runs / experiment_name("sine", 1))
+    assert single.returncode == 0, single.stderr
+    (row,) = read_csv(runs / experiment_name("sine", 1) / "table1.csv")
+    assert row["algorithm"] == "Sine" and row["runs"] == "1"
+
+
+def test_single_runs_are_shown_as_such_and_no_statistic_reads_nan(results, tmp_path):
+    folder = flat_copy(results, tmp_path / "runs", seeds=(0,))
+    done = report_cli(folder)
+    assert done.returncode == 0, done.stderr
+    notes = warnings_of(done)
+    assert notes[0].startswith("fewer than 5 runs per algorithm (1 each)")
+    markdown = (folder / "table1.md").read_text()
+    assert "1 run per algorithm" in markdown and "1 seeds" not in markdown
+    assert "(1 run)" in markdown and "(nan)" not in markdown and "(—)" not in markdown
+    for name in ("table1.md", "table1.csv", "mannwhitney.csv", "equal_budget.csv"):
+        assert "nan" not in (folder / name).read_text().lower(), name
+    assert {row["stdev"] for row in read_csv(folder / "table1.csv")} == {"n/a"}
+    tests = read_csv(folder / "mannwhitney.csv")
+    assert len(tests) == 5
+    for row in tests:
+        assert row["U"] == row["p"] == row["p_holm"] == row["rank_biserial"] == "n/a"
+        assert row["note"].startswith("too few runs (1 against 1")
+    assert "- GP: too few runs (1 against 1" in markdown
+
+
+def test_mann_whitney_is_never_silently_empty(results, tmp_path):
+    # Only the reference algorithm: no test can be made, and the report says so.
+    folder = flat_copy(results, tmp_path / "runs", algos=("gp_coevolution",))
+    done = report_cli(folder)
+    assert done.returncode == 0, done.stderr
+    message = "no Mann-Whitney tests: GP_co-evolution is the only algorithm here"
+    assert message in warnings_of(done)
+    assert message in (folder / "table1.md").read_text()
+    assert (folder / "mannwhitney.csv").read_text().splitlines() == [
+        "algorithm,U,p,p_holm,rank_biserial,n,n_reference,note"
+    ]
+    # No reference: a row per algorithm, n/a and why.
+    runs = load_runs(results)
+    rows = mann_whitney({algo: rs for algo, rs in runs.items() if algo != "gp_coevolution"})
+    assert [row["algorithm"] for row in rows] == [PAPER_NAMES[a] for a in list(ALGORITHMS)[1:]]
+    assert all(np.isnan(row["p"]) and "no GP_co-evolution runs" in row["note"] for row in rows)
+
+
+def test_other_settings_in_a_folder_are_compared_as_variants(results, tmp_path):
+    folder = flat_copy(results, tmp_path / "runs")
+    # GP's runs rerun with raw time, under names of the user's choosing.
+    for seed in (0, 1):
+        copy = folder / "raw" / f"gp-raw-{seed}"
+        shutil.copytree(results / "gp" / f"seed{seed}", copy)
+        set_config(copy, "gait.cyclic_time", False)
+    done = report_cli(folder)
+    assert done.returncode == 0, done.stderr
+    assert all(row["runs"] == "2" for row in read_csv(folder / "table1.csv"))  # not 4
+    (row,) = read_csv(folder / "variants.csv")
+    assert (row["variant"], row["algorithm"], row["runs"]) == ("gait.cyclic_time=false", "GP", "2")
+    assert 0 < float(row["p"]) <= 1 and row["p_holm"] == row["p"]  # one test: unchanged
+    assert "| gait.cyclic_time=false | GP | 2 |" in (folder / "table1.md").read_text()
+
+
+def _rerun(folder: Path) -> None:
+    shutil.copytree(folder / experiment_name("gp", 0), folder / "rerun")
+
+
+def _misnamed(folder: Path) -> None:
+    (folder / experiment_name("sine", 1)).rename(folder / experiment_name("sine", 4))
+
+
+def _two_settings_no_default(folder: Path) -> None:
+    for seed in (0, 1):
+        set_config(folder / experiment_name("gp", seed), "gait.period", 1.5 + seed)
+
+
+def _table_would_mix_targets(folder: Path) -> None:
+    for seed in (0, 1):
+        set_config(folder / experiment_name("sine", seed), "fitness.target", [0.0, 30.0])
+
+
+def _two_scales(folder: Path) -> None:
+    run = folder / experiment_name("gp", 0)
+    set_config(run, "scale", "quick")
+    _edit_json("result.json", "scale", "quick")(run)
+    run.rename(folder / "gp-other")
+
+
+@pytest.mark.parametrize(
+    ("damage", "needle"),
+    [
+        (_rerun, "are both gp seed 0 with the same settings (a rerun?)"),
+        (_misnamed, "holds the run of sine at scale smoke seed 1, not the one its name says"),
+        (
+            _two_settings_no_default,
+            "runs of gp were made with 2 settings (differing in gait.period",
+        ),
+        (_table_would_mix_targets, "other settings for fitness.target"),
+        (_two_scales, "the runs are at scales quick and smoke"),
+    ],
+)
+def test_a_folder_that_cannot_make_one_table_is_refused_in_one_line(
+    results, tmp_path, damage, needle
+):
+    folder = flat_copy(results, tmp_path / "runs")
+    damage(folder)
+    done = report_cli(folder)
+    assert done.returncode == 2, done.stderr
+    assert needle in done.stderr and done.stderr.count("\n") == 1, done.stderr
+
+
+def test_holm_matches_a_hand_computed_example():
+    # Sorted: 0.005 x 4 = 0.02; 0.01 x 3 = 0.03; 0.03 x 2 = 0.06; 0.04 x 1 = 0.04, raised
+    # to 0.06 (adjusted p-values never fall with the raw ones).  NaN is no test.
+    nan = float("nan")
+    adjusted = holm([0.01, 0.04, 0.03, 0.005, nan])
+    np.testing.assert_allclose(adjusted[:4], [0.03, 0.06, 0.06, 0.02])
+    assert np.isnan(adjusted[4])
+    assert holm([0.5, 0.6]) == [1.0, 1.0]  # at most 1
+    assert holm([0.2]) == [0.2] and holm([]) == []
+
+
+def fake_run(algo: str, seed: int, scale: str = "quick", **fitness) -> Run:
+    """A run as the report's statistics and warnings see it: its settings and fitness."""
+    settings = as_json(cfg.default_config(algo, scale, seed))
+    settings["fitness"] |= fitness
+    return Run(Path(f"{algo}-{seed}"), seed, {"fitness": 30.0 + seed}, [], {"config": settings})
+
+
+def test_the_report_warns_of_few_runs_and_of_settings_not_the_papers():
+    paper = as_json(cfg.default_config("gp", "paper"))
+    assert not_the_paper(paper) == ""
+    paper["fitness"]["target"] = [0.0, 30.0]
+    assert not_the_paper(paper) == (
+        "fitness.target=0.0,30.0 where the paper has fitness.target=0.0,40.0"
+    )
+
+    def warned(runs):
+        experiment = Experiment(runs=runs, variants={}, passed=[])
+        return caveats_of(experiment, mann_whitney(runs))
+
+    # Ten runs each at the paper's settings: nothing to warn of.
+    ten = {a: [fake_run(a, k, "paper") for k in range(10)] for a in ("gp_coevolution", "sine")}
+    assert warned(ten) == []
+    few = {"gp_coevolution": ten["gp_coevolution"], "sine": ten["sine"][:4]}
+    (note,) = warned(few)
+    assert note.startswith("fewer than 5 runs per algorithm (Sine 4)")
+    quick = {a: [fake_run(a, k, "quick") for k in range(5)] for a in ("gp_coevolution", "sine")}
+    (note,) = warned(quick)
+    assert note.startswith("not the paper's settings (scale=quick where the paper has scale=paper)")
+    far = {a: [fake_run(a, k, "paper", target=[0.0, 30.0]) for k in range(5)] for a in ten}
+    (note,) = warned(far)
+    assert "fitness.target=0.0,30.0 where the paper has fitness.target=0.0,40.0" in note

@@ -1,14 +1,27 @@
 """The paper's results from run directories alone: ``python -m gaitjax.report DIR``.
 
-``DIR`` holds ``<algo>/seed<k>/`` run directories (as ``experiments/run.py`` writes
-them).  The report writes into ``DIR``:
+``DIR`` holds run directories at any depth (``runs``): ``runs/<algo>-<scale>-seed<k>-<time>/``
+as ``python -m gaitjax.experiment`` writes them, ``<algo>/seed<k>/`` as
+``experiments/run.py`` does, folders of any other name, or ``DIR`` is one run
+directory.  Runs are grouped by their settings other than the seed (``groups``):
+Table 1 takes one group per algorithm (its only one, or the one made with the default
+settings), and the other groups are compared with it as variants.  Runs that cannot
+form one table, reruns of one seed and, as before, runs of one ``experiments/run.py``
+results folder that differ in their settings are refused with a one-line error.  The
+report writes into ``DIR``:
 
 - ``table1.md``, ``table1.csv``: Table 1 of the paper (mean best, standard deviation,
-  overall best per algorithm; lower is better), the paper's figures beside ours;
+  overall best per algorithm; lower is better), the paper's figures beside ours, and
+  warnings (``caveats``, also issued as ``ReportWarning``, which the command prints on
+  stderr): fewer than 5 runs of an algorithm, scale or fitness settings other than the
+  paper's, no test possible, run directories left out;
 - ``mannwhitney.csv`` (and a table in ``table1.md``): two-tailed Mann-Whitney U tests
-  of GP_co-evolution against each other algorithm, with p-values and effect sizes;
+  of GP_co-evolution against each other algorithm, with p-values, Holm's adjusted
+  p-values and effect sizes; ``n/a`` and a note where a test cannot be made;
 - ``equal_budget.csv`` (and a table in ``table1.md``): every run cut at the smallest
   budget any run spent, each algorithm tested against its own family's co-evolution;
+- ``variants.csv`` (and a table in ``table1.md``), where there are variants: each
+  tested against the same algorithm's runs of Table 1;
 - ``figure4_trajectories.png``: six panels, every run's best gait from the start
   towards the target, on equal axes (the paper's Figure 4);
 - ``convergence.png``: best fitness against simulations used, mean and band over seeds;
@@ -20,7 +33,11 @@ them).  The report writes into ``DIR``:
   rendered offscreen (the paper's Figure 3; needs an OpenGL: on a machine without a
   display, Debian's ``libosmesa6``, which this command selects with ``MUJOCO_GL=osmesa``).
 
-The package, by job: ``runs`` (loading run directories), ``stats`` (the numbers),
+A statistic without a value (the deviation of one run, a test with too few runs) is
+written ``n/a``.
+
+The package, by job: ``runs`` (finding and loading run directories), ``groups``
+(sorting them by setting), ``stats`` (the numbers), ``caveats`` (the warnings),
 ``tables`` (markdown and CSV), ``figures`` (matplotlib), ``render`` (offscreen MuJoCo
 and the GIF), ``write`` (``report``, all of them into a folder) and ``__main__`` (the
 command).
@@ -43,13 +60,21 @@ from typing import Any
 #: Each public name, and the module of this package that defines it.
 _EXPORTS = {
     "Run": "runs",
-    "load_runs": "runs",
+    "find_runs": "runs",
+    "load_run": "runs",
+    "Experiment": "groups",
+    "load_experiment": "groups",
+    "load_runs": "groups",
+    "sort_runs": "groups",
+    "ReportWarning": "caveats",
+    "caveats_of": "caveats",
     "COEVOLUTION_OF": "stats",
     "PAPER_TABLE1": "stats",
     "PAPER_TARGET": "stats",
     "REFERENCE": "stats",
     "best_within": "stats",
     "equal_budget": "stats",
+    "holm": "stats",
     "mann_whitney": "stats",
     "rank_test": "stats",
     "reality_gaps": "stats",

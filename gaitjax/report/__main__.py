@@ -5,6 +5,7 @@ from __future__ import annotations
 import ctypes.util
 import os
 import sys
+import warnings
 from pathlib import Path
 
 import gaitjax.report
@@ -35,13 +36,20 @@ def main(argv: list[str] | None = None) -> int:
         argv: the arguments, ``sys.argv[1:]`` when None.
 
     Returns:
-        The exit status: 0, or 2 when ``DIR`` (or a variant's) holds no finished run or
-        a run cannot be read; bad arguments exit with status 2 and one line on stderr.
+        The exit status: 0, or 2 when ``DIR`` (or a variant's) holds no finished run, a
+        run cannot be read or the runs cannot form one table; bad arguments exit with
+        status 2 and one line on stderr.  The report's warnings go to stderr, one line
+        each.
     """
     parser = OneLineParser(
         prog="python -m gaitjax.report", description=gaitjax.report.__doc__.split("\n")[0]
     )
-    parser.add_argument("directory", type=Path, help="folder of <algo>/seed<k>/ run directories")
+    parser.add_argument(
+        "directory",
+        type=Path,
+        help="folder of run directories, at any depth (runs/ of gaitjax.experiment, "
+        "<algo>/seed<k>/ of experiments/run.py)",
+    )
     parser.add_argument("--no-render", action="store_true", help="skip Figure 3 (needs OpenGL)")
     parser.add_argument(
         "--variant",
@@ -64,13 +72,17 @@ def main(argv: list[str] | None = None) -> int:
     from gaitjax.report.write import report  # imports mujoco: after _choose_gl
 
     try:
-        written = report(args.directory, not args.no_render, variant_dirs)["written"]
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", UserWarning)
+            written = report(args.directory, not args.no_render, variant_dirs)["written"]
     except (FileNotFoundError, ValueError) as error:  # RunError is a ValueError
         print(f"{parser.prog}: error: {error}", file=sys.stderr)
         return 2
     except OSError as error:  # an unwritable folder, a full disk
         print(f"{parser.prog}: error: {os_error_line(error)}", file=sys.stderr)
         return 2
+    for warning in caught:
+        print(f"{parser.prog}: warning: {warning.message}", file=sys.stderr)
     print((args.directory / "table1.md").read_text(), end="")
     print(f"wrote {', '.join(written)} in {args.directory}")
     return 0

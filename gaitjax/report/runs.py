@@ -1,17 +1,34 @@
-"""Loading finished run directories (``<algo>/seed<k>/``) for the report."""
+"""Finding and loading the finished run directories under a folder, whatever its layout.
+
+A run directory holds ``config.json`` and ``history.csv`` (``gaitjax.rundir``); it is
+finished when it also holds ``result.json``.  ``find_runs`` looks for them at any depth:
+``runs/<algo>-<scale>-seed<k>-<time>/`` of ``python -m gaitjax.experiment``,
+``<algo>/seed<k>/`` of ``experiments/run.py``, or folders named anyhow.  Within a
+folder named after an algorithm (the runner's ``<algo>/``) only ``seed<k>`` folders are
+runs, as the runner names them: a copy such as ``seed3.bak`` is skipped.  A run's
+algorithm and seed come from its ``config.json``; a name that states them (the
+runner's ``<algo>/seed<k>``, the experiment's ``<algo>-<scale>-seed<k>-<time>``) must
+agree with it.
+"""
 
 from __future__ import annotations
 
 import dataclasses
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
 
 from gaitjax import config as cfg
 from gaitjax.algorithms import ALGORITHMS
-from gaitjax.rundir import HISTORY_COLUMNS, check_history, read_history
+from gaitjax.rundir import HISTORY_COLUMNS, check_history, is_run_directory, read_history
+
+#: The runner's name of a run directory inside its ``<algo>/`` folder.
+SEED_NAME = re.compile(r"seed(\d+)")
+#: The experiment's default name of a run directory (``gaitjax.experiment``).
+EXPERIMENT_NAME = re.compile(r"([a-z_]+)-([a-z]+)-seed(\d+)-\d{8}-\d{6}")
 
 
 @dataclasses.dataclass
@@ -20,7 +37,7 @@ class Run:
 
     Attributes:
         path: the run directory.
-        seed: its seed, from the directory's name.
+        seed: its seed, from its ``config.json``.
         result: ``result.json``.
         history: ``history.csv``, one dict per row.
         record: ``config.json``.
@@ -31,6 +48,16 @@ class Run:
     result: dict
     history: list[dict]
     record: dict
+
+    @property
+    def algo(self) -> str:
+        """Its algorithm's key (``gaitjax.algorithms.ALGORITHMS``)."""
+        return self.record["config"]["algo"]
+
+    @property
+    def settings(self) -> dict:
+        """Its config, as ``config.json`` holds it (``gaitjax.config.as_dict`` as JSON)."""
+        return self.record["config"]
 
     @property
     def trajectory(self) -> np.ndarray:
@@ -54,34 +81,56 @@ RESULT_FIELDS = {
 }
 
 
-def load_runs(directory: Path) -> dict[str, list[Run]]:
-    """Every finished run under ``directory``, by algorithm, in seed order.
+def find_runs(directory: Path) -> tuple[list[Path], list[str]]:
+    """The finished run directories under ``directory``, and what was passed over.
 
     Args:
-        directory: folder of ``<algo>/seed<k>/`` run directories; a run is finished when
-            it holds ``result.json``.  Other folders (``seed3.bak``) are not runs.
+        directory: a run directory, or a folder holding run directories at any depth.
+            Folders whose name starts with a dot are not searched, nor are run
+            directories (their ``checkpoints/``).
 
     Returns:
-        Algorithm key to its runs, in the registry's order; algorithms without a
-        finished run are left out.
+        The finished run directories, in path order; and one line per run directory
+        left out: unfinished (no ``result.json``), or not named ``seed<k>`` inside an
+        ``<algo>/`` folder.
 
     Raises:
-        ValueError: a finished run directory cannot be read, is not the run its name
-            says, or the runs were made with settings that differ in more than the seed
-            and, between algorithms, the population sizes (they would be averaged as if
-            they were one experiment).
+        FileNotFoundError: ``directory`` is not a folder.
     """
-    runs: dict[str, list[Run]] = {}
-    for algo in ALGORITHMS:
-        seeds = [p for p in (directory / algo).glob("seed*") if p.name[4:].isdigit()]
-        for path in sorted(seeds, key=lambda p: int(p.name[4:])):
-            if (path / "result.json").exists():
-                runs.setdefault(algo, []).append(_load(path, algo))
-    _check_same_settings(runs)
-    return runs
+    directory = Path(directory)
+    if not directory.is_dir():
+        raise FileNotFoundError(f"{directory}: no such folder")
+    found: list[Path] = []
+    passed: list[str] = []
+    seen: set[Path] = set()
+
+    def visit(folder: Path) -> None:
+        if folder.resolve() in seen:  # a link back up the tree
+            return
+        seen.add(folder.resolve())
+        if is_run_directory(folder):
+            if folder.parent.name in ALGORITHMS and not SEED_NAME.fullmatch(folder.name):
+                passed.append(f"{folder} (not named seed<k> in an <algo>/ folder)")
+            elif not (folder / "result.json").is_file():
+                passed.append(f"{folder} (unfinished: no result.json)")
+            else:
+                found.append(folder)
+            return
+        for child in sorted(folder.iterdir()):
+            if child.is_dir() and not child.name.startswith("."):
+                visit(child)
+
+    visit(directory)
+    return found, passed
 
 
-def _load(path: Path, algo: str) -> Run:
+def load_run(path: Path) -> Run:
+    """Reads and checks one finished run directory.
+
+    Raises:
+        ValueError: it cannot be read, its files contradict each other, or its name
+            states another algorithm, scale or seed than its ``config.json``.
+    """
     try:
         result = json.loads((path / "result.json").read_text())
         record = json.loads((path / "config.json").read_text())
@@ -102,13 +151,28 @@ def _load(path: Path, algo: str) -> Run:
         config = cfg.from_dict(record.get("config", {}))
     except (cfg.ConfigError, AttributeError) as error:
         raise ValueError(f"{path}/config.json: {error}") from None
-    seed = int(path.name[4:])
-    if (config.algo, config.seed) != (algo, seed):
-        raise ValueError(
-            f"{path}: holds the run of {config.algo} seed {config.seed}, not of its folder's"
-        )
+    _check_name(path, config)
     _check_consistent(path, result, history, config)
-    return Run(path=path, seed=seed, result=result, history=history, record=record)
+    return Run(path=path, seed=config.seed, result=result, history=history, record=record)
+
+
+def _check_name(path: Path, config: cfg.Config) -> None:
+    """A name that states the run's algorithm and seed must be its ``config.json``'s."""
+    seed_name = SEED_NAME.fullmatch(path.name)
+    named = EXPERIMENT_NAME.fullmatch(path.name)
+    if path.parent.name in ALGORITHMS and seed_name:
+        stated = (path.parent.name, int(seed_name[1]))
+        if (config.algo, config.seed) != stated:
+            raise ValueError(
+                f"{path}: holds the run of {config.algo} seed {config.seed}, not of its folder's"
+            )
+    elif named and named[1] in ALGORITHMS and named[2] in cfg.SCALES:
+        stated = (named[1], named[2], int(named[3]))
+        if (config.algo, config.scale, config.seed) != stated:
+            raise ValueError(
+                f"{path}: holds the run of {config.algo} at scale {config.scale} seed "
+                f"{config.seed}, not the one its name says"
+            )
 
 
 def _check_consistent(path: Path, result: dict, history: list[dict], config: cfg.Config) -> None:
@@ -129,17 +193,3 @@ def _check_consistent(path: Path, result: dict, history: list[dict], config: cfg
     for key in ("algo", "seed", "scale"):
         if key in result and result[key] != getattr(config, key):
             raise ValueError(f"{path}: result.json's {key} is not config.json's")
-
-
-def _check_same_settings(runs: dict[str, list[Run]]) -> None:
-    # Every pair: a setting that one algorithm ignores cannot stand for all the runs.
-    every = [run for algo_runs in runs.values() for run in algo_runs]
-    for i, run in enumerate(every):
-        for other in every[:i]:
-            differ = cfg.experiment_differences(run.record["config"], other.record["config"])
-            if differ:
-                raise ValueError(
-                    f"{run.path} and {other.path} were made with other settings for "
-                    f"{', '.join(differ)}; report them from separate folders (or one as a "
-                    f"--variant)"
-                )

@@ -1,10 +1,15 @@
 """The report's numbers: Table 1, rank tests, the equal budget, variants, reality gaps.
 
 Each function returns rows (one dict per algorithm or run) that ``gaitjax.report.tables``
-writes as markdown and CSV.
+writes as markdown and CSV.  A statistic without a value (the deviation of one run, a
+test with too few runs) is NaN here and ``n/a`` in the tables; a test's row then says
+why in its ``note``.  Each table's tests are one family for Holm's adjustment
+(``p_holm``).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from scipy import stats
@@ -29,6 +34,12 @@ REFERENCE = "gp_coevolution"
 #: The paper's target point (section 5.1), to which its Table 1 refers.
 PAPER_TARGET = (0.0, 40.0)
 
+#: The fewest runs on each side of a rank test; with fewer its statistics are NaN.
+MIN_TEST_RUNS = 2
+
+#: A statistic without a value (the report writes it as ``n/a``).
+NAN = float("nan")
+
 #: Each representation family's co-evolutionary algorithm, from the registry's grid.
 COEVOLUTION_OF = {
     family: algo
@@ -44,13 +55,16 @@ def summary(values: list[float]) -> dict:
         values: best distances, one per run.
 
     Returns:
-        ``runs``, ``mean``, ``stdev`` (NaN for a single run) and ``best``.
+        ``runs``, ``mean``, ``stdev`` (NaN for a single run) and ``best`` (NaN for
+        no run).
     """
     values = np.asarray(values, dtype=float)
+    if not len(values):
+        return {"runs": 0, "mean": NAN, "stdev": NAN, "best": NAN}
     return {
         "runs": len(values),
         "mean": float(values.mean()),
-        "stdev": float(values.std(ddof=1)) if len(values) > 1 else float("nan"),
+        "stdev": float(values.std(ddof=1)) if len(values) > 1 else NAN,
         "best": float(values.min()),
     }
 
@@ -100,7 +114,7 @@ def table1(runs: dict[str, list[Run]], gaps: list[dict]) -> list[dict]:
             | {
                 "simulations": int(np.mean([r.result["simulations"] for r in algo_runs])),
                 # Median over the seeds whose best gait walks north at all.
-                "retained_median": float(np.median(worst)) if worst else float("nan"),
+                "retained_median": float(np.median(worst)) if worst else NAN,
                 "walking_north": len(worst),
                 "peak_joint_speed": max(g["peak_joint_speed"] for g in mine),
                 "paper_mean": paper[0],
@@ -123,14 +137,70 @@ def rank_test(values: list[float], reference: list[float]) -> dict:
         reference: the sample it is tested against.
 
     Returns:
-        ``U``, ``p`` and ``rank_biserial``.
+        ``U``, ``p``, ``rank_biserial`` and ``note``: NaN for the three and the reason
+        in ``note`` where a sample has fewer than ``MIN_TEST_RUNS`` values; ``note`` is
+        empty otherwise.
     """
+    if min(len(values), len(reference)) < MIN_TEST_RUNS:
+        note = f"too few runs ({len(values)} against {len(reference)}; a test needs "
+        note += f"{MIN_TEST_RUNS} or more on each side)"
+        return {"U": NAN, "p": NAN, "rank_biserial": NAN, "note": note}
     test = stats.mannwhitneyu(values, reference, alternative="two-sided")
     return {
         "U": float(test.statistic),
         "p": float(test.pvalue),
         "rank_biserial": 2 * float(test.statistic) / (len(values) * len(reference)) - 1,
+        "note": "",
     }
+
+
+def holm(p_values: list[float]) -> list[float]:
+    """Holm's step-down adjustment of p-values for testing them as one family.
+
+    The ``i``-th smallest of ``m`` p-values becomes ``(m - i + 1) p``, at most 1 and
+    at least the adjusted value before it; a test rejects at level alpha after the
+    adjustment exactly when Holm's procedure rejects it.  NaN (no test) stays NaN and
+    does not count in ``m``.
+
+    Args:
+        p_values: the raw p-values of the family.
+
+    Returns:
+        The adjusted p-values, in the order given.
+    """
+    adjusted = [NAN] * len(p_values)
+    tested = sorted((p, i) for i, p in enumerate(p_values) if not math.isnan(p))
+    running = 0.0
+    for rank, (p, i) in enumerate(tested):
+        running = max(running, min(1.0, (len(tested) - rank) * p))
+        adjusted[i] = running
+    return adjusted
+
+
+def with_holm(rows: list[dict]) -> list[dict]:
+    """The rows with ``p_holm`` beside ``p``: Holm's adjustment over all the rows' tests."""
+    adjusted = holm([row["p"] for row in rows])
+    out = []
+    for row, p_holm in zip(rows, adjusted, strict=True):
+        out.append({})
+        for key, value in row.items():
+            out[-1][key] = value
+            if key == "p":
+                out[-1]["p_holm"] = p_holm
+    return out
+
+
+#: The columns of ``mannwhitney.csv``, the rows of ``mann_whitney``.
+MANN_WHITNEY_COLUMNS = (
+    "algorithm",
+    "U",
+    "p",
+    "p_holm",
+    "rank_biserial",
+    "n",
+    "n_reference",
+    "note",
+)
 
 
 def mann_whitney(runs: dict[str, list[Run]]) -> list[dict]:
@@ -140,22 +210,26 @@ def mann_whitney(runs: dict[str, list[Run]]) -> list[dict]:
         runs: runs by algorithm.
 
     Returns:
-        One row per algorithm other than ``REFERENCE`` (none if it has no runs).
+        One row per algorithm other than ``REFERENCE`` (``MANN_WHITNEY_COLUMNS``), with
+        Holm's adjustment over them; without ``REFERENCE`` runs every row's test is NaN
+        and its ``note`` says why.
     """
-    if REFERENCE not in runs:
-        return []
-    reference = [r.result["fitness"] for r in runs[REFERENCE]]
+    reference = [r.result["fitness"] for r in runs.get(REFERENCE, [])]
     rows = []
     for algo, algo_runs in runs.items():
         if algo == REFERENCE:
             continue
         values = [r.result["fitness"] for r in algo_runs]
+        test = rank_test(values, reference)
+        if not reference:
+            test["note"] = f"no {PAPER_NAMES[REFERENCE]} runs to test against"
         rows.append(
             {"algorithm": PAPER_NAMES[algo]}
-            | rank_test(values, reference)
+            | test
             | {"n": len(values), "n_reference": len(reference)}
         )
-    return rows
+    rows = with_holm(rows)
+    return [{key: row[key] for key in MANN_WHITNEY_COLUMNS} for row in rows]
 
 
 def best_within(run: Run, budget: int) -> float:
@@ -176,7 +250,8 @@ def equal_budget(runs: dict[str, list[Run]]) -> list[dict]:
 
     Returns:
         One row per algorithm: the budget, the summary of its runs cut there, and the
-        test against its family's co-evolution (empty ``against`` for co-evolution).
+        test against its family's co-evolution (empty ``against`` and NaN for
+        co-evolution), with Holm's adjustment over the tests.
     """
     budget = min(int(r.result["simulations"]) for rs in runs.values() for r in rs)
     values = {algo: [best_within(r, budget) for r in rs] for algo, rs in runs.items()}
@@ -184,14 +259,16 @@ def equal_budget(runs: dict[str, list[Run]]) -> list[dict]:
     for algo, algo_values in values.items():
         family, decomposition = ALGORITHMS[algo]
         reference = COEVOLUTION_OF[family]
-        test = {"against": "", "U": float("nan"), "p": float("nan"), "rank_biserial": float("nan")}
-        if decomposition != "coevolution" and reference in values:
+        test = {"against": "", "U": NAN, "p": NAN, "rank_biserial": NAN, "note": ""}
+        if decomposition != "coevolution":
             test = {"against": PAPER_NAMES[reference]}
-            test |= rank_test(algo_values, values[reference])
+            test |= rank_test(algo_values, values.get(reference, []))
+            if reference not in values:
+                test["note"] = f"no {PAPER_NAMES[reference]} runs to test against"
         rows.append(
             {"algorithm": PAPER_NAMES[algo], "simulations": budget} | summary(algo_values) | test
         )
-    return rows
+    return with_holm(rows)
 
 
 def variants(runs: dict[str, list[Run]], others: dict[str, dict[str, list[Run]]]) -> list[dict]:
@@ -202,20 +279,23 @@ def variants(runs: dict[str, list[Run]], others: dict[str, dict[str, list[Run]]]
         others: label (e.g. ``cyclic_time``) to that variant's runs, by algorithm.
 
     Returns:
-        One row per variant and algorithm present in both: the variant's summary and a
-        two-tailed Mann-Whitney test against the default (r > 0: the variant is worse).
+        One row per variant and algorithm: the variant's summary and a two-tailed
+        Mann-Whitney test against the default (r > 0: the variant is worse), with
+        Holm's adjustment over all the rows; an algorithm without default runs gets
+        NaN for the test and a ``note``.
     """
     rows = []
     for label, variant in others.items():
         for algo, algo_runs in variant.items():
-            if algo not in runs:
-                continue
             values = [r.result["fitness"] for r in algo_runs]
-            default = [r.result["fitness"] for r in runs[algo]]
+            default = [r.result["fitness"] for r in runs.get(algo, [])]
+            test = rank_test(values, default)
+            if not default:
+                test["note"] = f"no {PAPER_NAMES[algo]} runs with the default settings"
             rows.append(
                 {"variant": label, "algorithm": PAPER_NAMES[algo]}
                 | summary(values)
                 | {"default_mean": summary(default)["mean"], "n_default": len(default)}
-                | rank_test(values, default)
+                | test
             )
-    return rows
+    return with_holm(rows)

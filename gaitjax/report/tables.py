@@ -1,29 +1,90 @@
-"""The report's tables as text: CSV, and the markdown of ``table1.md``."""
+"""The report's tables as text: CSV, and the markdown of ``table1.md``.
+
+A statistic without a value (NaN in ``gaitjax.report.stats``: the deviation of a single
+run, a test with too few runs) is written ``n/a``, in the CSV files as in the markdown.
+"""
 
 from __future__ import annotations
 
 import csv
 import io
+import math
+from collections.abc import Sequence
 
-import numpy as np
+#: How a statistic without a value is written.
+NA = "n/a"
 
-from gaitjax.report.stats import PAPER_TARGET
 
+def csv_text(rows: list[dict], columns: Sequence[str] | None = None) -> str:
+    """Rows as CSV, with NaN and None as ``n/a``.
 
-def csv_text(rows: list[dict]) -> str:
-    """Rows as CSV, the first row's keys as the header; empty text for no rows."""
+    Args:
+        rows: one dict per row.
+        columns: the header; the first row's keys when None.
+
+    Returns:
+        The CSV text: the header and the rows; empty for no rows and no ``columns``.
+    """
     buffer = io.StringIO()
-    if rows:
-        writer = csv.DictWriter(buffer, fieldnames=list(rows[0]), lineterminator="\n")
+    columns = list(rows[0]) if columns is None and rows else columns
+    if columns:
+        writer = csv.DictWriter(buffer, fieldnames=list(columns), lineterminator="\n")
         writer.writeheader()
-        writer.writerows(rows)
+        writer.writerows({k: _csv_value(v) for k, v in row.items()} for row in rows)
     return buffer.getvalue()
 
 
+def _csv_value(value: object) -> object:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return NA
+    return value
+
+
+def number(value: float, spec: str) -> str:
+    """``value`` in the format ``spec`` (``".2f"``), or ``n/a`` for NaN."""
+    return NA if math.isnan(value) else format(value, spec)
+
+
 def mean_sd(row: dict) -> str:
-    """``mean (stdev)``, with a dash for the stdev of a single run."""
-    sd = "—" if np.isnan(row["stdev"]) else f"{row['stdev']:.2f}"
-    return f"{row['mean']:.2f} ({sd})"
+    """``mean (stdev)``; ``mean (1 run)`` for a single run, ``n/a`` for none."""
+    if row["runs"] == 0:
+        return NA
+    if row["runs"] == 1:
+        return f"{row['mean']:.2f} (1 run)"
+    return f"{row['mean']:.2f} ({number(row['stdev'], '.2f')})"
+
+
+def runs_per_algorithm(counts: list[int]) -> str:
+    """``10 seeds per algorithm``, ``1 run per algorithm`` or ``1–3 runs per algorithm``."""
+    low, high = min(counts), max(counts)
+    if low == high:
+        return "1 run per algorithm" if low == 1 else f"{low} seeds per algorithm"
+    return f"{low}–{high} {'runs' if low == 1 else 'seeds'} per algorithm"
+
+
+def _test_cells(row: dict) -> tuple[str, str, str, str]:
+    """U, p, Holm's p and r of a test row, ``n/a`` where there was no test."""
+    return (
+        number(row["U"], ".1f"),
+        number(row["p"], ".4f"),
+        number(row["p_holm"], ".4f"),
+        number(row["rank_biserial"], "+.2f"),
+    )
+
+
+def _notes(rows: list[dict], *names: str) -> list[str]:
+    """The reasons for ``n/a`` in a table: a line per row that has one, named by ``names``."""
+    notes = [f"- {', '.join(row[n] for n in names)}: {row['note']}" for row in rows if row["note"]]
+    return ["", "n/a where no test could be made:", "", *notes] if notes else []
+
+
+def _holm(rows: list[dict]) -> list[str]:
+    """The line on Holm's adjustment under a table of tests; none for no test."""
+    tested = sum(not math.isnan(row["p"]) for row in rows)
+    if not tested:
+        return []
+    tests = "the one test" if tested == 1 else f"the {tested} tests"
+    return ["", f"p (Holm): p adjusted by Holm's method for {tests} of this table taken together."]
 
 
 def tables_markdown(
@@ -31,8 +92,8 @@ def tables_markdown(
     tests: list[dict],
     budget: list[dict],
     scale: str,
-    seeds: str,
-    target: tuple[float, float] = PAPER_TARGET,
+    counts: list[int],
+    caveats: Sequence[str] = (),
 ) -> str:
     """``table1.md``: Table 1 with its notes, the rank tests and the equal-budget table.
 
@@ -41,22 +102,16 @@ def tables_markdown(
         tests: rows of ``stats.mann_whitney`` (no table when empty).
         budget: rows of ``stats.equal_budget`` (no table when empty).
         scale: the runs' scale, e.g. ``quick``.
-        seeds: how many seeds per algorithm, e.g. ``6`` or ``5–6``.
-        target: the runs' target; a note says so when it is not the paper's.
+        counts: how many runs each algorithm has.
+        caveats: warnings (``gaitjax.report.caveats``), set under the first line.
 
     Returns:
         The markdown, ending in a newline.
     """
-    note = []
-    if tuple(target) != PAPER_TARGET:
-        note = [
-            f"The target here is ({target[0]:g}, {target[1]:g}), the paper's "
-            f"({PAPER_TARGET[0]:g}, {PAPER_TARGET[1]:g}): its columns are not comparable."
-        ]
     lines = [
-        f"Table 1 at scale `{scale}`, {seeds} seeds per algorithm (best distance to the "
+        f"Table 1 at scale `{scale}`, {runs_per_algorithm(counts)} (best distance to the "
         "target in block edges plus posture penalty; lower is better).",
-        *note,
+        *(["", "Warnings:", "", *(f"- {caveat}." for caveat in caveats)] if caveats else []),
         "",
         "| algorithm | ours: mean (stdev) | ours: best | paper: mean (stdev) | paper: best "
         "| simulations per run | progress kept, worst case (median) | peak joint speed |",
@@ -91,12 +146,12 @@ def tables_markdown(
             "Two-tailed Mann-Whitney U tests of GP_co-evolution against each algorithm "
             "(rank-biserial r > 0: that algorithm's results are worse):",
             "",
-            "| algorithm | U | p | rank-biserial r |",
-            "|---|---|---|---|",
+            "| algorithm | U | p | p (Holm) | rank-biserial r |",
+            "|---|---|---|---|---|",
         ]
         for row in tests:
-            cells = (row["algorithm"], f"{row['U']:.1f}", f"{row['p']:.4f}")
-            lines.append("| " + " | ".join(cells) + f" | {row['rank_biserial']:+.2f} |")
+            lines.append("| " + " | ".join((row["algorithm"], *_test_cells(row))) + " |")
+        lines += [*_holm(tests), *_notes(tests, "algorithm")]
     if budget:
         lines += [
             "",
@@ -104,15 +159,11 @@ def tables_markdown(
             "simulations, tested (two-tailed Mann-Whitney) against the co-evolution of its "
             "own family:",
             "",
-            "| algorithm | mean (stdev) | best | against | U | p | rank-biserial r |",
-            "|---|---|---|---|---|---|---|",
+            "| algorithm | mean (stdev) | best | against | U | p | p (Holm) | rank-biserial r |",
+            "|---|---|---|---|---|---|---|---|",
         ]
         for row in budget:
-            test = (
-                ("", "", "")
-                if not row["against"]
-                else (f"{row['U']:.1f}", f"{row['p']:.4f}", f"{row['rank_biserial']:+.2f}")
-            )
+            test = ("", "", "", "") if not row["against"] else _test_cells(row)
             cells = (
                 row["algorithm"],
                 mean_sd(row),
@@ -121,6 +172,7 @@ def tables_markdown(
                 *test,
             )
             lines.append("| " + " | ".join(cells) + " |")
+        lines += [*_holm(budget), *_notes(budget, "algorithm")]
     return "\n".join(lines) + "\n"
 
 
@@ -131,14 +183,16 @@ def variants_markdown(rows: list[dict]) -> str:
         "Variants against the default settings (two-tailed Mann-Whitney; r > 0: the "
         "variant's results are worse):",
         "",
-        "| variant | algorithm | runs | mean (stdev) | best | default mean | U | p | r |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| variant | algorithm | runs | mean (stdev) | best | default mean | U | p | p (Holm) "
+        "| r |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in rows:
         lines.append(
             f"| {row['variant']} | {row['algorithm']} | {row['runs']} "
-            f"| {mean_sd(row)} | {row['best']:.2f} "
-            f"| {row['default_mean']:.2f} | {row['U']:.1f} | {row['p']:.4f} "
-            f"| {row['rank_biserial']:+.2f} |"
+            f"| {mean_sd(row)} | {row['best']:.2f} | {number(row['default_mean'], '.2f')} | "
+            + " | ".join(_test_cells(row))
+            + " |"
         )
+    lines += [*_holm(rows), *_notes(rows, "variant", "algorithm")]
     return "\n".join(lines) + "\n"

@@ -5,10 +5,12 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
+from gaitjax.report.caveats import ReportWarning, caveats_of
 from gaitjax.report.figures import convergence, figure4
+from gaitjax.report.groups import load_experiment
 from gaitjax.report.render import figure3
-from gaitjax.report.runs import load_runs
 from gaitjax.report.stats import (
+    MANN_WHITNEY_COLUMNS,
     REFERENCE,
     equal_budget,
     mann_whitney,
@@ -26,40 +28,59 @@ def report(
     """Writes every table and figure into ``directory``; returns what it wrote.
 
     Args:
-        directory: folder of ``<algo>/seed<k>/`` run directories.
+        directory: a folder of run directories, in any layout; its runs are grouped
+            by setting (``gaitjax.report.groups``): Table 1 takes one group per
+            algorithm, and the other groups are compared with it as variants.
         render: render Figure 3 (needs OpenGL; see ``gaitjax.report.render``).  Where
             rendering fails, a warning says so and the rest is written.
         variant_dirs: label to a folder of runs made with another setting, compared
             with ``directory``'s runs of the same algorithm (``variants.csv``).
 
     Returns:
-        ``directory``, the names ``written``, and the rows of ``table1``, ``tests``
-        (Mann-Whitney), ``equal_budget`` and ``variants``.
+        ``directory``, the names ``written``, the rows of ``table1``, ``tests``
+        (Mann-Whitney), ``equal_budget`` and ``variants``, and the ``caveats``, each
+        also issued as a ``ReportWarning`` and written in ``table1.md``.
 
     Raises:
         FileNotFoundError: ``directory``, or a variant's folder, holds no finished run.
-        ValueError: a run directory cannot be read.
+        ValueError: a run directory cannot be read, or the runs cannot be sorted into
+            one table (``gaitjax.report.groups``).
     """
-    runs = load_runs(directory)
+    directory = Path(directory)
+    experiment = load_experiment(directory)
+    runs = experiment.runs
     if not runs:
-        raise FileNotFoundError(f"no finished runs under {directory} (expected <algo>/seed<k>/)")
+        left = f"; left out: {'; '.join(experiment.passed)}" if experiment.passed else ""
+        raise FileNotFoundError(
+            f"no finished runs under {directory} (run directories with result.json, "
+            f"config.json and history.csv){left}"
+        )
     others = {}
     for label, folder in (variant_dirs or {}).items():
-        others[label] = load_runs(folder)
-        if not others[label]:
+        variant = load_experiment(folder)
+        if not variant.runs:
             raise FileNotFoundError(f"variant {label}: no finished runs under {folder}")
+        if variant.variants:
+            raise ValueError(
+                f"variant {label}: {folder} holds runs of more than one setting (also "
+                f"{', '.join(variant.variants)}); a --variant folder holds one"
+            )
+        others[label] = variant.runs
+    others |= experiment.variants
     first = next(iter(runs.values()))[0]
     scale = first.result["scale"]
-    counts = sorted({len(r) for r in runs.values()})
-    seeds = str(counts[0]) if len(counts) == 1 else f"{counts[0]}–{counts[-1]}"
     gaps = reality_gaps(runs)
     table, tests, budget = table1(runs, gaps), mann_whitney(runs), equal_budget(runs)
+    notes = caveats_of(experiment, tests)
+    for note in notes:
+        warnings.warn(note, ReportWarning, stacklevel=2)
     write_atomic(directory / "reality_gap.csv", csv_text(gaps).encode())
     write_atomic(directory / "table1.csv", csv_text(table).encode())
-    write_atomic(directory / "mannwhitney.csv", csv_text(tests).encode())
+    write_atomic(directory / "mannwhitney.csv", csv_text(tests, MANN_WHITNEY_COLUMNS).encode())
     write_atomic(directory / "equal_budget.csv", csv_text(budget).encode())
-    target = tuple(first.record["config"]["fitness"]["target"])
-    markdown = tables_markdown(table, tests, budget, scale, seeds, target)
+    target = tuple(first.settings["fitness"]["target"])
+    counts = [len(r) for r in runs.values()]
+    markdown = tables_markdown(table, tests, budget, scale, counts, notes)
     compared = variants(runs, others)
     if others:
         write_atomic(directory / "variants.csv", csv_text(compared).encode())
@@ -89,4 +110,5 @@ def report(
         "tests": tests,
         "equal_budget": budget,
         "variants": compared,
+        "caveats": notes,
     }
