@@ -67,7 +67,7 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
         "--scale",
         choices=list(cfg.SCALES),
         help="run size, smallest first: smoke (plumbing, well under a minute), quick "
-        "(default; 4 to 8 minutes a run on one CPU core), medium (about 2.5 times quick), "
+        "(default; 3.5 to 11 minutes a run on one core here), medium (about 2.5 times quick), "
         "paper (the sizes of section 5.2, some 30 times quick)",
     )
     parser.add_argument(

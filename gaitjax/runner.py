@@ -20,7 +20,7 @@ experiments/results``: each run is a ``python -m gaitjax.experiment`` process st
 the checkout of the gaitjax that runs the runner, so it runs that code, whatever is
 installed.
 
-Scales (``gaitjax.config.SCALES``): ``smoke`` for tests; ``quick`` 4 to 8 minutes a run
+Scales (``gaitjax.config.SCALES``): ``smoke`` for tests; ``quick`` 3.5 to 11 minutes a run
 on one core of this 2-core machine (the MX-64 robot); ``medium`` about 2.5 times that;
 ``paper`` as section 5.2, some 30 times a quick run.
 """

@@ -29,7 +29,7 @@ def _choose_gl() -> None:
         os.environ["MUJOCO_GL"] = "osmesa"
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.report") -> int:
     """Runs the command.
 
     Args:
@@ -41,9 +41,7 @@ def main(argv: list[str] | None = None) -> int:
         status 2 and one line on stderr.  The report's warnings go to stderr, one line
         each.
     """
-    parser = OneLineParser(
-        prog="python -m gaitjax.report", description=gaitjax.report.__doc__.split("\n")[0]
-    )
+    parser = OneLineParser(prog=prog, description=gaitjax.report.__doc__.split("\n")[0])
     parser.add_argument(
         "directory",
         type=Path,
