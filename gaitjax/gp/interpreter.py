@@ -34,11 +34,12 @@ batching them into selects over all branches.  Time vectors longer than
 :data:`TIME_BLOCK` samples are evaluated block by block, so that the stack rows a node
 touches stay in cache.
 
-Semantics are float32 throughout; division is protected as in ``program.DIV_EPS``.
-Results are exact, not approximate, against a recursive evaluator that applies the same
-``jax.numpy`` primitives to float32 arrays (``tests/test_gp_interpreter.py``).  Values
-may overflow to ``inf`` or become ``nan`` (e.g. ``sin`` of ``inf``); they are returned
-as computed, and callers that need finite joint targets must clip them.
+Semantics are float32 throughout; division is protected as in ``program.DIV_EPS`` and
+``program.DIV_FALLBACK``.  Results are exact, not approximate, against a recursive
+evaluator that applies the same ``jax.numpy`` primitives to float32 arrays
+(``tests/test_gp_interpreter.py``).  Values may overflow to ``inf`` or become ``nan``
+(e.g. ``sin`` of ``inf``); they are returned as computed, and callers that need finite
+joint targets must clip them.
 """
 
 from __future__ import annotations
@@ -57,6 +58,7 @@ from gaitjax.gp.program import (
     COS,
     DIV,
     DIV_EPS,
+    DIV_FALLBACK,
     MAX,
     MIN,
     MUL,
@@ -103,7 +105,7 @@ def apply_op(op, x: jax.Array, y: jax.Array, t: jax.Array, c) -> jax.Array:
         ADD: lambda: x + y,
         SUB: lambda: x - y,
         MUL: lambda: x * y,
-        DIV: lambda: jnp.where(jnp.abs(y) < DIV_EPS, jnp.float32(1.0), x / y),
+        DIV: lambda: jnp.where(jnp.abs(y) < DIV_EPS, DIV_FALLBACK, x / y),
         MAX: lambda: jnp.maximum(x, y),
         MIN: lambda: jnp.minimum(x, y),
     }

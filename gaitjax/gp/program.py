@@ -75,8 +75,11 @@ UNARY = (NEG, SIN, COS)
 BINARY = (ADD, SUB, MUL, DIV, MAX, MIN)
 FUNCTIONS = UNARY + BINARY
 
-#: Protected division returns 1.0 where the divisor's magnitude is below this.
+#: Protected division returns ``DIV_FALLBACK`` where the divisor's magnitude is below this.
 DIV_EPS = np.float32(1e-6)
+
+#: What protected division returns for a divisor smaller than ``DIV_EPS`` (Koza's 1).
+DIV_FALLBACK = np.float32(1.0)
 
 #: The π terminal's value.
 PI_VALUE = np.float32(np.pi)
