@@ -1,12 +1,19 @@
-"""What gaitjax's commands share: an argument parser whose errors are one line.
+"""What gaitjax's commands share: an argument parser whose errors are one line, and
+the video options (``--video``, ``--size``, ``--fps``, ``--viewer``) of replay and demo.
 
 Bad input gets one line on stderr naming the problem and exit status 2, never a
-usage block or a traceback.
+usage block or a traceback.  This module imports no MuJoCo: a command parses its
+arguments and chooses its GL backend (``gaitjax.display``) before MuJoCo is imported.
 """
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
+from typing import Any
+
+from gaitjax.display import has_display
+from gaitjax.errors import UsageError
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -20,3 +27,125 @@ def os_error_line(error: OSError) -> str:
     """What the system refused, in a few words with its path: for a one-line error."""
     where = f" ({error.filename})" if error.filename else ""
     return f"{error.strerror or error}{where}"
+
+
+#: Video formats by file suffix, which ``--video`` and ``gaitjax.render`` accept.
+VIDEO_SUFFIXES = (".mp4", ".gif")
+
+
+def video_path(text: str) -> Path:
+    """``--video``'s argument: a path ending in .mp4 or .gif, in an existing folder."""
+    path = Path(text)
+    if path.suffix.lower() not in VIDEO_SUFFIXES:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} must end in {' or '.join(VIDEO_SUFFIXES)} (the suffix picks the format)"
+        )
+    if not path.parent.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r}: no folder {str(path.parent)!r} to write in")
+    return path
+
+
+def frame_size(text: str) -> tuple[int, int]:
+    """``--size WxH`` as (height, width): even (H.264's yuv420p needs it), 16 to 4096."""
+    width, sep, height = text.lower().partition("x")
+    if not (sep and width.isdigit() and height.isdigit()):
+        raise argparse.ArgumentTypeError(f"{text!r} is not WIDTHxHEIGHT, e.g. 640x480")
+    size = (int(height), int(width))
+    if any(v % 2 or not 16 <= v <= 4096 for v in size):
+        raise argparse.ArgumentTypeError(f"{text!r}: width and height must be even, 16 to 4096")
+    return size
+
+
+def frame_rate(text: str) -> int:
+    """``--fps``: a whole number of frames per second, at least 1."""
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number of at least 1")
+    return int(text)
+
+
+def add_video_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--video PATH``, ``--size``, ``--fps`` and ``--viewer``, shared by replay and demo."""
+    parser.add_argument(
+        "--video",
+        type=video_path,
+        metavar="PATH",
+        help="render the simulation offscreen to PATH: .mp4 (H.264) or .gif",
+    )
+    parser.add_argument(
+        "--size",
+        type=frame_size,
+        default=(480, 640),
+        metavar="WxH",
+        help="video frame size in pixels (default 640x480)",
+    )
+    parser.add_argument(
+        "--fps",
+        type=frame_rate,
+        default=25,
+        help="video frames per second (default 25); it plays at the simulation's speed",
+    )
+    parser.add_argument(
+        "--viewer",
+        action="store_true",
+        help="play the simulation in MuJoCo's viewer (needs a display)",
+    )
+
+
+def check_viewer(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """Refuses ``--viewer`` in one line, exit status 2, where no display exists."""
+    if args.viewer and not has_display():
+        parser.error(
+            "--viewer needs a display, and neither DISPLAY nor WAYLAND_DISPLAY is set; "
+            "use --video PATH to render offscreen"
+        )
+
+
+def present(
+    args: argparse.Namespace, robot: Any, controls: Any, fitness: Any, trajectory: Any
+) -> None:
+    """Writes ``--video`` and opens ``--viewer``, as the arguments ask.
+
+    Args:
+        args: parsed arguments of a parser with ``add_video_arguments``.
+        robot: the ``gaitjax.robot.Robot`` simulated.
+        controls: (steps, 12) joint targets.
+        fitness: the ``gaitjax.fitness.FitnessConfig`` (target, units, control rate).
+        trajectory: (steps, 3) tracked positions of a simulation of ``controls``, metres.
+
+    Raises:
+        UsageError: the video cannot be rendered (no OpenGL) or its frame rate is
+            above the control rate; the viewer cannot open.
+    """
+    if args.video is None and not args.viewer:
+        return
+    # Imported here: MuJoCo must be imported after the command chose its GL backend.
+    import mujoco
+
+    from gaitjax import render
+
+    if args.video is not None:
+        try:
+            count = render.save_video(
+                args.video,
+                robot.model,
+                controls,
+                robot.substeps,
+                fitness,
+                trajectory,
+                args.size,
+                args.fps,
+            )
+        except ValueError as error:
+            raise UsageError(str(error)) from None
+        except (mujoco.FatalError, RuntimeError) as error:
+            raise UsageError(
+                f"cannot render offscreen ({error}); rendering without a display needs "
+                "OSMesa (Debian's libosmesa6) or EGL, chosen by MUJOCO_GL=osmesa or egl"
+            ) from None
+        height, width = args.size
+        print(f"wrote {args.video}: {count} frames, {width}x{height} at {args.fps} fps")
+    if args.viewer:
+        try:
+            render.show(robot.model, controls, robot.substeps, fitness, trajectory)
+        except (mujoco.FatalError, RuntimeError) as error:  # e.g. a display that refuses
+            raise UsageError(f"cannot open MuJoCo's viewer ({error})") from None

@@ -1,33 +1,65 @@
-"""Simulates the hand-written sanity gait and prints where it went: ``python -m gaitjax.demo``."""
+"""Simulates the hand-written sanity gait and prints where it went: ``python -m gaitjax.demo``.
+
+``--video PATH`` renders it offscreen (.mp4 or .gif), ``--viewer`` plays it in MuJoCo's
+viewer.  MuJoCo is imported in ``main``, after the GL backend is chosen (MuJoCo reads
+``MUJOCO_GL`` once, at its first import).
+"""
 
 from __future__ import annotations
 
-import argparse
+import sys
 
-import numpy as np
-
-from gaitjax.fitness import FitnessConfig, evaluate_fitness
-from gaitjax.robot import load_robot
-from gaitjax.sanity import sanity_gait
-from gaitjax.sim import BACKENDS, SimulationConfig, make_simulator
+from gaitjax.cli import OneLineParser, add_video_arguments, check_viewer, os_error_line, present
+from gaitjax.display import choose_gl
+from gaitjax.errors import UsageError
 
 
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m gaitjax.demo", description=__doc__)
+def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.demo") -> int:
+    """Runs the command.
+
+    Args:
+        argv: the arguments, ``sys.argv[1:]`` when None.
+        prog: the command's name in messages.
+
+    Returns:
+        The exit status: 0, or 2 on bad input (one line on stderr).
+    """
+    choose_gl()
+    import numpy as np
+
+    from gaitjax.fitness import FitnessConfig, evaluate_fitness
+    from gaitjax.robot import load_robot
+    from gaitjax.sanity import sanity_gait
+    from gaitjax.sim import BACKENDS, SimulationConfig, make_simulator
+
+    parser = OneLineParser(prog=prog, description=__doc__.split("\n")[0])
     parser.add_argument("--backend", choices=BACKENDS, default="auto")
+    add_video_arguments(parser)
     args = parser.parse_args(argv)
+    check_viewer(parser, args)
+
     fitness_config = FitnessConfig()
     robot = load_robot()
     simulator = make_simulator(robot, SimulationConfig(backend=args.backend))
     times = np.arange(fitness_config.total_steps) / fitness_config.control_hz
-    rollout = simulator.rollout(sanity_gait(times)[None])
+    controls = sanity_gait(times)
+    rollout = simulator.rollout(controls[None])
     fitness = evaluate_fitness(rollout.position, rollout.diverged, fitness_config)
     final = np.asarray(rollout.position[0, -1]) / fitness_config.block_edge
     print(
         f"backend {simulator.name}: the sanity gait ends at x={final[0]:.2f}, y={final[1]:.2f} "
         f"block edges; fitness {float(fitness.total[0]):.2f} (target {fitness_config.target})"
     )
+    try:
+        present(args, robot, controls, fitness_config, np.asarray(rollout.position[0]))
+    except UsageError as error:
+        print(f"{prog}: error: {error}", file=sys.stderr)
+        return 2
+    except OSError as error:
+        print(f"{prog}: error: {os_error_line(error)}", file=sys.stderr)
+        return 2
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

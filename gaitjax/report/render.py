@@ -1,11 +1,8 @@
-"""Offscreen MuJoCo rendering of a run's best gait: Figure 3's filmstrip and GIF.
+"""Figure 3: a run's best gait as a filmstrip and a GIF, rendered by ``gaitjax.render``.
 
-Rendering needs an OpenGL that MuJoCo can open without a window.  MuJoCo picks its GL
-backend from the environment variable ``MUJOCO_GL`` once, when ``mujoco`` is first
-imported, and this module, like most of gaitjax, imports it.  On a machine without a
-display, set ``MUJOCO_GL=osmesa`` (Debian's ``libosmesa6``) or ``MUJOCO_GL=egl`` before
-that first import: in the shell, or in ``os.environ`` at the top of a script, before any
-gaitjax import.  ``python -m gaitjax.report`` does so itself where OSMesa is installed.
+Rendering needs an OpenGL that MuJoCo can open without a window; see
+``gaitjax.render`` (``python -m gaitjax.report`` chooses OSMesa itself where it is
+installed and there is no display).
 """
 
 from __future__ import annotations
@@ -17,6 +14,8 @@ import mujoco
 import numpy as np
 from PIL import Image
 
+from gaitjax import config as cfg
+from gaitjax import render
 from gaitjax.report.runs import Run
 from gaitjax.robot import model_path
 from gaitjax.rundir import write_atomic
@@ -32,26 +31,16 @@ def render_frames(run: Run, every: int, size: tuple[int, int] = (240, 320)) -> l
         size: height and width of a frame, in pixels.
 
     Returns:
-        The frames, RGB arrays of shape ``size + (3,)``, the camera tracking the torso.
+        The frames, RGB arrays of shape ``size + (3,)``: the camera tracks the torso
+        (the gait's postures), with the time and the distance to the target written on.
     """
     replay = run.record["replay"]
     model = mujoco.MjModel.from_xml_path(str(model_path(replay["model_file"])))
-    data = mujoco.MjData(model)
-    torso = model.body("torso").id
-    camera = mujoco.MjvCamera()
-    camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
-    camera.trackbodyid = torso
-    camera.distance, camera.azimuth, camera.elevation = 1.6, 135.0, -25.0
-    frames = []
-    with mujoco.Renderer(model, *size) as renderer:
-        for k, row in enumerate(run.controls):
-            data.ctrl[:] = row
-            for _ in range(replay["substeps"]):
-                mujoco.mj_step(model, data)
-            if k % every == 0:
-                renderer.update_scene(data, camera=camera)
-                frames.append(renderer.render().copy())
-    return frames
+    controls = run.controls
+    fitness = cfg.from_dict(run.record["config"]).fitness
+    at = range(1, len(controls) + 1, every)  # after control step 0, every, 2 every, ...
+    camera = render.tracking_camera(model)
+    return list(render.frames(model, controls, replay["substeps"], at, fitness, camera, size))
 
 
 def figure3(run: Run, filmstrip: Path, animation: Path) -> None:
@@ -68,9 +57,4 @@ def figure3(run: Run, filmstrip: Path, animation: Path) -> None:
     buffer = io.BytesIO()
     Image.fromarray(np.concatenate(strip, axis=1)).save(buffer, format="PNG")
     write_atomic(filmstrip, buffer.getvalue())
-    buffer = io.BytesIO()
-    images = [Image.fromarray(f).quantize(colors=64) for f in frames]
-    images[0].save(
-        buffer, format="GIF", save_all=True, append_images=images[1:], duration=100, loop=0
-    )
-    write_atomic(animation, buffer.getvalue())
+    render.write_video(animation, frames, fps=10)

@@ -1,0 +1,324 @@
+"""Re-simulates a finished run's best gait from its genome: ``python -m gaitjax.replay RUN``.
+
+The gait is rebuilt from ``best_genome.npz`` and ``config.json`` alone
+(``gaitjax.genome``), assembled into joint targets, simulated on the native backend (or
+another, ``--backend``) and scored by ``gaitjax.fitness`` exactly as the run scored it.
+The command says in one line whether that reproduces ``result.json``'s fitness, bit
+for bit or within a tolerance, and whether the rebuilt targets equal
+``best_controls.npy``; it exits 0 if both hold, 1 if not, 2 on bad input.
+``--video PATH`` renders the replay offscreen (``gaitjax.render``), ``--viewer``
+plays it in MuJoCo's viewer.
+
+The library function is ``replay_run(run) -> ReplayResult``.  MuJoCo is imported in
+the functions, not at the top: ``main`` must choose the GL backend first (MuJoCo reads
+``MUJOCO_GL`` once, at its first import).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from gaitjax.cli import OneLineParser, add_video_arguments, check_viewer, os_error_line, present
+from gaitjax.display import choose_gl
+from gaitjax.errors import UsageError
+
+if TYPE_CHECKING:
+    from gaitjax.config import Config
+    from gaitjax.robot import Robot
+
+#: ``--backend`` choices: ``recorded`` is the backend the run recorded in ``config.json``.
+REPLAY_BACKENDS = ("native", "mjx", "recorded")
+
+#: Largest difference from ``result.json``'s fitness that still reproduces, in fitness
+#: units (block edges): what ``tests/test_results.py`` allows a replay in plain MuJoCo.
+TOLERANCE = 1e-4
+
+
+@dataclasses.dataclass(frozen=True)
+class ReplayResult:
+    """A replayed run's best gait, and how it compares with what the run recorded.
+
+    Attributes:
+        run: the run directory.
+        backend: the backend it was simulated on.
+        fitness: the replay's fitness.
+        recorded: ``result.json``'s fitness.
+        distance: the replay's distance term, block edges.
+        penalty: the replay's posture penalty.
+        diverged: whether the replay diverged.
+        controls_identical: whether the rebuilt joint targets equal ``best_controls.npy``
+            bit for bit.
+        controls_difference: the largest difference between the two, radians.
+        controls: the rebuilt joint targets, (steps, 12).
+        trajectory: the replay's tracked positions in metres, (steps, 3).
+        config: the run's config.
+        robot: the robot the run was made on.
+    """
+
+    run: Path
+    backend: str
+    fitness: float
+    recorded: float
+    distance: float
+    penalty: float
+    diverged: bool
+    controls_identical: bool
+    controls_difference: float
+    controls: np.ndarray
+    trajectory: np.ndarray
+    config: Config
+    robot: Robot
+
+    @property
+    def bit_for_bit(self) -> bool:
+        """The fitness and the joint targets are exactly the run's."""
+        return self.fitness == self.recorded and self.controls_identical
+
+    def reproduces(self, tolerance: float = TOLERANCE) -> bool:
+        """The joint targets are the run's and the fitness is within ``tolerance`` of it."""
+        return self.controls_identical and abs(self.fitness - self.recorded) <= tolerance
+
+    def line(self, tolerance: float = TOLERANCE) -> str:
+        """The verdict in one line."""
+        difference = self.fitness - self.recorded
+        if self.bit_for_bit:
+            verdict = f"reproduces bit for bit: fitness {self.fitness!r}"
+        elif self.reproduces(tolerance):
+            verdict = (
+                f"reproduces within {tolerance:g}: fitness {self.fitness!r}, result.json "
+                f"{self.recorded!r} (difference {difference:+.3g})"
+            )
+        else:
+            verdict = (
+                f"does NOT reproduce: fitness {self.fitness!r}, result.json {self.recorded!r} "
+                f"(difference {difference:+.3g})"
+            )
+        controls = "joint targets identical to best_controls.npy"
+        if not self.controls_identical:
+            controls = (
+                f"joint targets differ from best_controls.npy by up to "
+                f"{self.controls_difference:.3g}"
+            )
+        return f"{self.run}: {verdict}, {controls} ({self.backend})"
+
+
+def _read_fitness(path: Path) -> float:
+    """``result.json``'s fitness, a finite number."""
+    try:
+        result = json.loads(path.read_text())
+    except OSError as error:
+        raise UsageError(f"cannot read {path}: {os_error_line(error)}") from None
+    except ValueError:
+        raise UsageError(f"{path}: not a run's result.json (unreadable)") from None
+    fitness = result.get("fitness") if isinstance(result, dict) else None
+    if (
+        isinstance(fitness, bool)
+        or not isinstance(fitness, int | float)
+        or not math.isfinite(fitness)
+    ):
+        raise UsageError(f"{path}: holds no fitness (a finite number) to compare with")
+    return float(fitness)
+
+
+def _read_controls(path: Path, shape: tuple[int, ...]) -> np.ndarray:
+    """``best_controls.npy``, which must hold ``shape`` numbers."""
+    try:
+        controls = np.load(path, allow_pickle=False)
+    except OSError as error:  # also a missing file
+        raise UsageError(f"cannot read {path}: {os_error_line(error)}") from None
+    except ValueError as error:
+        raise UsageError(f"{path}: unreadable ({error})") from None
+    if controls.shape != shape or controls.dtype.kind != "f":
+        raise UsageError(
+            f"{path}: holds {controls.dtype}{list(controls.shape)}, the run's gait has "
+            f"float{list(shape)}"
+        )
+    return controls
+
+
+def _load_robot(record: dict, config: Config, run: Path) -> Robot:
+    """The run's robot, refused where the model file's bytes changed since the run."""
+    from gaitjax.robot import load_robot, model_sha256
+
+    try:
+        robot = load_robot(config.simulation.model_file, config.fitness.control_hz)
+    except (FileNotFoundError, ValueError) as error:
+        raise UsageError(f"{run}: {error}") from None
+    replay = record.get("replay")
+    recorded = replay.get("model_sha256") if isinstance(replay, dict) else None
+    if recorded is None:
+        raise UsageError(f"{run / 'config.json'}: records no model sha256 to check the model by")
+    if recorded != model_sha256(robot.model_file):
+        raise UsageError(
+            f"{run}: the model file {robot.model_file} changed since the run (sha256 "
+            f"{recorded[:12]}... then, {model_sha256(robot.model_file)[:12]}... now)"
+        )
+    return robot
+
+
+def _simulate(robot: Robot, config: Config, backend: str, controls: np.ndarray, batch: int):
+    """One simulation of ``controls``, scored in a batch of ``batch`` as in the run.
+
+    A batch of one compiles to another program than the run's batches, and its
+    distance rounded differently in the last bit for 35 of the 100 committed runs;
+    every batch of two or more tried (2, 40, 80, 100) scores as the runs did.  So the
+    one simulation's sensor rows are repeated to the size of the run's first batch.
+
+    Returns:
+        The tracked positions (steps, 3) in metres and the ``Fitness`` of the one
+        simulation (fields of shape ()).
+    """
+    import jax
+    import jax.numpy as jnp
+
+    from gaitjax.fitness import evaluate_fitness
+    from gaitjax.sim import make_simulator
+
+    # One gait: one thread; the other simulation settings (max_speed) as in the run.
+    settings = dataclasses.replace(config.simulation, backend=backend, nthread=1)
+    simulator = make_simulator(robot, settings)
+    try:
+        physics = jax.jit(simulator.physics) if simulator.pure else simulator.physics
+        raw = physics(controls[None])
+    finally:
+        if hasattr(simulator, "close"):
+            simulator.close()
+
+    @jax.jit
+    def score(raw):
+        # As in the run's step: decoding and fitness in one jitted function.
+        rollout = simulator.decode(raw)
+        return rollout, evaluate_fitness(rollout.position, rollout.diverged, config.fitness)
+
+    rollout, fitness = score(jax.tree.map(lambda x: jnp.repeat(x, batch, axis=0), raw))
+    return np.asarray(rollout.position[0]), jax.device_get(jax.tree.map(lambda x: x[0], fitness))
+
+
+def replay_run(run: Path, backend: str = "native") -> ReplayResult:
+    """Re-simulates a finished run's best gait from its genome and scores it.
+
+    Args:
+        run: the run directory: ``config.json``, ``best_genome.npz``, ``result.json``
+            and ``best_controls.npy`` are read.
+        backend: ``native``, ``mjx``, or ``recorded`` for the backend the run recorded.
+
+    Returns:
+        The ``ReplayResult``.
+
+    Raises:
+        UsageError: the directory holds no finished run, a file is missing or
+            damaged, the model changed since the run, or an unknown backend.
+    """
+    from gaitjax import config as cfg
+    from gaitjax import rundir
+    from gaitjax.algorithms import make_algorithm, make_builder
+    from gaitjax.engine import gait_template
+    from gaitjax.genome import GENOME_FILE, controls_of, load_genome
+
+    run = Path(run)
+    if not run.is_dir():
+        raise UsageError(
+            f"{run}: no such run directory" if not run.exists() else f"{run} is not a folder"
+        )
+    for name in ("result.json", rundir.CONFIG, GENOME_FILE):
+        if not (run / name).is_file():
+            raise UsageError(f"{run}: holds no finished run's {name}")
+    record = rundir.read_record(run / rundir.CONFIG)
+    try:
+        config = cfg.from_dict(record["config"])
+    except cfg.ConfigError as error:
+        raise UsageError(f"{run / rundir.CONFIG}: {error}") from None
+    if backend == "recorded":
+        backend = record.get("backend")
+        if backend not in ("native", "mjx"):
+            raise UsageError(
+                f"{run / rundir.CONFIG}: records no backend (native or mjx) to replay on"
+            )
+    elif backend not in REPLAY_BACKENDS:
+        raise UsageError(f"unknown backend {backend!r}; choose one of {', '.join(REPLAY_BACKENDS)}")
+    recorded = _read_fitness(run / "result.json")
+    robot = _load_robot(record, config, run)
+    algorithm = make_algorithm(config)
+    try:
+        gait = load_genome(run / GENOME_FILE, gait_template(algorithm))
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+    controls = controls_of(make_builder(config), gait)
+    stored = _read_controls(run / "best_controls.npy", controls.shape)
+    batch = algorithm.phases[algorithm.schedule()[0]].batch
+    trajectory, fitness = _simulate(robot, config, backend, controls, batch)
+    difference = np.abs(controls.astype(np.float64) - stored.astype(np.float64))
+    return ReplayResult(
+        run=run,
+        backend=backend,
+        fitness=float(fitness.total),
+        recorded=recorded,
+        distance=float(fitness.distance),
+        penalty=float(fitness.penalty),
+        diverged=bool(fitness.diverged),
+        controls_identical=bool(np.array_equal(controls, stored)),
+        controls_difference=float(np.nan_to_num(difference, nan=np.inf).max()),
+        controls=controls,
+        trajectory=trajectory,
+        config=config,
+        robot=robot,
+    )
+
+
+def build_parser(prog: str) -> OneLineParser:
+    parser = OneLineParser(prog=prog, description=__doc__.split("\n")[0])
+    parser.add_argument("run", type=Path, metavar="RUN", help="a finished run's directory")
+    parser.add_argument(
+        "--backend",
+        choices=REPLAY_BACKENDS,
+        default="native",
+        help="simulate on native MuJoCo (default), MJX, or the backend the run recorded",
+    )
+    parser.add_argument(
+        "--tolerance",
+        type=float,
+        default=TOLERANCE,
+        help=f"largest fitness difference that still reproduces (default {TOLERANCE:g})",
+    )
+    add_video_arguments(parser)
+    return parser
+
+
+def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.replay") -> int:
+    """Runs the command.
+
+    Args:
+        argv: the arguments, ``sys.argv[1:]`` when None.
+        prog: the command's name in messages.
+
+    Returns:
+        The exit status: 0 reproduces, 1 does not, 2 bad input (one line on stderr).
+    """
+    parser = build_parser(prog)
+    args = parser.parse_args(argv)
+    if not (math.isfinite(args.tolerance) and args.tolerance >= 0):
+        parser.error(f"--tolerance must be a finite number of at least 0, got {args.tolerance}")
+    check_viewer(parser, args)
+    choose_gl()
+    try:
+        result = replay_run(args.run, args.backend)
+        print(result.line(args.tolerance))
+        present(args, result.robot, result.controls, result.config.fitness, result.trajectory)
+    except UsageError as error:
+        print(f"{prog}: error: {error}", file=sys.stderr)
+        return 2
+    except OSError as error:
+        print(f"{prog}: error: {os_error_line(error)}", file=sys.stderr)
+        return 2
+    return 0 if result.reproduces(args.tolerance) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,179 @@
+"""``replay``: a finished run's best gait re-simulated from its genome reproduces its
+fitness; tampered or damaged runs are told apart; videos and the viewer option."""
+
+from __future__ import annotations
+
+import ctypes.util
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import imageio.v2 as imageio
+import numpy as np
+import pytest
+
+from gaitjax import config as cfg
+from gaitjax import demo
+from gaitjax.genome import GENOME_FILE
+from gaitjax.loop import run_experiment
+from gaitjax.replay import main, replay_run
+
+ROOT = Path(__file__).resolve().parent.parent
+COMMITTED = ROOT / "experiments" / "results" / "quick" / "sine" / "seed0"
+
+#: Offscreen rendering needs OSMesa (chosen by the commands) or a GL the user chose.
+CAN_RENDER = bool(
+    ctypes.util.find_library("OSMesa") or os.environ.get("MUJOCO_GL") or os.environ.get("DISPLAY")
+)
+
+
+def status_and_output(argv: list[str], capsys) -> tuple[int, str, str]:
+    try:
+        code = main(argv)
+    except SystemExit as exit_info:  # argparse's errors
+        code = exit_info.code
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def one_line_error(argv: list[str], capsys, *needles: str) -> None:
+    code, _, err = status_and_output(argv, capsys)
+    assert code == 2, err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    for needle in needles:
+        assert needle in err, err
+
+
+def command(*args: str) -> subprocess.CompletedProcess:
+    """A command in a fresh process, as a user runs it: it chooses its GL itself."""
+    return subprocess.run(
+        [sys.executable, "-m", *args], cwd=ROOT, capture_output=True, text=True, timeout=300
+    )
+
+
+@pytest.fixture(scope="module")
+def smoke_run(tmp_path_factory):
+    """A sine smoke run made here and now, on the native backend."""
+    run = tmp_path_factory.mktemp("replay") / "run"
+    config = cfg.default_config("sine", "smoke", seed=5)
+    config = cfg.override(config, {"simulation.backend": "native", "simulation.nthread": 1})
+    assert run_experiment(config, run).finished
+    return run
+
+
+def copy_of(run: Path, tmp_path: Path) -> Path:
+    return Path(shutil.copytree(run, tmp_path / "copy"))
+
+
+def test_a_committed_run_reproduces_bit_for_bit(capsys):
+    code, out, err = status_and_output([str(COMMITTED)], capsys)
+    assert code == 0, err
+    assert out.count("\n") == 1 and "reproduces bit for bit" in out
+    assert "identical to best_controls.npy" in out
+
+
+def test_a_run_made_in_this_session_reproduces_bit_for_bit(smoke_run):
+    result = replay_run(smoke_run, backend="recorded")
+    recorded = json.loads((smoke_run / "result.json").read_text())
+    assert result.backend == "native" and result.bit_for_bit and result.reproduces()
+    assert result.fitness == recorded["fitness"] and result.distance == recorded["distance"]
+    np.testing.assert_array_equal(result.trajectory, np.load(smoke_run / "best_trajectory.npy"))
+
+
+def test_a_tampered_genome_or_result_does_not_reproduce(smoke_run, tmp_path, capsys):
+    run = copy_of(smoke_run, tmp_path)
+    result = json.loads((run / "result.json").read_text())
+    (run / "result.json").write_text(json.dumps({**result, "fitness": result["fitness"] + 0.5}))
+    code, out, _ = status_and_output([str(run)], capsys)
+    assert code == 1 and "does NOT reproduce" in out and "(difference -0.5)" in out
+    # Within a tolerance the same difference reproduces (the targets are the run's).
+    assert status_and_output([str(run), "--tolerance", "0.6"], capsys)[0] == 0
+
+    with np.load(run / GENOME_FILE) as data:
+        genome = {name: data[name] for name in data.files}
+    genome[""] = genome[""] + np.float32(0.05)  # a sine genome is one array
+    np.savez(run / GENOME_FILE, **genome)
+    code, out, _ = status_and_output([str(run)], capsys)
+    assert code == 1 and "joint targets differ from best_controls.npy by up to" in out
+
+
+def test_damaged_runs_and_bad_arguments_give_one_line_and_status_2(smoke_run, tmp_path, capsys):
+    one_line_error([str(tmp_path / "none")], capsys, "no such run directory")
+    one_line_error([str(tmp_path)], capsys, "holds no finished run's result.json")
+    one_line_error([str(smoke_run), "--video", str(tmp_path / "x.avi")], capsys, ".mp4 or .gif")
+    one_line_error([str(smoke_run), "--size", "641x480"], capsys, "even")
+    one_line_error([str(smoke_run), "--backend", "gpu"], capsys, "invalid choice")
+    run = copy_of(smoke_run, tmp_path)
+    (run / GENOME_FILE).write_bytes(b"not a zip file")
+    one_line_error([str(run)], capsys, "unreadable genome")
+    (run / GENOME_FILE).unlink()
+    one_line_error([str(run)], capsys, "best_genome.npz")
+    shutil.copy(smoke_run / GENOME_FILE, run / GENOME_FILE)
+    record = json.loads((run / "config.json").read_text())
+    record["replay"]["model_sha256"] = "0" * 64
+    (run / "config.json").write_text(json.dumps(record))
+    one_line_error([str(run)], capsys, "model file", "changed since the run")
+
+
+def test_viewer_without_a_display_is_one_line_and_status_2(smoke_run, monkeypatch, capsys):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    one_line_error([str(smoke_run), "--viewer"], capsys, "--viewer needs a display")
+    with pytest.raises(SystemExit) as exit_info:
+        demo.main(["--viewer"])
+    assert exit_info.value.code == 2
+    assert "--viewer needs a display" in capsys.readouterr().err
+
+
+def frames_of(path: Path) -> list[np.ndarray]:
+    with imageio.get_reader(path) as reader:
+        return [np.asarray(frame) for frame in reader]
+
+
+def assert_moving_picture(frames: list[np.ndarray], count: int, size: tuple[int, int]) -> None:
+    assert len(frames) == count
+    assert all(frame.shape == (*size, 3) for frame in frames)
+    assert all(frame.std() > 10 for frame in frames)  # not blank
+    assert np.abs(frames[0].astype(int) - frames[-1].astype(int)).mean() > 1  # it moves
+
+
+@pytest.mark.skipif(not CAN_RENDER, reason="no OpenGL for offscreen rendering")
+@pytest.mark.parametrize("suffix", [".mp4", ".gif"])
+def test_a_replay_renders_to_a_short_video(smoke_run, tmp_path, suffix):
+    video = tmp_path / f"replay{suffix}"
+    done = command(
+        "gaitjax.replay", str(smoke_run), "--video", str(video), "--size", "160x120", "--fps", "10"
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stderr == ""
+    steps = len(np.load(smoke_run / "best_controls.npy"))  # 200 at smoke scale: 1.6 s
+    count = steps * 10 // 125 + 1  # t = 0, 0.1, ..., 1.6 s
+    assert f"wrote {video}: {count} frames, 160x120 at 10 fps" in done.stdout
+    assert_moving_picture(frames_of(video), count, (120, 160))
+    if suffix == ".mp4":
+        with imageio.get_reader(video) as reader:
+            meta = reader.get_meta_data()
+        assert meta["codec"] == "h264" and meta["pix_fmt"].startswith("yuv420p")
+        assert meta["fps"] == 10
+
+
+@pytest.mark.skipif(not CAN_RENDER, reason="no OpenGL for offscreen rendering")
+def test_the_demo_renders_to_a_video(tmp_path):
+    video = tmp_path / "demo.gif"
+    done = command(
+        "gaitjax.demo",
+        "--backend",
+        "native",
+        "--video",
+        str(video),
+        "--size",
+        "96x64",
+        "--fps",
+        "2",
+    )
+    assert done.returncode == 0, done.stderr
+    assert "the sanity gait ends at" in done.stdout
+    assert_moving_picture(frames_of(video), 25, (64, 96))  # 12 s at 2 frames a second
