@@ -32,7 +32,9 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.demo") ->
     from gaitjax.sanity import sanity_gait
     from gaitjax.sim import BACKENDS, SimulationConfig, make_simulator
 
-    parser = OneLineParser(prog=prog, description=__doc__.split("\n")[0])
+    parser = OneLineParser(
+        prog=prog, description="Simulate the hand-written sanity gait and print where it went."
+    )
     parser.add_argument("--backend", choices=BACKENDS, default="auto")
     add_video_arguments(parser)
     args = parser.parse_args(argv)

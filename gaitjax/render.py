@@ -364,7 +364,10 @@ def show(
     data = mujoco.MjData(model)
     position = _position_columns(model)
     start, target = start_metres(model), target_metres(fitness)
-    with mujoco.viewer.launch_passive(model, data) as viewer:
+    # The side panels hidden (Tab and Shift+Tab show them): the walk gets the window.
+    with mujoco.viewer.launch_passive(
+        model, data, show_left_ui=False, show_right_ui=False
+    ) as viewer:
         with viewer.lock():
             add_marks(viewer.user_scn, start, target)
             overview = overview_of(model, fitness, trajectory, 4 / 3)

@@ -273,7 +273,12 @@ def replay_run(run: Path, backend: str = "native") -> ReplayResult:
 
 
 def build_parser(prog: str) -> OneLineParser:
-    parser = OneLineParser(prog=prog, description=__doc__.split("\n")[0])
+    parser = OneLineParser(
+        prog=prog,
+        description="Re-simulate a finished run's best gait from its genome and check that "
+        "it reproduces the run's fitness and joint targets.",
+        epilog="Exit status: 0 it reproduces, 1 it does not, 2 bad input.",
+    )
     parser.add_argument("run", type=Path, metavar="RUN", help="a finished run's directory")
     parser.add_argument(
         "--backend",
