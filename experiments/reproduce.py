@@ -7,7 +7,8 @@ Each finished run directory (one with a ``result.json``) is rerun by the command
 ``config.json`` implies: ``--algo``, ``--scale`` and ``--seed`` with a ``--set`` for
 every setting that differs from that preset (``run.*`` settings, which say only when
 to checkpoint, are left at today's defaults).  The rerun goes to a scratch folder and
-is compared with the committed run: ``result.json`` without its wall time,
+is compared with the committed run: ``result.json`` without its wall time (and
+without the evaluation rules, where the committed run predates them),
 ``history.csv`` without its clock column, and the arrays of ``best_controls.npy``,
 ``best_trajectory.npy`` and ``best_genome.npz`` bit for bit.  One line per run goes to
 the log (appended, so an interrupted check can be started again and skips what it has
@@ -47,6 +48,9 @@ LOG_FIELDS = ("run", "recorded_commit", "checked_commit", "identical", "differen
 ARRAYS = ("best_controls.npy", "best_trajectory.npy", "best_genome.npz")
 #: What depends on the clock, not on the computation.
 CLOCK_RESULT_KEYS = ("wall_seconds",)
+#: Entries of ``result.json`` that state rules, not results, which later code added
+#: (``gaitjax.rules``): compared only where the committed run has them.
+RULE_RESULT_KEYS = ("evaluation",)
 CLOCK_HISTORY_COLUMNS = ("elapsed_s",)
 
 
@@ -105,6 +109,9 @@ def differences(committed: Path, rerun: Path) -> list[str]:
     for key in CLOCK_RESULT_KEYS:
         a.pop(key, None)
         b.pop(key, None)
+    for key in RULE_RESULT_KEYS:
+        if key not in a:
+            b.pop(key, None)
     if a != b:
         keys = sorted(k for k in a.keys() | b.keys() if a.get(k) != b.get(k))
         found.append("result.json: " + ", ".join(keys))

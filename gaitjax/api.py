@@ -16,7 +16,7 @@ import numpy as np
 
 from gaitjax import config as cfg
 from gaitjax import rundir
-from gaitjax.algorithms import make_builder
+from gaitjax.algorithms import make_algorithm, make_builder
 from gaitjax.errors import UsageError
 from gaitjax.fitness import evaluate_fitness
 from gaitjax.genome import GENOME_FILE, controls_of, run_gait
@@ -48,7 +48,7 @@ class Score:
 def evaluate_gait(
     gait: Any, config: cfg.Config | None = None, simulator: Simulator | None = None
 ) -> Score:
-    """Simulates one gait and scores it, exactly as a run of ``config`` would.
+    """Simulates one gait and scores it, bit for bit as a run of ``config`` would.
 
     Args:
         gait: a gait pytree of ``config``'s algorithm, or its readable form as
@@ -59,7 +59,8 @@ def evaluate_gait(
             "frequency", "phase"}``.
         config: the settings (algorithm family, time base, fitness, model); default
             ``default_config()``.  A sine gait needs a sine algorithm's config.
-        simulator: the physics to use; default the config's backend on its model.
+        simulator: the physics to use; default the config's backend on its model,
+            with one thread.
 
     Returns:
         The ``Score``.
@@ -67,16 +68,38 @@ def evaluate_gait(
     Raises:
         ValueError: the gait is not of the config's algorithm or not readable.
     """
+    import jax
+    import jax.numpy as jnp
+
     config = cfg.default_config() if config is None else config
     builder = make_builder(config)
     if isinstance(gait, dict):
         gait = builder.from_description(gait)
-    if simulator is None:
-        robot = load_robot(config.simulation.model_file, config.fitness.control_hz)
-        simulator = make_simulator(robot, config.simulation)
     controls = controls_of(builder, gait)
-    rollout = simulator.rollout(controls[None])
-    fitness = evaluate_fitness(rollout.position, rollout.diverged, config.fitness)
+    own = simulator is None
+    if own:
+        robot = load_robot(config.simulation.model_file, config.fitness.control_hz)
+        simulator = make_simulator(robot, dataclasses.replace(config.simulation, nthread=1))
+    try:
+        physics = jax.jit(simulator.physics) if simulator.pure else simulator.physics
+        raw = physics(controls[None])
+    finally:
+        if own and hasattr(simulator, "close"):
+            simulator.close()
+    # A batch of one compiles to another program than a run's batches, and its
+    # distance rounded differently in the last bit for 35 of the 100 committed runs;
+    # every batch of two or more tried (2, 40, 80, 100) scores as the runs did.  So the
+    # one simulation is scored repeated to the size of the run's first batch, decoded
+    # and scored in one jitted function as in the run's step.
+    algorithm = make_algorithm(config)
+    batch = algorithm.phases[algorithm.schedule()[0]].batch
+
+    @jax.jit
+    def score(raw):
+        rollout = simulator.decode(raw)
+        return rollout, evaluate_fitness(rollout.position, rollout.diverged, config.fitness)
+
+    rollout, fitness = score(jax.tree.map(lambda x: jnp.repeat(x, batch, axis=0), raw))
     return Score(
         fitness=float(fitness.total[0]),
         distance=float(fitness.distance[0]),

@@ -31,6 +31,7 @@ from gaitjax.grid import PAPER_NAMES
 from gaitjax.memory import check_fits
 from gaitjax.provenance import resumed_record, run_record
 from gaitjax.robot import load_robot
+from gaitjax.rules import evaluation_rules
 from gaitjax.sim import make_simulator, resolve_backend
 
 
@@ -121,6 +122,8 @@ def result_record(config: cfg.Config, engine: Engine, state: RunState, wall_s: f
         # null where the best simulation diverged (all of them did): JSON has no NaN.
         "final_xy": [float(v) if np.isfinite(v) else None for v in final_xy],
         "gait": engine.builder.describe(best.gait),
+        # What the gait's formulas or parameters mean: the exact gait is best_genome.npz.
+        "evaluation": evaluation_rules(config),
         "simulations": int(state.simulations),
         "diverged": int(state.diverged),
         "generations": int(state.generation),

@@ -163,44 +163,6 @@ def _load_robot(record: dict, config: Config, run: Path) -> Robot:
     return robot
 
 
-def _simulate(robot: Robot, config: Config, backend: str, controls: np.ndarray, batch: int):
-    """One simulation of ``controls``, scored in a batch of ``batch`` as in the run.
-
-    A batch of one compiles to another program than the run's batches, and its
-    distance rounded differently in the last bit for 35 of the 100 committed runs;
-    every batch of two or more tried (2, 40, 80, 100) scores as the runs did.  So the
-    one simulation's sensor rows are repeated to the size of the run's first batch.
-
-    Returns:
-        The tracked positions (steps, 3) in metres and the ``Fitness`` of the one
-        simulation (fields of shape ()).
-    """
-    import jax
-    import jax.numpy as jnp
-
-    from gaitjax.fitness import evaluate_fitness
-    from gaitjax.sim import make_simulator
-
-    # One gait: one thread; the other simulation settings (max_speed) as in the run.
-    settings = dataclasses.replace(config.simulation, backend=backend, nthread=1)
-    simulator = make_simulator(robot, settings)
-    try:
-        physics = jax.jit(simulator.physics) if simulator.pure else simulator.physics
-        raw = physics(controls[None])
-    finally:
-        if hasattr(simulator, "close"):
-            simulator.close()
-
-    @jax.jit
-    def score(raw):
-        # As in the run's step: decoding and fitness in one jitted function.
-        rollout = simulator.decode(raw)
-        return rollout, evaluate_fitness(rollout.position, rollout.diverged, config.fitness)
-
-    rollout, fitness = score(jax.tree.map(lambda x: jnp.repeat(x, batch, axis=0), raw))
-    return np.asarray(rollout.position[0]), jax.device_get(jax.tree.map(lambda x: x[0], fitness))
-
-
 def replay_run(run: Path, backend: str = "native") -> ReplayResult:
     """Re-simulates a finished run's best gait from its genome and scores it.
 
@@ -218,9 +180,11 @@ def replay_run(run: Path, backend: str = "native") -> ReplayResult:
     """
     from gaitjax import config as cfg
     from gaitjax import rundir
-    from gaitjax.algorithms import make_algorithm, make_builder
+    from gaitjax.algorithms import make_algorithm
+    from gaitjax.api import evaluate_gait
     from gaitjax.engine import gait_template
-    from gaitjax.genome import GENOME_FILE, controls_of, load_genome
+    from gaitjax.genome import GENOME_FILE, load_genome
+    from gaitjax.sim import make_simulator
 
     run = Path(run)
     if not run.is_dir():
@@ -250,19 +214,26 @@ def replay_run(run: Path, backend: str = "native") -> ReplayResult:
         gait = load_genome(run / GENOME_FILE, gait_template(algorithm))
     except ValueError as error:
         raise UsageError(str(error)) from None
-    controls = controls_of(make_builder(config), gait)
+    # One gait: one thread; the other simulation settings (max_speed) as in the run.
+    simulator = make_simulator(
+        robot, dataclasses.replace(config.simulation, backend=backend, nthread=1)
+    )
+    try:
+        score = evaluate_gait(gait, config, simulator)
+    finally:
+        if hasattr(simulator, "close"):
+            simulator.close()
+    controls, trajectory = score.controls, score.trajectory
     stored = _read_controls(run / "best_controls.npy", controls.shape)
-    batch = algorithm.phases[algorithm.schedule()[0]].batch
-    trajectory, fitness = _simulate(robot, config, backend, controls, batch)
     difference = np.abs(controls.astype(np.float64) - stored.astype(np.float64))
     return ReplayResult(
         run=run,
         backend=backend,
-        fitness=float(fitness.total),
+        fitness=score.fitness,
         recorded=recorded,
-        distance=float(fitness.distance),
-        penalty=float(fitness.penalty),
-        diverged=bool(fitness.diverged),
+        distance=score.distance,
+        penalty=score.penalty,
+        diverged=score.diverged,
         controls_identical=bool(np.array_equal(controls, stored)),
         controls_difference=float(np.nan_to_num(difference, nan=np.inf).max()),
         controls=controls,

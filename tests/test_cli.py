@@ -159,7 +159,6 @@ def test_the_wheel_ships_the_model_and_runs_outside_the_checkout(tmp_path):
             "pip",
             "wheel",
             "--no-deps",
-            "--no-build-isolation",
             "-q",
             "-w",
             str(tmp_path / "dist"),

@@ -2,31 +2,13 @@
 
 from __future__ import annotations
 
-import ctypes.util
-import os
 import sys
 import warnings
 from pathlib import Path
 
 import gaitjax.report
 from gaitjax.cli import OneLineParser, os_error_line
-
-
-def _choose_gl() -> None:
-    """Selects OSMesa as MuJoCo's GL backend where there is no display and it is installed.
-
-    MuJoCo reads ``MUJOCO_GL`` when ``mujoco`` is first imported, so this must run before
-    that import; importing ``gaitjax.report`` does not import mujoco, the report's
-    functions do.  A ``MUJOCO_GL`` already set is left alone, and so is a machine without
-    OSMesa (asking for it there makes importing mujoco fail, and the report replays runs
-    in mujoco even when it renders nothing).
-    """
-    if (
-        "MUJOCO_GL" not in os.environ
-        and not os.environ.get("DISPLAY")
-        and ctypes.util.find_library("OSMesa")
-    ):
-        os.environ["MUJOCO_GL"] = "osmesa"
+from gaitjax.display import choose_gl
 
 
 def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.report") -> int:
@@ -66,8 +48,8 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.report") 
         if "|" in label or label in variant_dirs:
             parser.error(f"--variant label {label!r} is repeated or holds '|'")
         variant_dirs[label] = Path(folder)
-    _choose_gl()
-    from gaitjax.report.write import report  # imports mujoco: after _choose_gl
+    choose_gl()
+    from gaitjax.report.write import report  # imports mujoco: after choose_gl
 
     try:
         with warnings.catch_warnings(record=True) as caught:
