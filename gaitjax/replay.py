@@ -248,9 +248,17 @@ def build_parser(prog: str) -> OneLineParser:
         prog=prog,
         description="Re-simulate a finished run's best gait from its genome and check that "
         "it reproduces the run's fitness and joint targets.",
-        epilog="Exit status: 0 it reproduces, 1 it does not, 2 bad input.",
+        epilog="Exit status: 0 every run reproduces, 1 one does not, 2 bad input (a run "
+        "that cannot be read: one line each, the others are still checked).",
     )
-    parser.add_argument("run", type=Path, metavar="RUN", help="a finished run's directory")
+    parser.add_argument(
+        "runs",
+        type=Path,
+        nargs="+",
+        metavar="RUN",
+        help="a finished run's directory (several: each is checked, one line each; "
+        "--video and --viewer take one)",
+    )
     parser.add_argument(
         "--backend",
         choices=REPLAY_BACKENDS,
@@ -281,19 +289,26 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.replay") 
     args = parser.parse_args(argv)
     if not (math.isfinite(args.tolerance) and args.tolerance >= 0):
         parser.error(f"--tolerance must be a finite number of at least 0, got {args.tolerance}")
+    if len(args.runs) > 1 and (args.video is not None or args.viewer):
+        parser.error("--video and --viewer show one run; give one RUN")
     check_viewer(parser, args)
     choose_gl()
-    try:
-        result = replay_run(args.run, args.backend)
-        print(result.line(args.tolerance))
-        present(args, result.robot, result.controls, result.config.fitness, result.trajectory)
-    except UsageError as error:
-        print(f"{prog}: error: {error}", file=sys.stderr)
-        return 2
-    except OSError as error:
-        print(f"{prog}: error: {os_error_line(error)}", file=sys.stderr)
-        return 2
-    return 0 if result.reproduces(args.tolerance) else 1
+    failed = errors = 0
+    for run in args.runs:  # a bad run is one line, and the others are still checked
+        try:
+            result = replay_run(run, args.backend)
+            print(result.line(args.tolerance), flush=True)
+            present(args, result.robot, result.controls, result.config.fitness, result.trajectory)
+        except UsageError as error:
+            print(f"{prog}: error: {error}", file=sys.stderr)
+            errors += 1
+            continue
+        except OSError as error:
+            print(f"{prog}: error: {os_error_line(error)}", file=sys.stderr)
+            errors += 1
+            continue
+        failed += not result.reproduces(args.tolerance)
+    return 2 if errors else 1 if failed else 0
 
 
 if __name__ == "__main__":

@@ -177,3 +177,14 @@ def test_the_demo_renders_to_a_video(tmp_path):
     assert done.returncode == 0, done.stderr
     assert "the sanity gait ends at" in done.stdout
     assert_moving_picture(frames_of(video), 25, (64, 96))  # 12 s at 2 frames a second
+
+
+def test_several_runs_are_checked_one_line_each(smoke_run, tmp_path, capsys):
+    code, out, err = status_and_output(
+        [str(COMMITTED), str(tmp_path / "none"), str(smoke_run)], capsys
+    )
+    assert code == 2  # one could not be read; the others were still checked
+    assert out.count("reproduces bit for bit") == 2 and err.count("\n") == 1
+    one_line_error(
+        [str(smoke_run), str(smoke_run), "--video", str(tmp_path / "x.mp4")], capsys, "give one RUN"
+    )
