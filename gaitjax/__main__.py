@@ -16,6 +16,8 @@ import os
 import sys
 from collections.abc import Sequence
 
+from gaitjax.display import gl_setting_error
+
 #: Subcommand -> (module whose ``main(argv, prog)`` runs it, one-line description).
 COMMANDS = {
     "run": ("gaitjax.experiment", "evolve a gait with one of the six algorithms"),
@@ -36,7 +38,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Runs ``gaitjax COMMAND ...``; returns the exit status (2 for an unknown command)."""
     args = list(sys.argv[1:] if argv is None else argv)
     if not args or args[0] in ("-h", "--help"):
-        sys.stdout.write(_usage())
+        (sys.stdout if args else sys.stderr).write(_usage())
         return 0 if args else 2
     name, rest = args[0], args[1:]
     if name not in COMMANDS:
@@ -50,6 +52,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     # Its error logs are read only when XLA starts, so this goes before jax's import;
     # a level the user set stands.  Errors still reach Python as exceptions.
     os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
+    problem = gl_setting_error()
+    if problem is not None:
+        sys.stderr.write(f"gaitjax: error: {problem}\n")
+        return 2
     module = importlib.import_module(COMMANDS[name][0])
     return module.main(rest, prog=f"gaitjax {name}") or 0
 

@@ -17,6 +17,7 @@ import numpy as np
 from gaitjax import config as cfg
 from gaitjax import rundir
 from gaitjax.algorithms import make_algorithm, make_builder
+from gaitjax.engine import gait_template
 from gaitjax.errors import UsageError
 from gaitjax.fitness import evaluate_fitness
 from gaitjax.genome import GENOME_FILE, controls_of, run_gait
@@ -56,7 +57,9 @@ def evaluate_gait(
             dicts]}``, or ``{"leg": [3 ...], "coordination": {"direction": [4 bits],
             "phase": [4 numbers in [0, 1]]}}``.  A formula is text such as
             ``"sin(t * pi) * 0.5"``; a sine joint is ``{"amplitude", "centre",
-            "frequency", "phase"}``.
+            "frequency", "phase"}``.  ``result.json`` rounds sine parameters and phases
+            to 6 decimals, so its readable gait scores near, not at, the run's fitness;
+            the genome (``read_run(dir).gait``) scores exactly at it.
         config: the settings (algorithm family, time base, fitness, model); default
             ``default_config()``.  A sine gait needs a sine algorithm's config.
         simulator: the physics to use; default the config's backend on its model,
@@ -72,9 +75,13 @@ def evaluate_gait(
     import jax.numpy as jnp
 
     config = cfg.default_config() if config is None else config
+    if not isinstance(config, cfg.Config):
+        raise ValueError(f"config must be a gaitjax Config, got {type(config).__name__}")
     builder = make_builder(config)
+    algorithm = make_algorithm(config)
     if isinstance(gait, dict):
         gait = builder.from_description(gait)
+    _check_gait(gait, gait_template(algorithm), config.algo)
     controls = controls_of(builder, gait)
     own = simulator is None
     if own:
@@ -91,7 +98,6 @@ def evaluate_gait(
     # every batch of two or more tried (2, 40, 80, 100) scores as the runs did.  So the
     # one simulation is scored repeated to the size of the run's first batch, decoded
     # and scored in one jitted function as in the run's step.
-    algorithm = make_algorithm(config)
     batch = algorithm.phases[algorithm.schedule()[0]].batch
 
     @jax.jit
@@ -108,6 +114,24 @@ def evaluate_gait(
         controls=controls,
         trajectory=np.asarray(rollout.position[0]),
     )
+
+
+def _check_gait(gait: Any, template: Any, algo: str) -> None:
+    """Refuses a gait that is not of ``algo``'s structure, shapes and dtypes, or not finite."""
+    import jax
+
+    try:
+        leaves = jax.tree.leaves(jax.tree.map(lambda _, x: np.asarray(x), template, gait))
+    except (ValueError, TypeError):
+        raise ValueError(f"the gait is not a gait of {algo} (another structure)") from None
+    for got, want in zip(leaves, jax.tree.leaves(template), strict=True):
+        if got.shape != want.shape or got.dtype != want.dtype:
+            raise ValueError(
+                f"the gait is not a gait of {algo}: {got.dtype}{list(got.shape)} where it "
+                f"needs {want.dtype}{list(want.shape)}"
+            )
+        if got.dtype.kind == "f" and not np.all(np.isfinite(got)):
+            raise ValueError("the gait holds non-finite numbers")
 
 
 @dataclasses.dataclass(frozen=True)

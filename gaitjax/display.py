@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ctypes.util
 import os
+import platform
 
 
 def has_display() -> bool:
@@ -25,3 +26,29 @@ def choose_gl() -> None:
     """
     if "MUJOCO_GL" not in os.environ and not has_display() and ctypes.util.find_library("OSMesa"):
         os.environ["MUJOCO_GL"] = "osmesa"
+
+
+def gl_values() -> tuple[str, ...]:
+    """The values of ``MUJOCO_GL`` MuJoCo accepts on this system ("" for unset).
+
+    MuJoCo raises at its import for any other value, before a command could say so in
+    one line; these are the values its ``gl_context`` module accepts.
+    """
+    values = ("", "disable", "disabled", "off", "false", "0")
+    values += ("enable", "enabled", "on", "true", "1", "glfw")
+    system = platform.system()
+    if system == "Linux":
+        values += ("glx", "egl", "osmesa")
+    elif system == "Windows":
+        values += ("wgl",)
+    elif system == "Darwin":
+        values += ("cgl",)
+    return values
+
+
+def gl_setting_error() -> str | None:
+    """Why ``MUJOCO_GL`` would make importing MuJoCo fail; None where it would not."""
+    gl = os.environ.get("MUJOCO_GL", "")
+    if gl.lower().strip() in gl_values():
+        return None
+    return f"MUJOCO_GL={gl!r} is not one of {', '.join(v for v in gl_values() if v)}"

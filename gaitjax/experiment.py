@@ -190,7 +190,10 @@ def _progress_bar(config: cfg.Config) -> tuple[Callable[[Progress], None], Calla
     def update(p: Progress) -> None:
         nonlocal bar
         if bar is None:
-            bar = tqdm(desc=config.algo, unit="gen", dynamic_ncols=True)
+            # A resumed run's generations so far are not this run's rate.
+            bar = tqdm(
+                desc=config.algo, unit="gen", dynamic_ncols=True, initial=max(p.generation - 1, 0)
+            )
         bar.total = p.total_generations
         bar.n = p.generation
         bar.set_postfix_str(
@@ -249,11 +252,11 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
         try:
             if args.out is not None and args.resume is not None and args.out != args.resume:
                 raise UsageError("give either --out or --resume, not both")
-            join_processes(args)
             config = resolve_config(args)
-            if args.print_config:
+            if args.print_config:  # shown without joining a multi-host run
                 print(json.dumps(cfg.as_dict(config), indent=2))
                 return 0
+            join_processes(args)
             cache = None if args.no_compile_cache else jit_cache.directory()
             jit_cache.enable(cache, parser.prog)
             if args.resume is not None:

@@ -118,6 +118,8 @@ class GPFamily:
     def from_description(self, joints: list) -> gp.Programs:
         # Formulas print constants exactly as float32 (``gp.to_infix``), so parsing the
         # readable form gives back the very program.
+        if not isinstance(joints, list | tuple) or not all(isinstance(j, str) for j in joints):
+            raise ValueError("GP joints must be a list of formulas (text)")
         return gp.parse(list(joints), self.config.max_len)
 
 
@@ -156,12 +158,16 @@ class SineFamily:
 
     def from_description(self, joints: list) -> jax.Array:
         try:
-            rows = [[float(joint[name]) for name in sine.PARAMS] for joint in joints]
-        except (KeyError, TypeError, ValueError):
+            rows = np.asarray(
+                [[float(joint[name]) for name in sine.PARAMS] for joint in joints], np.float64
+            )
+        except (KeyError, TypeError, ValueError, OverflowError):
             raise ValueError(
                 f"sine joints must each give {', '.join(sine.PARAMS)} as numbers"
             ) from None
-        return jnp.asarray(np.asarray(rows, np.float32))
+        if not np.all(np.isfinite(rows.astype(np.float32))):
+            raise ValueError("sine parameters must be finite float32 numbers")
+        return jnp.asarray(rows.astype(np.float32))
 
 
 def make_family(name: str, gp_config: gp.GPConfig, sine_config: sine.SineConfig) -> Family:

@@ -205,6 +205,8 @@ class GaitBuilder:
         Raises:
             ValueError: the description is not of that form (the message says how).
         """
+        if isinstance(description, dict) and {"joints", "leg"} <= set(description):
+            raise ValueError('a gait gives either "joints" or "leg" and "coordination", not both')
         if not isinstance(description, dict) or not (
             {"joints"} <= set(description) or ({"leg", "coordination"} <= set(description))
         ):
@@ -217,10 +219,16 @@ class GaitBuilder:
         _check_joints(leg, len(LEG_JOINTS))
         coordination = description["coordination"]
         try:
-            direction = np.asarray(coordination["direction"], np.int32)
-            phase = np.asarray(coordination["phase"], np.float32)
-        except (KeyError, TypeError, ValueError):
-            raise ValueError("coordination must give 4 direction bits and 4 phases") from None
+            bits = coordination["direction"]
+            # Bits exactly 0 or 1 (not 0.7, not "1"): a truncated number is another gait.
+            if not all(type(b) is int and b in (0, 1) for b in bits):
+                raise ValueError
+            direction = np.asarray(bits, np.int32)
+            phase = np.asarray(coordination["phase"], np.float64).astype(np.float32)
+        except (KeyError, TypeError, ValueError, OverflowError):
+            raise ValueError(
+                "coordination must give 4 direction bits (0 or 1) and 4 phases in [0, 1]"
+            ) from None
         if direction.shape != (N_LEGS,) or phase.shape != (N_LEGS,):
             raise ValueError("coordination must give 4 direction bits and 4 phases")
         if not (np.isin(direction, (0, 1)).all() and ((phase >= 0) & (phase <= 1)).all()):

@@ -51,7 +51,10 @@ def load_genome(path: Path, like: Any) -> Any:
     # A genome that is one array (sine, no decomposition) is stored under "".
     names = [jax.tree_util.keystr(key) for key, _ in leaves]
     try:
-        with np.load(path, allow_pickle=False) as data:
+        data = np.load(path, allow_pickle=False)
+        if not isinstance(data, np.lib.npyio.NpzFile):  # one .npy array, not an archive
+            raise ValueError("not an .npz archive of arrays")
+        with data:
             stored = {name: data[name] for name in data.files}
     except (OSError, EOFError, ValueError, zipfile.BadZipFile) as error:
         raise ValueError(f"{path}: unreadable genome ({error})") from None

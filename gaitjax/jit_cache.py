@@ -76,8 +76,16 @@ def enable(folder: Path | None, prog: str) -> Path | None:
             raise PermissionError(13, "Permission denied", str(folder))
     except OSError as error:
         print(
-            f"{prog}: warning: compilation cache off, cannot use {folder} "
+            f"{prog}: warning: compilation cache off, cannot use {str(folder)!r} "
             f"({error.strerror or error})",
+            file=sys.stderr,
+        )
+        return None
+    try:
+        str(folder).encode("utf-8")  # XLA takes the path as UTF-8 text
+    except UnicodeEncodeError:
+        print(
+            f"{prog}: warning: compilation cache off, its folder's name is not UTF-8 text",
             file=sys.stderr,
         )
         return None

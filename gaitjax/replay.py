@@ -121,7 +121,8 @@ def _read_fitness(path: Path) -> float:
     if (
         isinstance(fitness, bool)
         or not isinstance(fitness, int | float)
-        or not math.isfinite(fitness)
+        or not math.isfinite(float(min(max(fitness, -1e300), 1e300)))
+        or abs(fitness) > 1e300
     ):
         raise UsageError(f"{path}: holds no fitness (a finite number) to compare with")
     return float(fitness)
@@ -135,6 +136,9 @@ def _read_controls(path: Path, shape: tuple[int, ...]) -> np.ndarray:
         raise UsageError(f"cannot read {path}: {os_error_line(error)}") from None
     except ValueError as error:
         raise UsageError(f"{path}: unreadable ({error})") from None
+    if not isinstance(controls, np.ndarray):  # an .npz archive under the .npy name
+        controls.close()
+        raise UsageError(f"{path}: not one array (an .npz archive?)")
     if controls.shape != shape or controls.dtype.kind != "f":
         raise UsageError(
             f"{path}: holds {controls.dtype}{list(controls.shape)}, the run's gait has "
@@ -153,7 +157,7 @@ def _load_robot(record: dict, config: Config, run: Path) -> Robot:
         raise UsageError(f"{run}: {error}") from None
     replay = record.get("replay")
     recorded = replay.get("model_sha256") if isinstance(replay, dict) else None
-    if recorded is None:
+    if not isinstance(recorded, str):
         raise UsageError(f"{run / 'config.json'}: records no model sha256 to check the model by")
     if recorded != model_sha256(robot.model_file):
         raise UsageError(

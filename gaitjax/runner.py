@@ -44,11 +44,11 @@ from gaitjax.provenance import code_version
 #: The program name when run as a module.
 PROG = "python -m gaitjax.runner"
 
-#: Where each run's process starts: the checkout of the gaitjax running the runner
-#: (where ``python -m gaitjax.experiment`` imports this same code), or, for an installed
-#: gaitjax, the working directory.
-_PACKAGE_PARENT = Path(gaitjax.__file__).resolve().parent.parent
-CHECKOUT = _PACKAGE_PARENT if (_PACKAGE_PARENT / "pyproject.toml").is_file() else None
+#: Where each run's process starts: the folder holding the gaitjax that runs the runner
+#: (a checkout, or the site-packages of an install), so that ``python -m
+#: gaitjax.experiment`` imports this same code and never a ``gaitjax/`` that happens to
+#: lie in the working directory.
+CHECKOUT = Path(gaitjax.__file__).resolve().parent.parent
 
 
 def run_dir(results: Path, scale: str, algo: str, seed: int) -> Path:
@@ -72,7 +72,7 @@ def command(run: Path, algo: str, scale: str, seed: int, threads: int, extra: li
 def where_runs_start(path: Path) -> Path:
     """``path`` as the runs see it: relative to the folder they start in where it lies
     inside, so that their logs and messages name no machine's folders."""
-    base = Path(CHECKOUT or Path.cwd()).resolve()
+    base = CHECKOUT
     path = Path(path).resolve()
     return path.relative_to(base) if path.is_relative_to(base) else path
 
@@ -119,6 +119,11 @@ def planned_settings(args) -> dict[str, dict]:
         if not sep or not key.strip():
             raise cfg.ConfigError(f"--set takes KEY=VALUE, got {item!r}")
         overrides[key.strip()] = value.strip()
+    for key in ("seed", *cfg.PRESET_KEYS):
+        if key in overrides:
+            raise cfg.ConfigError(
+                f"--set {key}= is the grid's to choose: give --seeds, --algos or --scale"
+            )
     return {
         algo: json.loads(
             json.dumps(cfg.as_dict(cfg.override(cfg.default_config(algo, args.scale), overrides)))
@@ -200,7 +205,8 @@ def _main(argv: list[str] | None, prog: str, default_results: Path) -> int:
     others = recorded_commits(args.results / args.scale) - {code["commit"]}
     if others:
         parser.error(
-            f"{args.results / args.scale} holds runs of commit {', '.join(sorted(others))}; "
+            f"{args.results / args.scale} holds runs of commit "
+            f"{', '.join(sorted(map(str, others)))}; "
             f"this checkout is at {code['commit']}: finish them from a checkout of that commit"
         )
     if code["dirty"]:

@@ -60,7 +60,7 @@ def test_the_gaitjax_command_lists_and_dispatches_its_subcommands(capsys):
     error = capsys.readouterr().err
     assert error.count("\n") == 1 and "unknown command 'rum'" in error
     assert gaitjax_main([]) == 2
-    assert "usage: gaitjax COMMAND" in capsys.readouterr().out
+    assert "usage: gaitjax COMMAND" in capsys.readouterr().err
     assert gaitjax_main(["run", "--algo", "gp", "--scale", "smoke", "--print-config"]) == 0
     assert json.loads(capsys.readouterr().out)["algo"] == "gp"
     with pytest.raises(SystemExit) as done:
@@ -211,3 +211,46 @@ def test_the_wheel_ships_the_model_and_runs_outside_the_checkout(tmp_path):
     )
     assert demo.returncode == 0, demo.stderr[-2000:]
     assert "the sanity gait ends at" in demo.stdout
+
+
+def test_a_cache_folder_that_is_no_text_is_a_warning(tmp_path, capsys):
+    odd = Path(os.fsdecode(os.fsencode(str(tmp_path)) + b"/bad\xffbyte"))
+    assert jit_cache.enable(odd, "gaitjax run") is None
+    assert "compilation cache off" in capsys.readouterr().err
+
+
+def test_a_bad_mujoco_gl_is_one_line_before_mujoco_starts(monkeypatch, capsys):
+    monkeypatch.setenv("MUJOCO_GL", "bogus")
+    assert gaitjax_main(["demo"]) == 2
+    error = capsys.readouterr().err
+    assert error.count("\n") == 1 and "MUJOCO_GL='bogus' is not one of" in error
+
+
+def test_the_grid_chooses_seeds_and_algorithms_itself(tmp_path, capsys):
+    for item in ("seed=5", "algo=sine", "scale=paper"):
+        with pytest.raises(SystemExit) as done:
+            gaitjax_main(["grid", "--results", str(tmp_path), "--set", item])
+        assert done.value.code == 2
+        assert "is the grid's to choose" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
+
+
+def test_readable_gaits_that_are_not_of_the_algorithm_are_refused():
+    gp_config = cfg.default_config("gp_composite", "smoke")
+    coordination = {"direction": [0, 1, 0, 1], "phase": [0, 0.5, 0.5, 0]}
+    leg = ["t", "0.8", "t"]
+    for bad, needle in [
+        ({"leg": leg, "joints": leg * 4, "coordination": coordination}, "not both"),
+        ({"leg": leg, "coordination": {**coordination, "direction": [0.7, 1, 1, 1]}}, "0 or 1"),
+        ({"leg": leg, "coordination": {**coordination, "direction": ["1", 0, 0, 0]}}, "0 or 1"),
+        ({"leg": [5, None, "t"], "coordination": coordination}, "formulas"),
+        ({"joints": leg * 4}, "not a gait of gp_composite"),
+    ]:
+        with pytest.raises(ValueError, match=needle):
+            gaitjax.evaluate_gait(bad, gp_config)
+    sine_config = cfg.default_config("sine", "smoke")
+    joint = {"amplitude": 0.1, "centre": 0.2, "frequency": 1.0, "phase": 0.0}
+    with pytest.raises(ValueError, match="finite"):
+        gaitjax.evaluate_gait({"joints": [{**joint, "centre": float("nan")}] * 12}, sine_config)
+    with pytest.raises(ValueError, match="Config"):
+        gaitjax.evaluate_gait({"joints": [joint] * 12}, {"algo": "sine"})

@@ -188,3 +188,17 @@ def test_several_runs_are_checked_one_line_each(smoke_run, tmp_path, capsys):
     one_line_error(
         [str(smoke_run), str(smoke_run), "--video", str(tmp_path / "x.mp4")], capsys, "give one RUN"
     )
+
+
+def test_files_of_the_wrong_kind_are_one_line_each(smoke_run, tmp_path, capsys):
+    run = copy_of(smoke_run, tmp_path)
+    np.save(run / "controls.npy", np.zeros(3))
+    shutil.copy(run / "controls.npy", run / GENOME_FILE)  # an .npy where an .npz belongs
+    one_line_error([str(run)], capsys, "not an .npz archive")
+    shutil.copy(smoke_run / GENOME_FILE, run / GENOME_FILE)
+    shutil.copy(smoke_run / GENOME_FILE, run / "best_controls.npy")  # and the other way
+    one_line_error([str(run)], capsys, "not one array")
+    shutil.copy(smoke_run / "best_controls.npy", run / "best_controls.npy")
+    result = json.loads((run / "result.json").read_text())
+    (run / "result.json").write_text(json.dumps({**result, "fitness": 10**400}))
+    one_line_error([str(run)], capsys, "holds no fitness")

@@ -145,7 +145,11 @@ def load_run(path: Path) -> Run:
     xy = result["final_xy"]
     if len(xy) != 2 or not all(v is None or isinstance(v, (int, float)) for v in xy):
         raise ValueError(f"{path}/result.json: final_xy is not two numbers (or nulls)")
-    if not all(math.isfinite(result[n]) for n in ("fitness", "distance", "penalty")):
+    # A JSON integer may be too large for a float: beyond 1e300 counts as not finite.
+    if not all(
+        abs(result[n]) < 1e300 and math.isfinite(result[n])
+        for n in ("fitness", "distance", "penalty")
+    ):
         raise ValueError(f"{path}/result.json: a fitness entry is not finite")
     try:
         config = cfg.from_dict(record.get("config", {}))
@@ -184,7 +188,10 @@ def _check_consistent(path: Path, result: dict, history: list[dict], config: cfg
     last = history[-1]
     if [int(r[0]) for r in rows] != list(range(1, len(rows) + 1)):
         raise ValueError(f"{path}/history.csv: its steps are not 1, 2, 3, ...")
-    if not math.isclose(result["fitness"], result["distance"] + result["penalty"], rel_tol=1e-5):
+    # A run whose every simulation diverged holds the worst fitness, which is no sum.
+    worst = math.isclose(result["fitness"], config.fitness.worst_fitness, rel_tol=1e-6)
+    summed = math.isclose(result["fitness"], result["distance"] + result["penalty"], rel_tol=1e-5)
+    if not (summed or worst):
         raise ValueError(f"{path}/result.json: fitness is not distance + penalty")
     if not math.isclose(result["fitness"], float(last["best"]), rel_tol=1e-6, abs_tol=1e-6):
         raise ValueError(f"{path}: result.json's fitness is not history.csv's last best")
