@@ -117,7 +117,9 @@ def test_resume_of_a_directory_without_a_run(tmp_path, capsys):
 def test_killed_five_times_and_resumed_ends_as_an_uninterrupted_run(reference_run, tmp_path):
     run = tmp_path / "run"
     rng = random.Random(0)
-    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    # Without the compilation cache: a warm cache makes a smoke run finish within the
+    # sleeps below, before any kill; the kills are timed for a run that compiles.
+    env = {**os.environ, "PYTHONUNBUFFERED": "1", "GAITJAX_COMPILE_CACHE": "off"}
     kills = 0
     while kills < 5:
         # Resume whenever the killed process got as far as writing its config.
@@ -163,6 +165,9 @@ def test_sigterm_checkpoints_the_last_step_and_resumes_to_the_same_result(refere
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
+        # Compiling each phase as it first comes keeps the steps slow enough to catch
+        # the run between its second step and its end; a warm cache would not.
+        env={**os.environ, "GAITJAX_COMPILE_CACHE": "off"},
     )
     history = run / "history.csv"
     deadline = time.monotonic() + 300
