@@ -160,13 +160,19 @@ FLOAT32_TINY = float(np.finfo(np.float32).tiny)
 INT32_MAX = 2**31 - 1
 
 
-def _leaves(section: Any, prefix: str):
+def _fields(section: Any, prefix: str = ""):
+    """Every setting under ``section``: (dotted key, value, its section, its field name)."""
     for field in dataclasses.fields(section):
         value = getattr(section, field.name)
         if dataclasses.is_dataclass(value):
-            yield from _leaves(value, f"{prefix}{field.name}.")
+            yield from _fields(value, f"{prefix}{field.name}.")
         else:
-            yield prefix + field.name, value
+            yield prefix + field.name, value, section, field.name
+
+
+def _leaves(section: Any, prefix: str):
+    for key, value, _, _ in _fields(section, prefix):
+        yield key, value
 
 
 def _check_number(key: str, value: Any) -> None:
@@ -277,14 +283,7 @@ def _field_types(cls: type) -> dict[str, Any]:
 def keys(config: Any = None, prefix: str = "") -> list[str]:
     """Every dotted key of a config (default: ``Config()``)."""
     config = Config() if config is None else config
-    out = []
-    for field in dataclasses.fields(config):
-        value = getattr(config, field.name)
-        if dataclasses.is_dataclass(value):
-            out += keys(value, f"{prefix}{field.name}.")
-        else:
-            out.append(prefix + field.name)
-    return out
+    return [key for key, _, _, _ in _fields(config, prefix)]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -304,23 +303,15 @@ def key_help(config: Any = None, prefix: str = "") -> list[KeyHelp]:
     ``Attributes:`` docstring: the docstrings are the one place a setting is explained.
     """
     config = Config() if config is None else config
-    meanings = _attribute_docs(type(config))
-    out = []
-    for field in dataclasses.fields(config):
-        value = getattr(config, field.name)
-        if dataclasses.is_dataclass(value):
-            out += key_help(value, f"{prefix}{field.name}.")
-        else:
-            kind = _field_types(type(config))[field.name]
-            out.append(
-                KeyHelp(
-                    prefix + field.name,
-                    _short_type(kind),
-                    value,
-                    _first_sentence(meanings.get(field.name, "")),
-                )
-            )
-    return out
+    return [
+        KeyHelp(
+            key,
+            _short_type(_field_types(type(section))[name]),
+            value,
+            _first_sentence(_attribute_docs(type(section)).get(name, "")),
+        )
+        for key, value, section, name in _fields(config, prefix)
+    ]
 
 
 @functools.cache
