@@ -8,11 +8,17 @@ Each finished run directory (one with a ``result.json``) is rerun by the command
 every setting that differs from that preset (``run.*`` settings, which say only when
 to checkpoint, are left at today's defaults).  The rerun goes to a scratch folder and
 is compared with the committed run: ``result.json`` without its wall time (and
-without the evaluation rules, where the committed run predates them),
-``history.csv`` without its clock column, and the arrays of ``best_controls.npy``,
+without what later code added, where the committed run predates it; its readable
+gait to 6 decimals, as older runs wrote it),
+``history.csv`` without its clock column (and without the columns later code added,
+where the committed run predates them), and the arrays of ``best_controls.npy``,
 ``best_trajectory.npy`` and ``best_genome.npz`` bit for bit.  One line per run goes to
 the log (appended, so an interrupted check can be started again and skips what it has
 checked); the exit status is 1 if any run differs.
+
+With ``--replace`` a run that comes out identical is replaced by its rerun, whole:
+then every file of it is what this checkout writes (columns and entries that later
+code added, its commit in ``config.json``), and the log says so.
 
 It runs the code of this checkout, whatever commit made the runs: that is the point,
 a change that alters results shows here.
@@ -24,6 +30,7 @@ import concurrent.futures
 import csv
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -43,14 +50,23 @@ from gaitjax.provenance import code_version  # noqa: E402
 #: (tests/test_reliability.py and tests/test_simulation.py check this).
 HOW_TO_RUN = ("run.", "simulation.nthread")
 #: Columns of the log.
-LOG_FIELDS = ("run", "recorded_commit", "checked_commit", "identical", "differences", "seconds")
+LOG_FIELDS = (
+    "run",
+    "recorded_commit",
+    "checked_commit",
+    "identical",
+    "differences",
+    "seconds",
+    "replaced",
+)
 #: Files whose every byte of data is compared as arrays.
 ARRAYS = ("best_controls.npy", "best_trajectory.npy", "best_genome.npz")
 #: What depends on the clock, not on the computation.
 CLOCK_RESULT_KEYS = ("wall_seconds",)
-#: Entries of ``result.json`` that state rules, not results, which later code added
-#: (``gaitjax.rules``): compared only where the committed run has them.
-RULE_RESULT_KEYS = ("evaluation",)
+#: Entries of ``result.json`` that later code added: the evaluation rules
+#: (``gaitjax.rules``) and the extra fitness terms' part, which is 0 without them:
+#: compared only where the committed run has them.
+ADDED_RESULT_KEYS = ("evaluation", "extra")
 CLOCK_HISTORY_COLUMNS = ("elapsed_s",)
 
 
@@ -67,8 +83,9 @@ def finished_runs(paths: list[Path]) -> list[Path]:
 
 def rerun_command(run: Path, out: Path) -> list[str]:
     """The experiment command that remakes ``run`` into ``out``."""
-    recorded = json.loads((run / "config.json").read_text())["config"]
-    cfg.from_dict(recorded)  # refuses what the experiment would refuse (ConfigError)
+    # Refuses what the experiment would refuse (ConfigError); keys added since get
+    # their defaults, which the run had without naming them.
+    recorded = cfg.normalised(json.loads((run / "config.json").read_text())["config"])
     preset = cfg.default_config(recorded["algo"], recorded["scale"], recorded["seed"])
     # Through JSON, as config.json was written, so that a tuple equals its list.
     preset = json.loads(json.dumps(cfg.as_dict(preset)))
@@ -109,18 +126,36 @@ def differences(committed: Path, rerun: Path) -> list[str]:
     for key in CLOCK_RESULT_KEYS:
         a.pop(key, None)
         b.pop(key, None)
-    for key in RULE_RESULT_KEYS:
+    for key in ADDED_RESULT_KEYS:
         if key not in a:
             b.pop(key, None)
+    # The readable gait's numbers to 6 decimals, as older runs wrote them (today's write
+    # each float32 exactly); best_genome.npz, which they are read from, is compared bit
+    # for bit below.
+    for record in (a, b):
+        record["gait"] = _rounded(record.get("gait"))
     if a != b:
         keys = sorted(k for k in a.keys() | b.keys() if a.get(k) != b.get(k))
         found.append("result.json: " + ", ".join(keys))
-    if _history(committed) != _history(rerun):
+    old, new = _history(committed), _history(rerun)
+    # Columns that later code added are compared only where the committed run has them.
+    columns = set(old[0]) if old else set()
+    if old != [{k: v for k, v in row.items() if k in columns} for row in new]:
         found.append("history.csv")
     for name in ARRAYS:
         if not _same_arrays(committed / name, rerun / name):
             found.append(name)
     return found
+
+
+def _rounded(value):
+    if isinstance(value, float):
+        return round(value, 6)
+    if isinstance(value, dict):
+        return {k: _rounded(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_rounded(v) for v in value]
+    return value
 
 
 def _history(run: Path) -> list[dict]:
@@ -142,8 +177,10 @@ def _bitwise(x: np.ndarray, y: np.ndarray) -> bool:
     return x.dtype == y.dtype and x.shape == y.shape and x.tobytes() == y.tobytes()
 
 
-def check(run: Path, scratch: Path, threads: int) -> dict:
-    """Rerun one run in a fresh folder under ``scratch`` and compare; the log row."""
+def check(run: Path, scratch: Path, threads: int, replace: bool = False) -> dict:
+    """Rerun one run in a fresh folder under ``scratch`` and compare; the log row.
+
+    With ``replace``, an identical rerun takes the committed run's place."""
     start = time.perf_counter()
     recorded = json.loads((run / "config.json").read_text()).get("code", {}).get("commit", "")
     with tempfile.TemporaryDirectory(dir=scratch) as work:
@@ -155,6 +192,9 @@ def check(run: Path, scratch: Path, threads: int) -> dict:
             found = [f"exit {proc.returncode}: {tail[0]}"]
         else:
             found = differences(run, out)
+        replaced = replace and not found
+        if replaced:
+            _swap(run, out)
     return {
         "run": _name(run),
         "recorded_commit": recorded[:12],
@@ -162,7 +202,20 @@ def check(run: Path, scratch: Path, threads: int) -> dict:
         "identical": "yes" if not found else "no",
         "differences": "; ".join(found),
         "seconds": f"{time.perf_counter() - start:.0f}",
+        "replaced": "yes" if replaced else "no",
     }
+
+
+def _swap(run: Path, rerun: Path) -> None:
+    """Puts ``rerun`` in the place of ``run`` by renames, so that no half of either stays."""
+    staged = run.with_name(f".{run.name}.rerun")
+    old = run.with_name(f".{run.name}.old")
+    shutil.rmtree(staged, ignore_errors=True)
+    shutil.rmtree(old, ignore_errors=True)
+    shutil.copytree(rerun, staged, symlinks=True)
+    os.replace(run, old)
+    os.replace(staged, run)
+    shutil.rmtree(old)
 
 
 def _name(run: Path) -> str:
@@ -179,6 +232,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--jobs", type=int, default=1, help="runs at once (default 1)")
     parser.add_argument("--log", type=Path, default=None, help="CSV log to append to")
     parser.add_argument("--scratch", type=Path, default=None, help="where reruns go")
+    parser.add_argument(
+        "--replace",
+        action="store_true",
+        help="replace each run that comes out identical by its rerun",
+    )
     args = parser.parse_args(argv)
     if args.jobs < 1:
         parser.error(f"--jobs must be at least 1, got {args.jobs}")
@@ -214,7 +272,7 @@ def main(argv: list[str] | None = None) -> int:
     threads = max(1, (os.cpu_count() or 1) // args.jobs)
     failed = 0
     with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
-        for row in pool.map(lambda r: check(r, scratch, threads), todo):
+        for row in pool.map(lambda r: check(r, scratch, threads, args.replace), todo):
             failed += row["identical"] != "yes"
             line = f"{row['identical']:3} {row['seconds']:>5} s {row['run']}  {row['differences']}"
             print(line, flush=True)

@@ -19,7 +19,7 @@ from gaitjax import rundir
 from gaitjax.algorithms import make_algorithm, make_builder
 from gaitjax.engine import gait_template
 from gaitjax.errors import UsageError
-from gaitjax.fitness import evaluate_fitness
+from gaitjax.fitness import check_extra_terms, evaluate_fitness
 from gaitjax.genome import GENOME_FILE, controls_of, run_gait
 from gaitjax.robot import load_robot
 from gaitjax.sim import Simulator, make_simulator
@@ -30,9 +30,10 @@ class Score:
     """One gait's simulation, scored as a run scores it.
 
     Attributes:
-        fitness: the fitness, minimised (distance + penalty).
+        fitness: the fitness, minimised (distance + penalty + extra).
         distance: distance of the final position from the target, block edges.
         penalty: the posture penalty.
+        extra: the weighted extra terms (``FitnessConfig.extra_terms``), 0 without.
         diverged: whether the simulation diverged (its fitness is then the worst).
         controls: the joint targets simulated, (steps, 12) radians.
         trajectory: the tracked site's position per control step, (steps, 3) metres.
@@ -41,6 +42,7 @@ class Score:
     fitness: float
     distance: float
     penalty: float
+    extra: float
     diverged: bool
     controls: np.ndarray
     trajectory: np.ndarray
@@ -57,9 +59,10 @@ def evaluate_gait(
             dicts]}``, or ``{"leg": [3 ...], "coordination": {"direction": [4 bits],
             "phase": [4 numbers in [0, 1]]}}``.  A formula is text such as
             ``"sin(t * pi) * 0.5"``; a sine joint is ``{"amplitude", "centre",
-            "frequency", "phase"}``.  ``result.json`` rounds sine parameters and phases
-            to 6 decimals, so its readable gait scores near, not at, the run's fitness;
-            the genome (``read_run(dir).gait``) scores exactly at it.
+            "frequency", "phase"}``.  ``result.json`` writes every number as the
+            shortest decimal that reads back as the same float32, so its readable gait
+            scores exactly as the genome (``read_run(dir).gait``); runs made before
+            that wrote 6 decimals, which score near, not at, the run's fitness.
         config: the settings (algorithm family, time base, fitness, model); default
             ``default_config()``.  A sine gait needs a sine algorithm's config.
         simulator: the physics to use; default the config's backend on its model,
@@ -69,7 +72,8 @@ def evaluate_gait(
         The ``Score``.
 
     Raises:
-        ValueError: the gait is not of the config's algorithm or not readable.
+        ValueError: the gait is not of the config's algorithm or not readable, or an
+            extra fitness term cannot be used.
     """
     import jax
     import jax.numpy as jnp
@@ -77,6 +81,7 @@ def evaluate_gait(
     config = cfg.default_config() if config is None else config
     if not isinstance(config, cfg.Config):
         raise ValueError(f"config must be a gaitjax Config, got {type(config).__name__}")
+    check_extra_terms(config.fitness)
     builder = make_builder(config)
     algorithm = make_algorithm(config)
     if isinstance(gait, dict):
@@ -110,6 +115,7 @@ def evaluate_gait(
         fitness=float(fitness.total[0]),
         distance=float(fitness.distance[0]),
         penalty=float(fitness.penalty[0]),
+        extra=float(fitness.extra[0]),
         diverged=bool(fitness.diverged[0]),
         controls=controls,
         trajectory=np.asarray(rollout.position[0]),

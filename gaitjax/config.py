@@ -13,6 +13,7 @@ import dataclasses
 import difflib
 import functools
 import inspect
+import json
 import math
 import numbers
 import re
@@ -528,6 +529,17 @@ def experiment_differences(a: Mapping, b: Mapping) -> list[str]:
 def as_dict(config: Any) -> dict[str, Any]:
     """The config as plain JSON-ready nested dicts."""
     return dataclasses.asdict(config)
+
+
+def normalised(data: Mapping[str, Any]) -> dict[str, Any]:
+    """A recorded config (``config.json``'s) as today's ``as_dict`` writes it, through JSON:
+    keys that later code added get their defaults, so old and new runs compare equal
+    where their settings are.
+
+    Raises:
+        ConfigError: it is not a config (``from_dict``).
+    """
+    return json.loads(json.dumps(as_dict(from_dict(data))))
 
 
 def from_dict(data: Mapping[str, Any]) -> Config:

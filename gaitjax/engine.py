@@ -22,7 +22,7 @@ import numpy as np
 
 from gaitjax.algorithms import Algorithm, Phase, make_algorithm, make_builder
 from gaitjax.config import Config
-from gaitjax.fitness import Fitness, FitnessConfig, evaluate_fitness
+from gaitjax.fitness import Fitness, FitnessConfig, check_extra_terms, evaluate_fitness
 from gaitjax.gait import GaitBuilder
 from gaitjax.robot import JOINT_NAMES
 from gaitjax.sharding import replicated
@@ -38,7 +38,8 @@ class Best(NamedTuple):
 
     Attributes:
         gait: one complete gait (no batch axis).
-        fitness, distance, penalty: its fitness and the two parts (scalars).
+        fitness, distance, penalty, extra: its fitness and its parts (scalars): the
+            paper's two and the extra terms (``FitnessConfig.extra_terms``).
         controls: (steps, 12) the joint targets it was simulated with.
         trajectory: (steps, 3) the tracked position, metres.
     """
@@ -47,6 +48,7 @@ class Best(NamedTuple):
     fitness: jax.Array
     distance: jax.Array
     penalty: jax.Array
+    extra: jax.Array
     controls: jax.Array
     trajectory: jax.Array
 
@@ -79,8 +81,12 @@ class StepStats(NamedTuple):
     Attributes:
         step, generation, simulations: ``RunState``'s counters after the step.
         best: best fitness so far.
-        batch_best, mean: best and mean fitness of the step's batch.
+        batch_best, mean, median: best, mean and median fitness of the step's batch.
         diverged: simulations of the step's batch that diverged.
+        walkers: simulations of the step's batch that kept their posture (no penalty)
+            and did not diverge.
+        walkers_mean: their mean fitness, NaN where there were none.  The batch mean
+            is mostly the penalty of the crawlers; this one shows how the walkers do.
     """
 
     step: jax.Array
@@ -89,7 +95,10 @@ class StepStats(NamedTuple):
     best: jax.Array
     batch_best: jax.Array
     mean: jax.Array
+    median: jax.Array
     diverged: jax.Array
+    walkers: jax.Array
+    walkers_mean: jax.Array
 
 
 def gait_template(algorithm: Algorithm) -> Any:
@@ -112,6 +121,7 @@ def update_best(best: Best, gaits: Any, fitness: Fitness, targets, position) -> 
         fitness=fitness.total[i],
         distance=fitness.distance[i],
         penalty=fitness.penalty[i],
+        extra=fitness.extra[i],
         controls=targets[i].astype(jnp.float32),
         # A diverged simulation is only ever the best when all diverged; keep no NaN.
         trajectory=jnp.nan_to_num(position[i].astype(jnp.float32)),
@@ -127,6 +137,9 @@ class Engine:
         builder: how its gaits become joint targets (``gaitjax.algorithms.make_builder``).
         simulator: the physics; with pure ``physics`` each step is one jitted function.
         fitness: how a simulation is scored.
+
+    Raises:
+        ValueError: an extra fitness term cannot be used (``check_extra_terms``).
     """
 
     def __init__(
@@ -136,6 +149,7 @@ class Engine:
         simulator: Simulator,
         fitness: FitnessConfig,
     ):
+        check_extra_terms(fitness)  # a user's term fails here, not in the first step
         self.algorithm = algorithm
         self.builder = builder
         self.simulator = simulator
@@ -190,6 +204,7 @@ class Engine:
             fitness=jnp.float32(jnp.inf),
             distance=jnp.float32(jnp.inf),
             penalty=jnp.float32(0),
+            extra=jnp.float32(0),
             controls=jnp.zeros((steps, len(JOINT_NAMES)), jnp.float32),
             trajectory=jnp.zeros((steps, POSITION_DIMS), jnp.float32),
         )
@@ -228,6 +243,7 @@ class Engine:
         algo = phase.tell(state.algo, batch, fitness, state.generation)
         best = update_best(state.best, batch.gaits, fitness, targets, rollout.position)
         diverged = jnp.sum(fitness.diverged).astype(jnp.int32)
+        walking = ~fitness.diverged & (fitness.penalty == 0)
         new_state = RunState(
             key=key,
             step=state.step + 1,
@@ -244,7 +260,10 @@ class Engine:
             best=best.fitness,
             batch_best=jnp.min(fitness.total),
             mean=jnp.mean(fitness.total),
+            median=jnp.median(fitness.total),
             diverged=diverged,
+            walkers=jnp.sum(walking).astype(jnp.int32),
+            walkers_mean=jnp.sum(jnp.where(walking, fitness.total, 0.0)) / jnp.sum(walking),
         )
         return new_state, stats
 

@@ -150,9 +150,9 @@ class SineFamily:
         return sine.vary(key, a, b, params)
 
     def describe(self, genome: jax.Array) -> list:
-        values = np.asarray(genome, dtype=np.float64)
+        values = np.asarray(genome)
         return [
-            {name: round(float(v), 6) for name, v in zip(sine.PARAMS, joint, strict=True)}
+            {name: exact_float(v) for name, v in zip(sine.PARAMS, joint, strict=True)}
             for joint in values
         ]
 
@@ -168,6 +168,12 @@ class SineFamily:
         if not np.all(np.isfinite(rows.astype(np.float32))):
             raise ValueError("sine parameters must be finite float32 numbers")
         return jnp.asarray(rows.astype(np.float32))
+
+
+def exact_float(value: Any) -> float:
+    """A float32 as the shortest decimal that reads back as the same float32: short in
+    JSON, and exact (a rounded phase or constant is another gait to contact physics)."""
+    return float(str(np.float32(value)))
 
 
 def make_family(name: str, gp_config: gp.GPConfig, sine_config: sine.SineConfig) -> Family:

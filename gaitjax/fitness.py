@@ -10,11 +10,19 @@ lower than a minimum height.  Distances are measured in block edges, so the targ
 The fitness is a weighted sum of small named terms; ``FitnessConfig.scales`` holds
 the weights.  A diverged simulation gets ``worst_fitness``: finite, and worse than
 anything a simulation that did not diverge can score.
+
+Terms beyond the paper's two are named by config (``fitness.extra_terms``), so that a
+run's ``config.json`` records them and ``--resume`` uses them again: a name is a term
+of ``TERMS`` or an importable ``module:function``, called as the built-in terms are.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
+import importlib
+import math
+import re
 from collections.abc import Callable
 from typing import NamedTuple
 
@@ -50,6 +58,10 @@ class FitnessConfig:
         control_hz: control steps per second (section 3.3.1, footnote 3).
         distance_cap: the distance term is clipped here so the worst fitness is finite
             and a diverged simulation can be scored below everything else.
+        extra_terms: costs added to the paper's fitness, as ``name=weight`` separated by
+            commas (empty: the paper's fitness).  A name is one of ``TERMS`` beyond the
+            paper's two, or a ``module:function`` to import; weights are at least 0, and
+            each term's value is clipped to [0, distance_cap].
     """
 
     target: tuple[float, float] = (0.0, 40.0)
@@ -60,8 +72,10 @@ class FitnessConfig:
     block_edge: float = BLOCK_EDGE
     control_hz: int = CONTROL_HZ
     distance_cap: float = 1000.0
+    extra_terms: str = ""
 
     def __post_init__(self):
+        parse_extra_terms(self.extra_terms)  # raises ValueError on a bad one
         greater_than(self, min_height=0, walking_seconds=0, block_edge=0, distance_cap=0)
         at_least(self, penalty=0, startup_seconds=0, control_hz=1)
         if len(self.target) != 2:
@@ -98,9 +112,15 @@ class FitnessConfig:
         return {"distance": 1.0, "posture": self.penalty}
 
     @property
+    def extra_scales(self) -> dict[str, float]:
+        """Weights of the extra terms (``extra_terms``), by name."""
+        return dict(parse_extra_terms(self.extra_terms))
+
+    @property
     def worst_fitness(self) -> float:
         """Worse than any simulation that did not diverge; given to those that did."""
-        return self.distance_cap + self.penalty * self.walking_steps + 1.0
+        extra = self.distance_cap * sum(self.extra_scales.values())
+        return self.distance_cap + self.penalty * self.walking_steps + extra + 1.0
 
 
 class Fitness(NamedTuple):
@@ -110,12 +130,14 @@ class Fitness(NamedTuple):
         total: the fitness, minimised.
         distance: distance of the final position from the target, block edges.
         penalty: the posture penalty.
+        extra: the weighted sum of the extra terms (``FitnessConfig.extra_terms``).
         diverged: whether the simulation diverged (its total is the worst fitness).
     """
 
     total: jax.Array
     distance: jax.Array
     penalty: jax.Array
+    extra: jax.Array
     diverged: jax.Array
 
 
@@ -149,11 +171,145 @@ def posture_term(position: jax.Array, config: FitnessConfig) -> jax.Array:
     return jnp.sum(height < config.min_height, axis=-1).astype(position.dtype)
 
 
-#: The fitness terms by name; ``FitnessConfig.scales`` weighs them.
-TERMS: dict[str, Callable[[jax.Array, FitnessConfig], jax.Array]] = {
+def bounce_term(position: jax.Array, config: FitnessConfig) -> jax.Array:
+    """Mean rise and fall of the central block per walking step, block edges per step.
+
+    A gait that hops or rocks its body loads a real robot's servos and frame; weigh
+    this term in (``extra_terms="bounce=..."``) to favour a level body.
+
+    Args:
+        position: tracked positions in metres, (batch, steps, 3).
+        config: fitness settings.
+
+    Returns:
+        (batch,) mean absolute height changes.
+    """
+    height = position[:, -config.walking_steps :, 2] / config.block_edge
+    return jnp.mean(jnp.abs(jnp.diff(height, axis=-1)), axis=-1)
+
+
+#: A fitness term: tracked positions (batch, steps, 3) in metres and the fitness
+#: settings to (batch,) values.
+Term = Callable[[jax.Array, FitnessConfig], jax.Array]
+
+#: The fitness terms by name.  ``FitnessConfig.scales`` weighs the paper's two; any
+#: other is weighed in by naming it in ``FitnessConfig.extra_terms``.
+TERMS: dict[str, Term] = {
     "distance": distance_term,
     "posture": posture_term,
+    "bounce": bounce_term,
 }
+
+#: The paper's terms, always in the fitness, weighed by ``FitnessConfig.scales``.
+PAPER_TERMS = ("distance", "posture")
+
+_NAME = re.compile(r"^[A-Za-z_][\w.]*(:[A-Za-z_]\w*)?$")
+
+
+def parse_extra_terms(text: str) -> tuple[tuple[str, float], ...]:
+    """``"bounce=2, pkg.mod:fn=0.5"`` as ``(("bounce", 2.0), ("pkg.mod:fn", 0.5))``.
+
+    Raises:
+        ValueError: an entry is not ``name=weight``, a name is neither a term of
+            ``TERMS`` beyond the paper's nor a ``module:function``, repeats, or a weight
+            is not a finite number at least 0.
+    """
+    if not isinstance(text, str):
+        raise ValueError(f"extra_terms must be text, got {text!r}")
+    terms: dict[str, float] = {}
+    for entry in filter(None, (part.strip() for part in text.split(","))):
+        name, equals, weight = (part.strip() for part in entry.partition("="))
+        if not equals or not _NAME.match(name):
+            raise ValueError(
+                f"extra_terms: {entry!r} is not name=weight (a name is a term of "
+                f"{', '.join(sorted(set(TERMS) - set(PAPER_TERMS)))} or a module:function)"
+            )
+        if name in PAPER_TERMS:
+            raise ValueError(
+                f"extra_terms: {name} is the paper's own term; set its weight "
+                "with fitness.penalty (posture) or leave it (distance)"
+            )
+        if ":" not in name and name not in TERMS:
+            raise ValueError(
+                f"extra_terms: no term {name!r}; one of "
+                f"{', '.join(sorted(set(TERMS) - set(PAPER_TERMS)))}, or a module:function"
+            )
+        if name in terms:
+            raise ValueError(f"extra_terms: {name} is named twice")
+        try:
+            value = float(weight)
+        except ValueError:
+            value = math.nan
+        if not (math.isfinite(value) and 0 <= value <= 1e6):
+            raise ValueError(
+                f"extra_terms: the weight of {name} must be a number in [0, 1e6], got {weight!r}"
+            )
+        terms[name] = value
+    return tuple(terms.items())
+
+
+@functools.cache
+def resolve_term(name: str) -> Term:
+    """The term called ``name``: one of ``TERMS``, or ``module:function`` imported.
+
+    Raises:
+        ValueError: it cannot be imported, or is not callable (one line, the reason).
+    """
+    if ":" not in name:
+        return TERMS[name]
+    module_name, function_name = name.split(":")
+    try:
+        module = importlib.import_module(module_name)
+    except Exception as error:  # noqa: BLE001 - any failure to import is the user's to fix
+        raise ValueError(
+            f"fitness term {name}: cannot import {module_name} ({type(error).__name__}: {error})"
+        ) from None
+    function = getattr(module, function_name, None)
+    if not callable(function):
+        raise ValueError(f"fitness term {name}: {module_name} has no function {function_name}")
+    return function
+
+
+def check_extra_terms(config: FitnessConfig) -> None:
+    """Imports every extra term and traces it once on a small batch, before a run starts.
+
+    Raises:
+        ValueError: a term cannot be imported, fails, or does not give one number per
+            simulation (the message names it).
+    """
+    example = jax.ShapeDtypeStruct((2, config.total_steps, 3), jnp.float32)
+    for name in config.extra_scales:
+        term = resolve_term(name)
+        try:
+            out = jax.eval_shape(lambda p, term=term: term(p, config), example)
+        except Exception as error:  # noqa: BLE001 - a user's term may fail in any way
+            raise ValueError(
+                f"fitness term {name} fails on a batch of trajectories "
+                f"({type(error).__name__}: {error})"
+            ) from None
+        if getattr(out, "shape", None) != (2,):
+            raise ValueError(
+                f"fitness term {name} must give one number per simulation, shaped (batch,); "
+                f"it gave {getattr(out, 'shape', type(out).__name__)} for a batch of 2"
+            )
+
+
+def extra_term(position: jax.Array, config: FitnessConfig) -> jax.Array:
+    """The weighted sum of the extra terms, each clipped to [0, distance_cap] (NaN: the cap).
+
+    Args:
+        position: tracked positions in metres, (batch, steps, 3), finite.
+        config: fitness settings.
+
+    Returns:
+        (batch,) values; zeros where there are no extra terms.
+    """
+    total = jnp.zeros(position.shape[:1], position.dtype)
+    for name, weight in config.extra_scales.items():
+        value = jnp.asarray(resolve_term(name)(position, config), position.dtype)
+        value = jnp.clip(jnp.nan_to_num(value, nan=config.distance_cap), 0, config.distance_cap)
+        total = total + weight * value
+    return total
 
 
 def evaluate_fitness(position: jax.Array, diverged: jax.Array, config: FitnessConfig) -> Fitness:
@@ -176,13 +332,19 @@ def evaluate_fitness(position: jax.Array, diverged: jax.Array, config: FitnessCo
     diverged = diverged | ~jnp.all(jnp.isfinite(position), axis=(1, 2))
     # NaN must not reach the terms (NaN < h is False, and norms of NaN are NaN).
     position = jnp.where(diverged[:, None, None], 0.0, position)
-    terms = {name: term(position, config) for name, term in TERMS.items()}
+    terms = {name: TERMS[name](position, config) for name in PAPER_TERMS}
     scales = config.scales
     total = sum(scales[name] * value for name, value in terms.items())
+    if config.extra_scales:
+        extra = extra_term(position, config)
+        total = total + extra
+    else:
+        extra = jnp.zeros_like(total)  # the paper's fitness: its arithmetic unchanged
     worst = jnp.asarray(config.worst_fitness, total.dtype)
     return Fitness(
         total=jnp.where(diverged, worst, total),
         distance=jnp.where(diverged, config.distance_cap, terms["distance"]),
         penalty=jnp.where(diverged, 0.0, scales["posture"] * terms["posture"]),
+        extra=jnp.where(diverged, 0.0, extra),
         diverged=diverged,
     )

@@ -31,7 +31,7 @@ import numpy as np
 
 from gaitjax.checks import greater_than
 from gaitjax.coordination import N_LEGS, Coordination
-from gaitjax.families import Family
+from gaitjax.families import Family, exact_float
 from gaitjax.robot import JOINT_LIMIT, LEG_JOINTS
 
 #: ``joint_values(genome, times)``: a family's joint functions evaluated at their times.
@@ -244,6 +244,6 @@ class GaitBuilder:
             "leg": self.family.describe(one_gait.leg),
             "coordination": {
                 "direction": [int(d) for d in jax.device_get(c.direction)],
-                "phase": [round(float(p), 6) for p in jax.device_get(c.phase)],
+                "phase": [exact_float(p) for p in jax.device_get(c.phase)],
             },
         }

@@ -102,6 +102,9 @@ def history_row(stats: StepStats, phase: str, elapsed: float) -> list:
         float(stats.best),
         float(stats.batch_best),
         float(stats.mean),
+        float(stats.median),
+        int(stats.walkers),
+        float(stats.walkers_mean) if int(stats.walkers) else "",  # no walker, no mean
         int(stats.diverged),
         round(elapsed, 3),
     ]
@@ -119,6 +122,7 @@ def result_record(config: cfg.Config, engine: Engine, state: RunState, wall_s: f
         "fitness": float(best.fitness),
         "distance": float(best.distance),
         "penalty": float(best.penalty),
+        "extra": float(best.extra),
         # null where the best simulation diverged (all of them did): JSON has no NaN.
         "final_xy": [float(v) if np.isfinite(v) else None for v in final_xy],
         "gait": engine.builder.describe(best.gait),
@@ -286,7 +290,10 @@ def run_experiment(
     backend = resolve_backend(config.simulation.backend)
     record = run_record(config, robot, backend)
     simulator = make_simulator(robot, dataclasses.replace(config.simulation, backend=backend))
-    engine = Engine.from_config(config, simulator)
+    try:
+        engine = Engine.from_config(config, simulator)
+    except ValueError as error:  # an extra fitness term that cannot be used
+        raise UsageError(str(error)) from None
 
     with contextlib.ExitStack() as claimed:
         if primary:

@@ -28,6 +28,7 @@ import numpy as np
 from gaitjax.cli import OneLineParser, add_video_arguments, check_viewer, os_error_line, present
 from gaitjax.display import choose_gl
 from gaitjax.errors import UsageError
+from gaitjax.fitness import check_extra_terms
 
 if TYPE_CHECKING:
     from gaitjax.config import Config
@@ -202,6 +203,10 @@ def replay_run(run: Path, backend: str = "native") -> ReplayResult:
     try:
         config = cfg.from_dict(record["config"])
     except cfg.ConfigError as error:
+        raise UsageError(f"{run / rundir.CONFIG}: {error}") from None
+    try:
+        check_extra_terms(config.fitness)
+    except ValueError as error:
         raise UsageError(f"{run / rundir.CONFIG}: {error}") from None
     if backend == "recorded":
         backend = record.get("backend")

@@ -37,9 +37,14 @@ HISTORY_COLUMNS = (
     "best",
     "batch_best",
     "mean",
+    "median",
+    "walkers",
+    "walkers_mean",
     "diverged",
     "elapsed_s",
 )
+#: Columns that later code added: a history without them is an older gaitjax's.
+ADDED_HISTORY_COLUMNS = ("median", "walkers", "walkers_mean")
 
 
 def write_atomic(path: Path, data: bytes) -> None:
@@ -110,15 +115,28 @@ class History:
         if upto is not None:
             with open(self.path, newline="") as file:
                 header, *rows = list(csv.reader(file)) or [[]]
+            if tuple(header) == tuple(c for c in HISTORY_COLUMNS if c not in ADDED_HISTORY_COLUMNS):
+                raise ValueError(
+                    f"{self.path}: written by an older gaitjax, without the columns "
+                    f"{', '.join(ADDED_HISTORY_COLUMNS)}; resume it with the gaitjax that "
+                    f"started it (its config.json names the commit)"
+                )
             if tuple(header) != HISTORY_COLUMNS:
                 raise ValueError(f"{self.path}: its header is not {','.join(HISTORY_COLUMNS)}")
             kept = [r for r in rows if len(r) == len(HISTORY_COLUMNS) and _step(r) <= upto]
             if [_step(r) for r in kept] != list(range(1, upto + 1)):
                 raise ValueError(f"{self.path}: does not hold the rows of steps 1 to {upto}")
-            check_history(kept, self.path)
+            check_history([dict(zip(HISTORY_COLUMNS, r, strict=True)) for r in kept], self.path)
             if phases is not None and [r[1] for r in kept] != phases[:upto]:
                 raise ValueError(f"{self.path}: its phases are not the run's schedule")
-            held = kept and (float(kept[-1][4]), int(kept[-1][3]), sum(int(r[7]) for r in kept))
+            best, simulations, diverged = (
+                HISTORY_COLUMNS.index(c) for c in ("best", "simulations", "diverged")
+            )
+            held = kept and (
+                float(kept[-1][best]),
+                int(kept[-1][simulations]),
+                sum(int(r[diverged]) for r in kept),
+            )
             if last is not None and held and held != last:
                 raise ValueError(
                     f"{self.path}: its rows up to step {upto} do not match its checkpoint "
@@ -151,21 +169,33 @@ class History:
         self._file.close()
 
 
-def check_history(rows: list[list[str]], path: Path) -> None:
-    """Raises ValueError unless ``rows`` read as a run's history: whole counts, finite
-    values, a best fitness that never rises, simulations and a clock that never fall.
+def check_history(rows: list[dict[str, str]], path: Path) -> None:
+    """Raises ValueError unless ``rows`` (dicts by column) read as a run's history: whole
+    counts, finite values (an empty ``walkers_mean`` where no simulation walked), a
+    best fitness that never rises, simulations and a clock that never fall.  Rows of an
+    older gaitjax lack the ``ADDED_HISTORY_COLUMNS``.
     """
     last = None
     for number, row in enumerate(rows, start=2):  # line numbers: the header is line 1
+        added = all(c in row for c in ADDED_HISTORY_COLUMNS)
+        counts = ("step", "generation", "simulations", "diverged", *(("walkers",) * added))
         try:
-            step, generation, simulations, diverged = (int(row[i]) for i in (0, 2, 3, 7))
-            best, batch_best, mean, elapsed = (float(row[i]) for i in (4, 5, 6, 8))
-        except ValueError:
+            step, generation, simulations, diverged, *walkers = (int(row[c]) for c in counts)
+            values = [float(row[c]) for c in ("best", "batch_best", "mean", "elapsed_s")]
+            if added:
+                values.append(float(row["median"]))
+                values.append(float(row["walkers_mean"]) if row["walkers_mean"] else 0.0)
+        except (KeyError, TypeError, ValueError):
             raise ValueError(f"{path}: line {number} is not a history row") from None
-        if not all(np.isfinite((best, batch_best, mean, elapsed))) or elapsed < 0:
+        best, simulations, elapsed = values[0], simulations, values[3]
+        if not all(np.isfinite(values)) or elapsed < 0:
             raise ValueError(f"{path}: line {number} holds a non-finite value or time")
-        if min(generation, simulations, diverged) < 0 or not row[1]:
+        if min(generation, simulations, diverged, *walkers) < 0 or not row.get("phase"):
             raise ValueError(f"{path}: line {number} holds a negative count or no phase")
+        if added and (walkers[0] == 0) != (row["walkers_mean"] == ""):
+            raise ValueError(
+                f"{path}: line {number}: walkers_mean must be empty exactly where walkers is 0"
+            )
         if last is not None and (best > last[0] or simulations < last[1] or elapsed < last[2]):
             raise ValueError(f"{path}: line {number} does not follow from the line before")
         last = (best, simulations, elapsed)

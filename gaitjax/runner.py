@@ -136,8 +136,8 @@ def mixed_settings(folder: Path, settings: dict[str, dict]) -> str | None:
     """Why the planned runs cannot join the runs in ``folder``; None if they can."""
     for record in sorted(folder.glob("*/seed*/config.json")):
         try:
-            theirs = json.loads(record.read_text())["config"]
-        except (OSError, ValueError, KeyError, TypeError):
+            theirs = cfg.normalised(json.loads(record.read_text())["config"])
+        except (OSError, ValueError, KeyError, TypeError, AttributeError):
             return f"{record} is unreadable; move that run out of {folder} first"
         if not isinstance(theirs, dict):
             return f"{record} is unreadable; move that run out of {folder} first"

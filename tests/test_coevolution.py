@@ -33,7 +33,7 @@ def small_config(family: str, **extra: str) -> cfg.Config:
 def fitness_of(total) -> Fitness:
     total = jnp.asarray(total, jnp.float32)
     zeros = jnp.zeros_like(total)
-    return Fitness(total, total, zeros, zeros.astype(bool))
+    return Fitness(total, total, zeros, zeros, zeros.astype(bool))
 
 
 @pytest.mark.parametrize("family", FAMILIES)

@@ -14,6 +14,7 @@ agree with it.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import re
@@ -23,7 +24,7 @@ import numpy as np
 
 from gaitjax import config as cfg
 from gaitjax.algorithms import ALGORITHMS
-from gaitjax.rundir import HISTORY_COLUMNS, check_history, is_run_directory, read_history
+from gaitjax.rundir import check_history, is_run_directory, read_history
 
 #: The runner's name of a run directory inside its ``<algo>/`` folder.
 SEED_NAME = re.compile(r"seed(\d+)")
@@ -54,10 +55,11 @@ class Run:
         """Its algorithm's key (``gaitjax.algorithms.ALGORITHMS``)."""
         return self.record["config"]["algo"]
 
-    @property
+    @functools.cached_property
     def settings(self) -> dict:
-        """Its config, as ``config.json`` holds it (``gaitjax.config.as_dict`` as JSON)."""
-        return self.record["config"]
+        """Its config as today's ``gaitjax.config.as_dict`` writes it, in JSON form: keys
+        added since the run have their defaults (``gaitjax.config.normalised``)."""
+        return cfg.normalised(self.record["config"])
 
     @property
     def trajectory(self) -> np.ndarray:
@@ -145,10 +147,14 @@ def load_run(path: Path) -> Run:
     xy = result["final_xy"]
     if len(xy) != 2 or not all(v is None or isinstance(v, (int, float)) for v in xy):
         raise ValueError(f"{path}/result.json: final_xy is not two numbers (or nulls)")
+    # Runs before the extra fitness terms (FitnessConfig.extra_terms) record no "extra".
+    extra = result.get("extra", 0.0)
+    if not isinstance(extra, (int, float)) or isinstance(extra, bool):
+        raise ValueError(f"{path}/result.json: 'extra' is not a number")
     # A JSON integer may be too large for a float: beyond 1e300 counts as not finite.
     if not all(
         abs(result[n]) < 1e300 and math.isfinite(result[n])
-        for n in ("fitness", "distance", "penalty")
+        for n in ("fitness", "distance", "penalty", *(("extra",) if "extra" in result else ()))
     ):
         raise ValueError(f"{path}/result.json: a fitness entry is not finite")
     try:
@@ -183,16 +189,17 @@ def _check_consistent(path: Path, result: dict, history: list[dict], config: cfg
     """A run's files must tell one story: edits to any of them show as a contradiction."""
     if not history:
         raise ValueError(f"{path}/history.csv: no rows")
-    rows = [[row.get(c) or "" for c in HISTORY_COLUMNS] for row in history]
-    check_history(rows, path / "history.csv")
+    check_history(history, path / "history.csv")
     last = history[-1]
-    if [int(r[0]) for r in rows] != list(range(1, len(rows) + 1)):
+    if [int(r["step"]) for r in history] != list(range(1, len(history) + 1)):
         raise ValueError(f"{path}/history.csv: its steps are not 1, 2, 3, ...")
     # A run whose every simulation diverged holds the worst fitness, which is no sum.
     worst = math.isclose(result["fitness"], config.fitness.worst_fitness, rel_tol=1e-6)
-    summed = math.isclose(result["fitness"], result["distance"] + result["penalty"], rel_tol=1e-5)
+    # Runs before the extra terms record none: their fitness is distance + penalty.
+    parts = result["distance"] + result["penalty"] + result.get("extra", 0.0)
+    summed = math.isclose(result["fitness"], parts, rel_tol=1e-5)
     if not (summed or worst):
-        raise ValueError(f"{path}/result.json: fitness is not distance + penalty")
+        raise ValueError(f"{path}/result.json: fitness is not distance + penalty + extra")
     if not math.isclose(result["fitness"], float(last["best"]), rel_tol=1e-6, abs_tol=1e-6):
         raise ValueError(f"{path}: result.json's fitness is not history.csv's last best")
     if result["simulations"] != int(last["simulations"]):

@@ -125,6 +125,43 @@ def table1(runs: dict[str, list[Run]], gaps: list[dict]) -> list[dict]:
     return rows
 
 
+def population(runs: dict[str, list[Run]]) -> list[dict]:
+    """The last step's whole batch, not only its best: what the penalty hides in a mean.
+
+    Args:
+        runs: runs by algorithm.
+
+    Returns:
+        Per algorithm, over its seeds (means): the median fitness of the last step's
+        batch, the share of it that walked (no posture penalty, no divergence) and the
+        mean fitness of those walkers, over the seeds that had any.  NaN where the
+        histories predate these columns (``gaitjax.rundir.ADDED_HISTORY_COLUMNS``) or no
+        seed had a walker; ``recorded`` counts the runs whose history holds them.
+    """
+    rows = []
+    for algo, algo_runs in runs.items():
+        recorded = [r.history for r in algo_runs if "median" in r.history[-1]]
+        last = [h[-1] for h in recorded]
+        # The last step's batch: the simulations it added.
+        sizes = [
+            int(h[-1]["simulations"]) - int(h[-2]["simulations"] if len(h) > 1 else 0)
+            for h in recorded
+        ]
+        walked = [float(h["walkers_mean"]) for h in last if h["walkers_mean"]]
+        share = [int(h["walkers"]) / n for h, n in zip(last, sizes, strict=True)]
+        rows.append(
+            {
+                "algorithm": PAPER_NAMES[algo],
+                "recorded": len(last),
+                "median": float(np.mean([float(h["median"]) for h in last])) if last else NAN,
+                "walkers_share": float(np.mean(share)) if share else NAN,
+                "walkers_mean": float(np.mean(walked)) if walked else NAN,
+                "seeds_with_walkers": len(walked),
+            }
+        )
+    return rows
+
+
 def rank_test(values: list[float], reference: list[float]) -> dict:
     """Two-tailed Mann-Whitney U of ``values`` against ``reference``.
 

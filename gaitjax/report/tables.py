@@ -176,6 +176,31 @@ def tables_markdown(
     return "\n".join(lines) + "\n"
 
 
+def population_markdown(rows: list[dict]) -> str:
+    """The table of the last step's batch (rows of ``stats.population``); empty where no
+    run's history records it."""
+    if not any(row["recorded"] for row in rows):
+        return ""
+    lines = [
+        "",
+        "The last step's whole batch, mean over seeds (the best alone hides how the rest "
+        "do, and the batch mean is mostly posture penalty): its median fitness, the "
+        "share that walked (no posture penalty, no divergence) and those walkers' mean "
+        "fitness, over the seeds that had any:",
+        "",
+        "| algorithm | median | walkers | walkers' mean | seeds with walkers |",
+        "|---|---|---|---|---|",
+    ]
+    for row in rows:
+        lines.append(
+            f"| {row['algorithm']} | {number(row['median'], '.2f')} "
+            f"| {number(100 * row['walkers_share'], '.0f')} % "
+            f"| {number(row['walkers_mean'], '.2f')} "
+            f"| {row['seeds_with_walkers']} of {row['recorded']} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
 def variants_markdown(rows: list[dict]) -> str:
     """The variants table that ``table1.md`` gains, from the rows of ``stats.variants``."""
     lines = [

@@ -14,11 +14,17 @@ from gaitjax.report.stats import (
     REFERENCE,
     equal_budget,
     mann_whitney,
+    population,
     reality_gaps,
     table1,
     variants,
 )
-from gaitjax.report.tables import csv_text, tables_markdown, variants_markdown
+from gaitjax.report.tables import (
+    csv_text,
+    population_markdown,
+    tables_markdown,
+    variants_markdown,
+)
 from gaitjax.rundir import write_atomic
 
 
@@ -38,7 +44,8 @@ def report(
 
     Returns:
         ``directory``, the names ``written``, the rows of ``table1``, ``tests``
-        (Mann-Whitney), ``equal_budget`` and ``variants``, and the ``caveats``, each
+        (Mann-Whitney), ``equal_budget``, ``variants`` and ``population`` (the last
+        step's batch), and the ``caveats``, each
         also issued as a ``ReportWarning`` and written in ``table1.md``.
 
     Raises:
@@ -81,6 +88,9 @@ def report(
     target = tuple(first.settings["fitness"]["target"])
     counts = [len(r) for r in runs.values()]
     markdown = tables_markdown(table, tests, budget, scale, counts, notes)
+    batches = population(runs)
+    write_atomic(directory / "population.csv", csv_text(batches).encode())
+    markdown += population_markdown(batches)
     compared = variants(runs, others)
     if others:
         write_atomic(directory / "variants.csv", csv_text(compared).encode())
@@ -89,6 +99,7 @@ def report(
     figure4(runs, target, directory / "figure4_trajectories.png")
     convergence(runs, directory / "convergence.png")
     written = ["table1.md", "table1.csv", "mannwhitney.csv", "equal_budget.csv", "reality_gap.csv"]
+    written += ["population.csv"]
     written += ["variants.csv"] if others else []
     written += ["figure4_trajectories.png", "convergence.png"]
     if render:
@@ -110,5 +121,6 @@ def report(
         "tests": tests,
         "equal_budget": budget,
         "variants": compared,
+        "population": batches,
         "caveats": notes,
     }
