@@ -47,7 +47,16 @@ def test_every_algorithm_runs_at_smoke_scale(algo, backend, tmp_path):
     assert result["simulations"] == int(history[-1]["simulations"]) > 0
     assert result["fitness"] == pytest.approx(float(history[-1]["best"]))
     assert np.isfinite(result["fitness"])
+    assert result["extra"] == 0  # no extra fitness terms by default
     assert result["fitness"] == pytest.approx(result["distance"] + result["penalty"], rel=1e-5)
+    previous = 0
+    for row in history:  # each step's batch beyond its best, where the penalty hides it
+        batch, previous = int(row["simulations"]) - previous, int(row["simulations"])
+        assert 0 <= int(row["walkers"]) + int(row["diverged"]) <= batch
+        assert float(row["batch_best"]) <= float(row["median"])
+        assert (row["walkers_mean"] == "") == (row["walkers"] == "0")
+        if row["walkers_mean"]:
+            assert float(row["batch_best"]) <= float(row["walkers_mean"])
     record = json.loads((run / "config.json").read_text())
     assert record["backend"] == backend
     assert record["config"]["algo"] == algo
@@ -95,7 +104,38 @@ def test_resumed_run_ends_exactly_as_an_uninterrupted_one(uninterrupted, tmp_pat
     )
     rows = read_history(run / "history.csv")
     assert [r["step"] for r in rows] == [str(i) for i in range(1, len(rows) + 1)]
-    assert [r["best"] for r in rows] == [r["best"] for r in read_history(whole / "history.csv")]
+    whole_rows = read_history(whole / "history.csv")
+    for column in ("best", "median", "walkers", "walkers_mean"):
+        assert [r[column] for r in rows] == [r[column] for r in whole_rows], column
+
+
+def test_an_extra_fitness_term_is_recorded_and_survives_resume(tmp_path, monkeypatch, stop_after):
+    """A user's term, named by module:function, is in config.json and result.json, and
+    a resumed run (which reads its settings from config.json) scores with it still."""
+    (tmp_path / "user_terms.py").write_text(
+        "import jax.numpy as jnp\n"
+        "def sideways(position, config):\n"
+        "    return jnp.abs(position[:, -1, 0]) / config.block_edge\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    argv = ["--algo", "sine", "--scale", "smoke", "--seed", "2", "--quiet"]
+    extra = ["--set", "fitness.extra_terms=user_terms:sideways=3,bounce=1"]
+    whole = tmp_path / "whole"
+    assert main([*argv, *extra, "--out", str(whole)]) == 0
+    record = json.loads((whole / "config.json").read_text())
+    assert record["config"]["fitness"]["extra_terms"] == "user_terms:sideways=3,bounce=1"
+    result = load_result(whole)
+    assert result["extra"] > 0
+    parts = result["distance"] + result["penalty"] + result["extra"]
+    assert result["fitness"] == pytest.approx(parts, rel=1e-5)
+    final_x = abs(np.load(whole / "best_trajectory.npy")[-1, 0]) / cfg.FitnessConfig().block_edge
+    assert result["extra"] >= 3 * final_x * (1 - 1e-5)
+    config = cfg.from_dict(record["config"])
+    run = tmp_path / "resumed"
+    assert not run_experiment(config, run, callback=stop_after(2)).finished
+    assert main(["--resume", str(run), "--quiet"]) == 0
+    assert load_result(run)["fitness"] == result["fitness"]
+    assert load_result(run)["extra"] == result["extra"]
 
 
 def test_replaying_the_best_controls_in_plain_mujoco_gives_the_fitness(uninterrupted):

@@ -65,3 +65,76 @@ def test_diverged_or_nan_simulations_get_the_finite_worst_fitness():
 def test_wrong_number_of_steps_is_refused():
     with pytest.raises(ValueError, match="steps"):
         score(trajectory()[:-1])
+
+
+# -- extra terms named by config ----------------------------------------------------
+
+
+def score_with(config, *trajectories, diverged=None):
+    position = jnp.asarray(np.stack(trajectories), jnp.float32)
+    flags = np.zeros(len(trajectories), bool) if diverged is None else np.asarray(diverged)
+    return evaluate_fitness(position, jnp.asarray(flags), config)
+
+
+def test_without_extra_terms_the_fitness_is_the_papers_bit_for_bit():
+    walks = (trajectory((0, 20)), trajectory((3, 44), height=0.7))
+    a, b = score(*walks), score_with(FitnessConfig(extra_terms=" , "), *walks)
+    np.testing.assert_array_equal(a.total, b.total)
+    np.testing.assert_array_equal(a.extra, 0)
+
+
+def test_the_bounce_term_weighs_in_a_bouncing_body():
+    level, bouncing = trajectory((0, 20)), trajectory((0, 20))
+    bouncing[::2, 2] += 0.1 * EDGE  # up and down by a tenth of a block every step
+    config = FitnessConfig(extra_terms="bounce=10")
+    fit = score_with(config, level, bouncing)
+    np.testing.assert_allclose(fit.extra, [0, 10 * 0.1], atol=1e-4)
+    np.testing.assert_allclose(fit.total, fit.distance + fit.penalty + fit.extra, rtol=1e-6)
+    assert config.worst_fitness == CONFIG.worst_fitness + 10 * CONFIG.distance_cap
+
+
+def test_a_term_from_a_module_is_imported_clipped_and_never_beats_the_worst(tmp_path, monkeypatch):
+    (tmp_path / "my_terms.py").write_text(
+        "import jax.numpy as jnp\n"
+        "def far_x(position, config):\n"
+        "    return jnp.abs(position[:, -1, 0]) / config.block_edge\n"
+        "def broken(position, config):\n"
+        "    return jnp.full(position.shape[:1], jnp.nan)\n"
+        "def huge(position, config):\n"
+        "    return jnp.full(position.shape[:1], 1e30)\n"
+        "def per_step(position, config):\n"
+        "    return position[:, :, 0]\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    from gaitjax.fitness import check_extra_terms
+
+    config = FitnessConfig(extra_terms="my_terms:far_x=2, my_terms:broken=1, my_terms:huge=1")
+    check_extra_terms(config)
+    fit = score_with(config, trajectory((3, 40)), trajectory((0, 40)), diverged=[0, 1])
+    cap = CONFIG.distance_cap
+    # far_x 3 x 2, NaN counts as the cap, 1e30 is clipped to the cap.
+    assert fit.extra[0] == pytest.approx(6 + cap + cap, rel=1e-5)
+    assert fit.total[0] < fit.total[1] == pytest.approx(config.worst_fitness)
+    with pytest.raises(ValueError, match="one number per simulation"):
+        check_extra_terms(FitnessConfig(extra_terms="my_terms:per_step=1"))
+    with pytest.raises(ValueError, match="has no function nothing"):
+        check_extra_terms(FitnessConfig(extra_terms="my_terms:nothing=1"))
+    with pytest.raises(ValueError, match="cannot import no_such_module"):
+        check_extra_terms(FitnessConfig(extra_terms="no_such_module:f=1"))
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("bounce", "not name=weight"),
+        ("bounce=-1", "must be a number in"),
+        ("bounce=nan", "must be a number in"),
+        ("bounce=1,bounce=2", "named twice"),
+        ("posture=3", "the paper's own term"),
+        ("wobble=1", "no term 'wobble'"),
+        ("a b:c=1", "not name=weight"),
+    ],
+)
+def test_bad_extra_terms_are_refused(text, message):
+    with pytest.raises(ValueError, match=message):
+        FitnessConfig(extra_terms=text)

@@ -199,6 +199,11 @@ def test_a_damaged_config_json_is_one_line(stopped_run, tmp_path, capsys, conten
     fails_cleanly(["--resume", str(run), "--quiet"], capsys, needle)
 
 
+def _set(row: list[str], column: str, value: str) -> list[str]:
+    at = rundir.HISTORY_COLUMNS.index(column)
+    return [*row[:at], value, *row[at + 1 :]]
+
+
 @pytest.mark.parametrize(
     ("line", "edit"),
     [
@@ -206,8 +211,11 @@ def test_a_damaged_config_json_is_one_line(stopped_run, tmp_path, capsys, conten
         (3, lambda row: row[:4] + ["1.0"] + row[5:]),  # a best the next row rises from
         (3, lambda row: row[:-1] + ["inf"]),  # an infinite clock
         (1, lambda row: ["a", "b", "c"]),  # another header
-        (2, lambda row: row[:7] + ["3"] + row[8:]),  # diverged simulations the state lacks
+        (2, lambda row: _set(row, "diverged", "3")),  # diverged simulations the state lacks
         (2, lambda row: row[:1] + ["foo"] + row[2:]),  # a phase the schedule lacks
+        (2, lambda row: _set(row, "walkers_mean", "")),  # no walkers' mean, but walkers
+        (2, lambda row: _set(row, "walkers", "-1")),
+        (1, lambda row: [c for c in row if c not in rundir.ADDED_HISTORY_COLUMNS]),  # older
     ],
 )
 def test_an_edited_history_is_refused_on_resume(stopped_run, tmp_path, capsys, line, edit):

@@ -32,6 +32,7 @@ from gaitjax.report import (
 )
 from gaitjax.report.caveats import not_the_paper
 from gaitjax.report.groups import as_json
+from gaitjax.rundir import ADDED_HISTORY_COLUMNS, HISTORY_COLUMNS, read_history
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -144,6 +145,19 @@ def test_report_writes_table1_tests_and_figures(results):
     table_md = (results / "table1.md").read_text()
     assert "paper: mean" in table_md and "Mann-Whitney" in table_md
     assert "progress kept, worst case" in table_md
+    assert "The last step's whole batch" in table_md
+    with open(results / "population.csv") as f:
+        population = list(csv.DictReader(f))
+    assert [row["algorithm"] for row in population] == [PAPER_NAMES[a] for a in ALGORITHMS]
+    for row, algo in zip(population, ALGORITHMS, strict=True):
+        assert row["recorded"] == "2"
+        runs = load_runs(results)[algo]
+        medians = [float(r.history[-1]["median"]) for r in runs]
+        assert float(row["median"]) == pytest.approx(np.mean(medians))
+        assert 0 <= float(row["walkers_share"]) <= 1
+        walked = [r.history[-1]["walkers_mean"] for r in runs if r.history[-1]["walkers_mean"]]
+        assert int(row["seeds_with_walkers"]) == len(walked)
+        assert (row["walkers_mean"] == "n/a") == (not walked)
     with open(results / "reality_gap.csv") as f:
         gaps = list(csv.DictReader(f))
     assert len(gaps) == 12 and {row["seed"] for row in gaps} == {"0", "1"}
@@ -356,6 +370,34 @@ def test_reproduce_reruns_a_run_bit_for_bit_and_finds_a_change(results, tmp_path
     # The log is the record: a second call reruns nothing already in it.
     again = run("experiments/reproduce.py", str(resumed), "--log", str(log))
     assert "1 checked, 0 to rerun" in again
+
+
+def test_reproduce_replaces_an_older_run_with_its_identical_rerun(results, tmp_path):
+    """A run made before history.csv's added columns and result.json's "extra" is
+    identical in what it holds; --replace puts today's files in its place."""
+    older = tmp_path / "sine" / "seed0"
+    older.parent.mkdir()
+    subprocess.run(["cp", "-r", str(results / "sine" / "seed0"), str(older)], check=True)
+    rows = read_history(older / "history.csv")
+    kept = [c for c in rows[0] if c not in ADDED_HISTORY_COLUMNS]
+    with open(older / "history.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, kept, extrasaction="ignore", lineterminator="\n")
+        writer.writeheader()
+        writer.writerows(rows)
+    result = json.loads((older / "result.json").read_text())
+    del result["extra"]
+    (older / "result.json").write_text(json.dumps(result))
+    record = json.loads((older / "config.json").read_text())
+    del record["config"]["fitness"]["extra_terms"]  # a key later code added
+    (older / "config.json").write_text(json.dumps(record))
+    log = tmp_path / "log.csv"
+    out = run("experiments/reproduce.py", str(older), "--log", str(log), "--replace")
+    assert out.splitlines()[-1].startswith("yes")
+    with open(log) as f:
+        assert [(r["identical"], r["replaced"]) for r in csv.DictReader(f)] == [("yes", "yes")]
+    assert list(read_history(older / "history.csv")[0]) == list(HISTORY_COLUMNS)
+    assert "extra" in json.loads((older / "result.json").read_text())
+    assert not list(older.parent.glob(".seed0.*"))  # nothing of the swap left behind
 
 
 def test_the_runner_refuses_other_settings_in_one_results_folder(results, tmp_path):
