@@ -99,15 +99,22 @@ class RunConfig:
             none but the timed ones.
         keep_checkpoints: checkpoints kept; older ones are deleted.  At least 2, so a
             damaged latest one can fall back to the one before.
+        cache_simulations: distinct gaits whose simulation the native backend keeps,
+            so that a gait met again is not simulated again (``gaitjax.sim.cache``);
+            the results are the same at any size.  0 turns the cache off.  Each kept
+            simulation holds its sensor rows in float64, 84 KB for the 12 s episodes
+            of the paper (1,500 control steps x 7 sensor values x 8 bytes), so 2,048
+            keep about 170 MB: four generations of the paper's GP population of 500.
     """
 
     checkpoint_seconds: float = 60.0
     checkpoint_every: int = 0
     keep_checkpoints: int = 2
+    cache_simulations: int = 2048
 
     def __post_init__(self):
         greater_than(self, checkpoint_seconds=0)
-        at_least(self, checkpoint_every=0, keep_checkpoints=2)
+        at_least(self, checkpoint_every=0, keep_checkpoints=2, cache_simulations=0)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -26,6 +26,7 @@ from gaitjax.fitness import Fitness, FitnessConfig, check_extra_terms, evaluate_
 from gaitjax.gait import GaitBuilder
 from gaitjax.robot import JOINT_NAMES
 from gaitjax.sharding import replicated
+from gaitjax.sim.cache import SimulationCache
 from gaitjax.sim.common import Simulator
 from gaitjax.trees import select_tree, take
 
@@ -137,6 +138,8 @@ class Engine:
         builder: how its gaits become joint targets (``gaitjax.algorithms.make_builder``).
         simulator: the physics; with pure ``physics`` each step is one jitted function.
         fitness: how a simulation is scored.
+        cache_simulations: distinct gaits whose simulation host-side physics keeps
+            (``gaitjax.sim.cache``); 0 for no cache.  Results are the same either way.
 
     Raises:
         ValueError: an extra fitness term cannot be used (``check_extra_terms``).
@@ -148,6 +151,7 @@ class Engine:
         builder: GaitBuilder,
         simulator: Simulator,
         fitness: FitnessConfig,
+        cache_simulations: int = 0,
     ):
         check_extra_terms(fitness)  # a user's term fails here, not in the first step
         self.algorithm = algorithm
@@ -155,6 +159,12 @@ class Engine:
         self.simulator = simulator
         self.fitness = fitness
         self.params = algorithm.params()
+        #: the host-side physics, through the simulation cache where there is one.
+        self.cache = (
+            SimulationCache(simulator.physics, cache_simulations)
+            if cache_simulations and not simulator.pure
+            else None
+        )
         self.schedule: list[str] = algorithm.schedule()
         # With several devices the simulator splits the physics over them; the state
         # stays whole on every device (see gaitjax.sharding).
@@ -176,7 +186,13 @@ class Engine:
     @classmethod
     def from_config(cls, config: Config, simulator: Simulator) -> Engine:
         """The engine of ``config``'s algorithm, gaits and fitness on ``simulator``."""
-        return cls(make_algorithm(config), make_builder(config), simulator, config.fitness)
+        return cls(
+            make_algorithm(config),
+            make_builder(config),
+            simulator,
+            config.fitness,
+            config.run.cache_simulations,
+        )
 
     @property
     def total_steps(self) -> int:
@@ -227,7 +243,8 @@ class Engine:
             return self.steps[phase](state, self.params)
         ask, tell = self.steps[phase]
         key, batch, targets = ask(state, self.params)
-        raw = self.simulator.physics(np.asarray(targets))
+        physics = self.simulator.physics if self.cache is None else self.cache
+        raw = physics(np.asarray(targets))
         return tell(state, key, batch, targets, raw)
 
     # -- the halves of a step ----------------------------------------------------

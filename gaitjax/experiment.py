@@ -295,11 +295,17 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
     if not run.finished:
         return _interrupted(parser.prog, out, stop.signum or signal.SIGINT)
     result = run.result
+    saved = (
+        f" ({run.cache.hits} of this call's {run.cache.simulations} from the cache)"
+        if run.cache is not None and run.cache.hits
+        else ""
+    )
     print(
         f"{'already finished: ' if already else ''}{result['paper_name']}: best fitness "
         f"{result['fitness']:.3f} (distance "
         f"{result['distance']:.3f}, penalty {result['penalty']:.0f}) after "
-        f"{result['simulations']} simulations in {result['wall_seconds']:.0f} s; results in {out}"
+        f"{result['simulations']} simulations{saved} in {result['wall_seconds']:.0f} s; "
+        f"results in {out}"
     )
     return 0
 

@@ -33,6 +33,7 @@ from gaitjax.provenance import resumed_record, run_record
 from gaitjax.robot import load_robot
 from gaitjax.rules import evaluation_rules
 from gaitjax.sim import make_simulator, resolve_backend
+from gaitjax.sim.cache import CacheStats
 
 
 @dataclasses.dataclass(frozen=True)
@@ -84,12 +85,15 @@ class RunResult:
         finished: whether the schedule ran to its end (else the callback stopped it).
         steps: steps of the schedule done, in all calls.
         result: the ``result.json`` record when finished, else None.
+        cache: what the simulation cache saved in this call (``gaitjax.sim.cache``), or
+            None without one (MJX, ``run.cache_simulations=0``, a finished run).
     """
 
     directory: Path
     finished: bool
     steps: int
     result: dict[str, Any] | None
+    cache: CacheStats | None = None
 
 
 def history_row(stats: StepStats, phase: str, elapsed: float) -> list:
@@ -415,7 +419,7 @@ def _run(
                 if last or stop or schedule.due(done):
                     checkpoint(done)
                 if stop and not last:
-                    return RunResult(out, finished=False, steps=done, result=None)
+                    return RunResult(out, False, done, None, _stats(engine))
         except BaseException:
             # Keep the work done so far: the last finished step becomes the resume point,
             # if its history row is written (else the one before, from the checkpoint).
@@ -436,4 +440,8 @@ def _run(
         _write(rundir.write_npy, out / "best_trajectory.npy", best.trajectory)
         _write(save_genome, out / GENOME_FILE, best.gait)
         _write(rundir.write_json, out / "result.json", result)
-    return RunResult(out, finished=True, steps=done, result=result)
+    return RunResult(out, True, done, result, _stats(engine))
+
+
+def _stats(engine: Engine) -> CacheStats | None:
+    return None if engine.cache is None else dataclasses.replace(engine.cache.stats)

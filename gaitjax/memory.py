@@ -61,7 +61,10 @@ def estimate_bytes(config: cfg.Config, robot: Robot) -> int:
     # One MjData (its arena and buffers) per MuJoCo thread of the native backend.
     threads = config.simulation.nthread or os.cpu_count() or 1
     datas = threads * (robot.model.narena + robot.model.nbuffer)
-    return targets + records + rollout + population + tournaments + datas
+    # The native backend's simulation cache, once full (gaitjax.sim.cache).
+    cache = 0 if config.simulation.backend == "mjx" else config.run.cache_simulations
+    cache *= steps * width * F64
+    return targets + records + rollout + population + tournaments + datas + cache
 
 
 def physical_memory() -> int | None:
