@@ -347,9 +347,14 @@ def test_cross_field_checks_name_both_fields():
 
 
 def test_the_memory_estimate_is_a_lower_bound_that_grows_with_the_batch():
-    config = cfg.default_config("gp", "paper")
+    # Measured without the simulation cache, which fills as the run goes; once full it
+    # holds each kept simulation's float64 sensor rows.
+    cached = cfg.default_config("gp", "paper")
+    config = cfg.override(cached, {"run.cache_simulations": 0})
     robot = load_robot(config.simulation.model_file, config.fitness.control_hz)
     small = estimate_bytes(config, robot)
+    rows = config.fitness.total_steps * robot.model.nsensordata * 8
+    assert estimate_bytes(cached, robot) - small == cached.run.cache_simulations * rows
     # Measured (README, Performance): 814 MB resident at population 500, 1.9 GB at 4,096.
     assert 100e6 < small < 814e6
     big = cfg.override(config, {"evolution.population": 4096})
