@@ -1,5 +1,6 @@
 """One code path from one device to many: a run split over two devices (one process),
-and over two processes joined by jax.distributed on 127.0.0.1, ends as on one device."""
+and over two processes joined by jax.distributed on 127.0.0.1, ends bit for bit as on
+one device."""
 
 from __future__ import annotations
 
@@ -11,9 +12,10 @@ import sys
 
 import pytest
 
-# Seven individuals do not divide two devices: the batch is padded.
+# Seven individuals in chunks of at most 4: two chunks of 4, the last padded.  One
+# device runs both chunks in turn, two devices one each (gaitjax.sharding).
 ARGS = ["--algo", "sine", "--scale", "smoke", "--backend", "mjx", "--seed", "4"]
-ARGS += ["--set", "evolution.population=7", "--quiet"]
+ARGS += ["--set", "evolution.population=7", "--set", "simulation.chunk=4", "--quiet"]
 
 
 def experiment(out, *extra, env=None):
@@ -32,7 +34,12 @@ def finish(process):
 
 
 def result(run):
-    return json.loads((run / "result.json").read_text())
+    """What the run computed, apart from the clock, bit for bit."""
+    record = json.loads((run / "result.json").read_text())
+    del record["wall_seconds"]
+    history = [line.rsplit(",", 1)[0] for line in (run / "history.csv").read_text().splitlines()]
+    arrays = [(run / name).read_bytes() for name in ("best_controls.npy", "best_trajectory.npy")]
+    return record, history, arrays
 
 
 @pytest.fixture(scope="module")
@@ -45,12 +52,7 @@ def one_device(tmp_path_factory):
 def test_two_devices_give_the_result_of_one(one_device, tmp_path):
     run = tmp_path / "run"
     finish(experiment(run, env={"XLA_FLAGS": "--xla_force_host_platform_device_count=2"}))
-    two = result(run)
-    for key in ("fitness", "distance", "gait", "simulations"):
-        assert two[key] == one_device[key], key
-    # Each device simulates 4 of the (padded) 8, compiled for that batch: positions agree
-    # to float32 rounding (measured 1e-6 block edges), fitness and genomes exactly.
-    assert two["final_xy"] == pytest.approx(one_device["final_xy"], abs=1e-4)
+    assert result(run) == one_device
 
 
 def free_port() -> int:
@@ -67,11 +69,7 @@ def test_two_processes_run_one_experiment_together(one_device, tmp_path):
     ]
     for process in processes:
         finish(process)
-    both = result(run)
-    for key in ("fitness", "distance", "gait", "simulations"):
-        assert both[key] == one_device[key], key
-    # As with two devices in one process, positions agree to float32 rounding.
-    assert both["final_xy"] == pytest.approx(one_device["final_xy"], abs=1e-4)
+    assert result(run) == one_device
     # Both processes took part in complete checkpoints, the last at the last step (the
     # earlier one is timed, so its step depends on the machine's speed).
     steps = sorted(int(p.name) for p in (run / "checkpoints").iterdir())

@@ -37,7 +37,7 @@ def make_simulator(robot: Robot, config: SimulationConfig) -> Simulator:
     if backend == "mjx":
         from gaitjax.sim.mjx import MjxSimulator
 
-        return MjxSimulator(robot, max_speed=config.max_speed)
+        return MjxSimulator(robot, max_speed=config.max_speed, chunk=config.chunk)
     from gaitjax.sim.native import NativeSimulator
 
     return NativeSimulator(

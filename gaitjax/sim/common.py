@@ -36,8 +36,14 @@ class SimulationConfig:
             servos move the 5 kg robot at well under 1 m/s; only a blown-up integration
             reaches 20 m/s.
         nthread: native backend threads; 0 means one per core.
-        chunk: native backend simulations per call of MuJoCo's rollout (bounds the
-            memory of the repeated control array); 0 means the whole batch at once.
+        chunk: the most simulations simulated together; 0 means the whole batch at
+            once.  Native: per call of MuJoCo's rollout (it bounds the memory of the
+            repeated control array; results do not depend on it).  MJX: per compiled
+            program, in balanced chunks that the devices share
+            (``gaitjax.sharding.chunk_size``): a simulation's arithmetic depends on its
+            chunk's size, never on the device count, so one device and many give the
+            same run; a batch spreads over at most as many devices as it has chunks.
+            256 keeps the paper's batch of 500 in two chunks of 250.
     """
 
     model_file: str = DEFAULT_MODEL

@@ -32,12 +32,16 @@ class MjxSimulator:
         robot: the loaded robot.
         max_speed: divergence speed limit, m/s.
         mesh: devices to split every batch over (default: all, see ``gaitjax.sharding``).
+        chunk: the most simulations of one compiled program (``gaitjax.sharding``); the
+            devices share the chunks, and a simulation's arithmetic depends on the chunk
+            size alone, so any number of devices gives the same results.  0: the
+            whole batch in one chunk.
     """
 
     name = "mjx"
     pure = True
 
-    def __init__(self, robot: Robot, *, max_speed: float, mesh: Mesh | None = None):
+    def __init__(self, robot: Robot, *, max_speed: float, mesh: Mesh | None = None, chunk: int = 0):
         self.robot = robot
         self.mesh = mesh if mesh is not None else batch_mesh()
         # On this process's own device: in a multi-process run MJX's default device can
@@ -47,7 +51,7 @@ class MjxSimulator:
         self.decode = functools.partial(
             decode_sensors, layout=self._layout, robot=robot, max_speed=max_speed
         )
-        self._physics = over_batch(self._simulate, self.mesh)
+        self._physics = over_batch(self._simulate, self.mesh, chunk)
         self._rollout = jax.jit(lambda targets: self.decode(self.physics(targets)))
 
     def physics(self, targets: jax.Array) -> jax.Array:

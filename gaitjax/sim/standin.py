@@ -23,19 +23,23 @@ class StandInSimulator:
     name = "standin"
     pure = True
 
-    def __init__(self, diverge_above: float | None = None, mesh: Mesh | None = None):
+    def __init__(
+        self, diverge_above: float | None = None, mesh: Mesh | None = None, chunk: int = 0
+    ):
         """Args:
         diverge_above: if set, a simulation whose largest target exceeds this diverges
             (its positions become NaN), to test how diverged simulations are handled.
         mesh: devices to split every batch over (default: all).
+        chunk: the most simulations per chunk (``gaitjax.sharding.over_batch``).
         """
         self.diverge_above = diverge_above
+        self.chunk = chunk
         self.mesh = mesh if mesh is not None else batch_mesh()
         self._rollout = jax.jit(self.physics)
 
     def physics(self, targets: jax.Array) -> Rollout:
         """Pure: targets (batch, steps, 12) to a ``Rollout`` (no raw form to decode)."""
-        return over_batch(self._kinematics, self.mesh)(targets)
+        return over_batch(self._kinematics, self.mesh, self.chunk)(targets)
 
     def decode(self, raw: Rollout) -> Rollout:
         return raw
