@@ -18,7 +18,10 @@ checked); the exit status is 1 if any run differs.
 
 With ``--replace`` a run that comes out identical is replaced by its rerun, whole:
 then every file of it is what this checkout writes (columns and entries that later
-code added, its commit in ``config.json``), and the log says so.
+code added, its commit in ``config.json``), and the log says so; what else its folder
+holds moves along.  A swap cut short by a kill is put right at the next start.  A
+rerun killed by a signal is not logged, so the next call reruns it; a run the log
+records as different keeps the exit status 1.
 
 It runs the code of this checkout, whatever commit made the runs: that is the point,
 a change that alters results shows here.
@@ -71,14 +74,44 @@ CLOCK_HISTORY_COLUMNS = ("elapsed_s",)
 
 
 def finished_runs(paths: list[Path]) -> list[Path]:
-    """The run directories (holding ``result.json``) at or under ``paths``, sorted."""
+    """The run directories (holding ``result.json``) at or under ``paths``, sorted.
+
+    Hidden folders (a swap's ``.seed0.old``) and folders inside a run directory (its
+    ``orphaned-*`` and ``damaged_checkpoints``) hold no run of their own."""
     runs: set[Path] = set()
     for path in paths:
         if (path / "result.json").is_file():
             runs.add(path)
-        else:
-            runs.update(p.parent for p in path.rglob("result.json"))
+            continue
+        for found in path.rglob("result.json"):
+            inner = found.parent.relative_to(path).parts
+            above = [path.joinpath(*inner[:k]) for k in range(len(inner))]
+            if not any(part.startswith(".") for part in inner) and not any(
+                (folder / "config.json").is_file() for folder in above
+            ):
+                runs.add(found.parent)
     return sorted(runs)
+
+
+def recover_swaps(paths: list[Path]) -> list[str]:
+    """Finishes or undoes ``--replace`` swaps that a kill cut short; what it did.
+
+    A swap renames the run to ``.NAME.old`` and its staged rerun ``.NAME.rerun`` to the
+    run's name: where the run is missing, its ``.old`` goes back; what is left of a
+    staged rerun or of a finished swap's ``.old`` is removed."""
+    done = []
+    for path in paths:
+        for old in sorted(path.rglob(".*.old")):
+            run = old.with_name(old.name[1 : -len(".old")])
+            if not run.exists():
+                os.replace(old, run)
+                done.append(f"put back {run} (a swap was cut short)")
+            else:
+                shutil.rmtree(old)
+        for staged in sorted(path.rglob(".*.rerun")):
+            shutil.rmtree(staged)
+            done.append(f"removed {staged} (a rerun staged by a cut-short swap)")
+    return done
 
 
 def rerun_command(run: Path, out: Path) -> list[str]:
@@ -187,6 +220,8 @@ def check(run: Path, scratch: Path, threads: int, replace: bool = False) -> dict
         out = Path(work) / "run"
         cmd = [*rerun_command(run, out), "--set", f"simulation.nthread={threads}"]
         proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+        if proc.returncode < 0:  # killed by a signal: no finding, so not logged
+            return {"run": _name(run), "killed": f"killed by signal {-proc.returncode}"}
         if proc.returncode != 0:
             tail = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or ["?"]
             found = [f"exit {proc.returncode}: {tail[0]}"]
@@ -207,12 +242,15 @@ def check(run: Path, scratch: Path, threads: int, replace: bool = False) -> dict
 
 
 def _swap(run: Path, rerun: Path) -> None:
-    """Puts ``rerun`` in the place of ``run`` by renames, so that no half of either stays."""
+    """Puts ``rerun`` in the place of ``run`` by renames, so that no half of either stays
+    (``recover_swaps`` tidies after a kill).  What the run folder holds beyond a run's
+    own files (notes, ``orphaned-*``, ``damaged_checkpoints``) moves along."""
     staged = run.with_name(f".{run.name}.rerun")
     old = run.with_name(f".{run.name}.old")
-    shutil.rmtree(staged, ignore_errors=True)
-    shutil.rmtree(old, ignore_errors=True)
     shutil.copytree(rerun, staged, symlinks=True)
+    for entry in run.iterdir():
+        if not (staged / entry.name).exists():
+            os.replace(entry, staged / entry.name)
     os.replace(run, old)
     os.replace(staged, run)
     shutil.rmtree(old)
@@ -243,6 +281,9 @@ def main(argv: list[str] | None = None) -> int:
     missing = [p for p in args.paths if not p.is_dir()]
     if missing:
         parser.error(f"not a directory: {missing[0]}")
+    if args.replace:
+        for line in recover_swaps([p.resolve() for p in args.paths]):
+            print(line, flush=True)
     runs = finished_runs([p.resolve() for p in args.paths])
     if not runs:
         parser.error("no finished runs (no result.json) under the paths given")
@@ -252,6 +293,7 @@ def main(argv: list[str] | None = None) -> int:
         except (OSError, ValueError, KeyError, TypeError, AttributeError) as error:
             parser.error(f"{run}/config.json: cannot make its command ({error})")
     done: set[str] = set()
+    differed: set[str] = set()
     if args.log is not None:
         try:
             with open(args.log, "a+", newline="") as f:
@@ -263,16 +305,22 @@ def main(argv: list[str] | None = None) -> int:
                 ):
                     parser.error(f"--log {args.log}: not a log of this command")
                 done = {row["run"] for row in rows}
+                differed = {row["run"] for row in rows if row["identical"] != "yes"}
         except OSError as error:
             parser.error(f"--log {args.log}: {error.strerror}")
     todo = [r for r in runs if _name(r) not in done]
+    # A run the log records as different stays a failure until it is rerun.
+    failed = len({_name(r) for r in runs} & differed)
     print(f"{len(runs)} runs, {len(runs) - len(todo)} checked, {len(todo)} to rerun", flush=True)
     scratch = args.scratch or Path(tempfile.gettempdir())
     scratch.mkdir(parents=True, exist_ok=True)
     threads = max(1, (os.cpu_count() or 1) // args.jobs)
-    failed = 0
     with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
         for row in pool.map(lambda r: check(r, scratch, threads, args.replace), todo):
+            if "killed" in row:  # rerun next time
+                failed += 1
+                print(f"{row['killed']}: {row['run']} (not logged)", flush=True)
+                continue
             failed += row["identical"] != "yes"
             line = f"{row['identical']:3} {row['seconds']:>5} s {row['run']}  {row['differences']}"
             print(line, flush=True)
@@ -291,3 +339,5 @@ if __name__ == "__main__":
         sys.exit(main())
     except OSError as error:  # a log on a full disk, a vanished scratch folder
         sys.exit(print(f"reproduce.py: error: {os_error_line(error)}", file=sys.stderr) or 2)
+    except KeyboardInterrupt:  # what was checked is in the log; a cut swap is put right
+        sys.exit(print("reproduce.py: interrupted", file=sys.stderr) or 130)

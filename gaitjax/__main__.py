@@ -56,6 +56,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     if problem is not None:
         sys.stderr.write(f"gaitjax: error: {problem}\n")
         return 2
+    # As ``python -m gaitjax`` does: modules in the working directory import, so that
+    # a fitness term of one's own (fitness.extra_terms="myterms:f=1") is found.
+    if "" not in sys.path and os.getcwd() not in sys.path:
+        sys.path.insert(0, "")
     module = importlib.import_module(COMMANDS[name][0])
     return module.main(rest, prog=f"gaitjax {name}") or 0
 

@@ -303,7 +303,8 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
     print(
         f"{'already finished: ' if already else ''}{result['paper_name']}: best fitness "
         f"{result['fitness']:.3f} (distance "
-        f"{result['distance']:.3f}, penalty {result['penalty']:.0f}) after "
+        f"{result['distance']:.3f}, penalty {result['penalty']:.0f}"
+        f"{f', extra {extra:.3f}' if (extra := result.get('extra', 0.0)) else ''}) after "
         f"{result['simulations']} simulations{saved} in {result['wall_seconds']:.0f} s; "
         f"results in {out}"
     )

@@ -119,7 +119,10 @@ class GPFamily:
         # Formulas print constants exactly as float32 (``gp.to_infix``), so parsing the
         # readable form gives back the very program.
         if not isinstance(joints, list | tuple) or not all(isinstance(j, str) for j in joints):
-            raise ValueError("GP joints must be a list of formulas (text)")
+            raise ValueError(
+                "GP joints must be a list of formulas (text); a sine gait needs a sine "
+                "algorithm's config (e.g. default_config('sine'), or read_run(DIR).config)"
+            )
         return gp.parse(list(joints), self.config.max_len)
 
 
@@ -163,7 +166,8 @@ class SineFamily:
             )
         except (KeyError, TypeError, ValueError, OverflowError):
             raise ValueError(
-                f"sine joints must each give {', '.join(sine.PARAMS)} as numbers"
+                f"sine joints must each give {', '.join(sine.PARAMS)} as numbers; a GP "
+                "gait (formulas) needs a GP algorithm's config"
             ) from None
         if not np.all(np.isfinite(rows.astype(np.float32))):
             raise ValueError("sine parameters must be finite float32 numbers")

@@ -75,7 +75,10 @@ class FitnessConfig:
     extra_terms: str = ""
 
     def __post_init__(self):
-        parse_extra_terms(self.extra_terms)  # raises ValueError on a bad one
+        # One spelling per setting ("bounce = 1" is "bounce=1.0"), so that a resume or
+        # the report compares settings, not their typing; raises ValueError on a bad one.
+        canonical = ", ".join(f"{n}={w!r}" for n, w in parse_extra_terms(self.extra_terms))
+        object.__setattr__(self, "extra_terms", canonical)
         greater_than(self, min_height=0, walking_seconds=0, block_edge=0, distance_cap=0)
         at_least(self, penalty=0, startup_seconds=0, control_hz=1)
         if len(self.target) != 2:
@@ -89,8 +92,9 @@ class FitnessConfig:
             # Fitness is float32: beyond 2**24 adding 1 may change nothing, and a diverged
             # simulation would tie with the worst that did not diverge.
             raise ValueError(
-                f"distance_cap + penalty x walking steps + 1 (the worst fitness) must be at "
-                f"most {WORST_FITNESS_MAX}, got {self.worst_fitness:.6g}"
+                f"distance_cap x (1 + the extra terms' weights) + penalty x walking steps + "
+                f"1 (the worst fitness) must be at most {WORST_FITNESS_MAX}, got "
+                f"{self.worst_fitness:.6g}"
             )
 
     @property
@@ -203,6 +207,7 @@ TERMS: dict[str, Term] = {
 #: The paper's terms, always in the fitness, weighed by ``FitnessConfig.scales``.
 PAPER_TERMS = ("distance", "posture")
 
+_WEIGHT = re.compile(r"^[+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?$")
 _NAME = re.compile(r"^[A-Za-z_][\w.]*(:[A-Za-z_]\w*)?$")
 
 
@@ -236,13 +241,13 @@ def parse_extra_terms(text: str) -> tuple[tuple[str, float], ...]:
             )
         if name in terms:
             raise ValueError(f"extra_terms: {name} is named twice")
-        try:
-            value = float(weight)
-        except ValueError:
-            value = math.nan
-        if not (math.isfinite(value) and 0 <= value <= 1e6):
+        # ASCII decimals only: float() also reads "1_000" and other scripts' digits.
+        value = float(weight) if _WEIGHT.match(weight) else math.nan
+        value = 0.0 if value == 0 else value  # no -0.0
+        if not (math.isfinite(value) and 0 <= value <= 1e6) or 0 < value < 1e-30:
             raise ValueError(
-                f"extra_terms: the weight of {name} must be a number in [0, 1e6], got {weight!r}"
+                f"extra_terms: the weight of {name} must be 0 or a number in [1e-30, 1e6], "
+                f"got {weight!r}"
             )
         terms[name] = value
     return tuple(terms.items())
@@ -277,21 +282,31 @@ def check_extra_terms(config: FitnessConfig) -> None:
         ValueError: a term cannot be imported, fails, or does not give one number per
             simulation (the message names it).
     """
-    example = jax.ShapeDtypeStruct((2, config.total_steps, 3), jnp.float32)
     for name in config.extra_scales:
         term = resolve_term(name)
-        try:
-            out = jax.eval_shape(lambda p, term=term: term(p, config), example)
-        except Exception as error:  # noqa: BLE001 - a user's term may fail in any way
-            raise ValueError(
-                f"fitness term {name} fails on a batch of trajectories "
-                f"({type(error).__name__}: {error})"
-            ) from None
-        if getattr(out, "shape", None) != (2,):
-            raise ValueError(
-                f"fitness term {name} must give one number per simulation, shaped (batch,); "
-                f"it gave {getattr(out, 'shape', type(out).__name__)} for a batch of 2"
-            )
+        # Two batch sizes: a term whose output does not follow the batch fails here.
+        for batch in (2, 3):
+            example = jax.ShapeDtypeStruct((batch, config.total_steps, 3), jnp.float32)
+            try:
+                out = jax.eval_shape(functools.partial(_call, term, config=config), example)
+            except Exception as error:  # noqa: BLE001 - a user's term may fail in any way
+                first = (str(error).strip().splitlines() or [""])[0]
+                raise ValueError(
+                    f"fitness term {name} fails on a batch of trajectories "
+                    f"({type(error).__name__}: {first}); a term is traced by JAX, so it "
+                    "must use jax.numpy, not numpy or Python branches on values"
+                ) from None
+            shape, dtype = getattr(out, "shape", None), getattr(out, "dtype", None)
+            if shape != (batch,) or not jnp.issubdtype(dtype, jnp.number):
+                got = f"{dtype}{list(shape)}" if shape is not None else type(out).__name__
+                raise ValueError(
+                    f"fitness term {name} must give one number per simulation, shaped "
+                    f"(batch,); it gave {got} for a batch of {batch}"
+                )
+
+
+def _call(term: Term, position: jax.Array, config: FitnessConfig) -> jax.Array:
+    return term(position, config)
 
 
 def extra_term(position: jax.Array, config: FitnessConfig) -> jax.Array:

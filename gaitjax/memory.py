@@ -93,5 +93,6 @@ def check_fits(config: cfg.Config, robot: Robot, available: int | None = None) -
             f"these settings need at least {need / 2**30:,.1f} GiB of memory and this "
             f"machine has {available / 2**30:,.1f} GiB ({simulations_per_step(config):,} "
             f"simulations of {config.fitness.total_steps:,} control steps per step); "
-            f"lower evolution.population, fitness.walking_seconds or simulation.chunk"
+            f"lower evolution.population, fitness.walking_seconds, simulation.chunk or "
+            f"run.cache_simulations"
         )

@@ -170,35 +170,69 @@ class History:
 
 
 def check_history(rows: list[dict[str, str]], path: Path) -> None:
-    """Raises ValueError unless ``rows`` (dicts by column) read as a run's history: whole
-    counts, finite values (an empty ``walkers_mean`` where no simulation walked), a
-    best fitness that never rises, simulations and a clock that never fall.  Rows of an
-    older gaitjax lack the ``ADDED_HISTORY_COLUMNS``.
+    """Raises ValueError unless ``rows`` (dicts by column) read as a run's history.
+
+    Counts are whole numbers in ASCII digits, every fitness value is finite and at
+    least 0 (an empty ``walkers_mean`` where no simulation walked), no batch statistic
+    is below the batch's best, walkers and diverged simulations fit in the step's
+    batch, the best never rises, and simulations grow and the clock never falls.  Rows
+    of an older gaitjax lack all of the ``ADDED_HISTORY_COLUMNS``; a row with some of
+    them is no history's.
     """
     last = None
     for number, row in enumerate(rows, start=2):  # line numbers: the header is line 1
-        added = all(c in row for c in ADDED_HISTORY_COLUMNS)
-        counts = ("step", "generation", "simulations", "diverged", *(("walkers",) * added))
+        added = [c in row and row[c] is not None for c in ADDED_HISTORY_COLUMNS]
+        if any(added) and not all(added):
+            raise ValueError(
+                f"{path}: line {number} has some of the columns "
+                f"{', '.join(ADDED_HISTORY_COLUMNS)} but not all"
+            )
         try:
-            step, generation, simulations, diverged, *walkers = (int(row[c]) for c in counts)
-            values = [float(row[c]) for c in ("best", "batch_best", "mean", "elapsed_s")]
-            if added:
-                values.append(float(row["median"]))
-                values.append(float(row["walkers_mean"]) if row["walkers_mean"] else 0.0)
+            step, generation, simulations, diverged = (
+                _count(row[c]) for c in ("step", "generation", "simulations", "diverged")
+            )
+            walkers = _count(row["walkers"]) if all(added) else 0
+            best, batch_best, mean, elapsed = (
+                float(row[c]) for c in ("best", "batch_best", "mean", "elapsed_s")
+            )
+            spread = [mean]
+            if all(added):
+                spread.append(float(row["median"]))
+                if row["walkers_mean"]:
+                    spread.append(float(row["walkers_mean"]))
         except (KeyError, TypeError, ValueError):
             raise ValueError(f"{path}: line {number} is not a history row") from None
-        best, simulations, elapsed = values[0], simulations, values[3]
-        if not all(np.isfinite(values)) or elapsed < 0:
+        values = [best, batch_best, *spread]
+        if not all(np.isfinite((*values, elapsed))) or elapsed < 0:
             raise ValueError(f"{path}: line {number} holds a non-finite value or time")
-        if min(generation, simulations, diverged, *walkers) < 0 or not row.get("phase"):
-            raise ValueError(f"{path}: line {number} holds a negative count or no phase")
-        if added and (walkers[0] == 0) != (row["walkers_mean"] == ""):
+        # A float32 mean of equal values may round a last bit below them.
+        if min(values) < 0 or min(spread) < batch_best - 1e-5 * max(1.0, batch_best):
+            raise ValueError(
+                f"{path}: line {number} holds a fitness below 0 or a batch statistic below "
+                "the batch's best"
+            )
+        if not row.get("phase"):
+            raise ValueError(f"{path}: line {number} names no phase")
+        if all(added) and (walkers == 0) != (row["walkers_mean"] == ""):
             raise ValueError(
                 f"{path}: line {number}: walkers_mean must be empty exactly where walkers is 0"
             )
-        if last is not None and (best > last[0] or simulations < last[1] or elapsed < last[2]):
+        batch = simulations - (last[1] if last is not None else 0)
+        if batch < 1 or walkers + diverged > batch:
+            raise ValueError(
+                f"{path}: line {number}: its step simulates {batch}, fewer than 1 or than its "
+                "walkers and diverged simulations"
+            )
+        if last is not None and (best > last[0] or elapsed < last[2]):
             raise ValueError(f"{path}: line {number} does not follow from the line before")
         last = (best, simulations, elapsed)
+
+
+def _count(text: str) -> int:
+    """A whole count in ASCII digits ("5_0" and "٣" are no counts)."""
+    if not isinstance(text, str) or not text.isascii() or not text.isdigit():
+        raise ValueError(text)
+    return int(text)
 
 
 def _step(row: list[str]) -> int:

@@ -123,7 +123,8 @@ def test_an_extra_fitness_term_is_recorded_and_survives_resume(tmp_path, monkeyp
     whole = tmp_path / "whole"
     assert main([*argv, *extra, "--out", str(whole)]) == 0
     record = json.loads((whole / "config.json").read_text())
-    assert record["config"]["fitness"]["extra_terms"] == "user_terms:sideways=3,bounce=1"
+    # Recorded in one spelling, whatever spaces and number forms were typed.
+    assert record["config"]["fitness"]["extra_terms"] == "user_terms:sideways=3.0, bounce=1.0"
     result = load_result(whole)
     assert result["extra"] > 0
     parts = result["distance"] + result["penalty"] + result["extra"]

@@ -104,6 +104,11 @@ def test_a_term_from_a_module_is_imported_clipped_and_never_beats_the_worst(tmp_
         "    return jnp.full(position.shape[:1], 1e30)\n"
         "def per_step(position, config):\n"
         "    return position[:, :, 0]\n"
+        "def two(position, config):\n"
+        "    return jnp.zeros(2)\n"
+        "def host(position, config):\n"
+        "    import numpy\n"
+        "    return numpy.asarray(position)[:, -1, 0]\n"
     )
     monkeypatch.syspath_prepend(str(tmp_path))
     from gaitjax.fitness import check_extra_terms
@@ -117,6 +122,11 @@ def test_a_term_from_a_module_is_imported_clipped_and_never_beats_the_worst(tmp_
     assert fit.total[0] < fit.total[1] == pytest.approx(config.worst_fitness)
     with pytest.raises(ValueError, match="one number per simulation"):
         check_extra_terms(FitnessConfig(extra_terms="my_terms:per_step=1"))
+    with pytest.raises(ValueError, match="for a batch of 3"):  # ignores the batch
+        check_extra_terms(FitnessConfig(extra_terms="my_terms:two=1"))
+    with pytest.raises(ValueError, match="must use jax.numpy") as refused:
+        check_extra_terms(FitnessConfig(extra_terms="my_terms:host=1"))
+    assert "\n" not in str(refused.value)
     with pytest.raises(ValueError, match="has no function nothing"):
         check_extra_terms(FitnessConfig(extra_terms="my_terms:nothing=1"))
     with pytest.raises(ValueError, match="cannot import no_such_module"):
@@ -127,14 +137,24 @@ def test_a_term_from_a_module_is_imported_clipped_and_never_beats_the_worst(tmp_
     ("text", "message"),
     [
         ("bounce", "not name=weight"),
-        ("bounce=-1", "must be a number in"),
-        ("bounce=nan", "must be a number in"),
+        ("bounce=-1", "must be 0 or a number"),
+        ("bounce=nan", "must be 0 or a number"),
         ("bounce=1,bounce=2", "named twice"),
         ("posture=3", "the paper's own term"),
         ("wobble=1", "no term 'wobble'"),
         ("a b:c=1", "not name=weight"),
+        ("bounce=1_000", "must be 0 or a number"),
+        ("bounce=\u0663", "must be 0 or a number"),  # an Arabic-Indic 3
+        ("bounce=1e-45", "must be 0 or a number"),
     ],
 )
 def test_bad_extra_terms_are_refused(text, message):
     with pytest.raises(ValueError, match=message):
         FitnessConfig(extra_terms=text)
+
+
+def test_extra_terms_are_recorded_in_one_spelling():
+    assert FitnessConfig(extra_terms=" bounce = 1 ,m.n:f=2.50").extra_terms == (
+        "bounce=1.0, m.n:f=2.5"
+    )
+    assert FitnessConfig(extra_terms="bounce=-0").extra_terms == "bounce=0.0"

@@ -215,6 +215,7 @@ def _set(row: list[str], column: str, value: str) -> list[str]:
         (2, lambda row: row[:1] + ["foo"] + row[2:]),  # a phase the schedule lacks
         (2, lambda row: _set(row, "walkers_mean", "")),  # no walkers' mean, but walkers
         (2, lambda row: _set(row, "walkers", "-1")),
+        (2, lambda row: _set(row, "walkers", "99999")),  # more walkers than simulations
         (1, lambda row: [c for c in row if c not in rundir.ADDED_HISTORY_COLUMNS]),  # older
     ],
 )

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import ctypes.util
+import importlib.util
 import io
 import json
 import os
@@ -221,6 +222,19 @@ def _edit_history(column, value):
     return edit
 
 
+def _drop_history_column(column):
+    def edit(run):
+        with open(run / "history.csv", newline="") as f:
+            rows = list(csv.DictReader(f))
+        kept = [c for c in rows[0] if c != column]
+        with open(run / "history.csv", "w", newline="") as f:
+            writer = csv.DictWriter(f, kept, extrasaction="ignore")
+            writer.writeheader()
+            writer.writerows(rows)
+
+    return edit
+
+
 @pytest.mark.parametrize(
     ("damage", "needle"),
     [
@@ -233,6 +247,10 @@ def _edit_history(column, value):
         (_edit_history("best", "0.1"), "not history.csv's last best"),
         (_edit_history("best", "nan"), "non-finite"),
         (_edit_history("simulations", "99999"), "simulations differ"),
+        (_edit_history("walkers", "99999"), "fewer than 1 or than its walkers"),
+        (_edit_history("walkers", "5_0"), "is not a history row"),
+        (_edit_history("median", "-1"), "below 0"),
+        (_drop_history_column("walkers_mean"), "but not all"),
     ],
 )
 def test_report_refuses_damaged_or_mixed_runs_in_one_line(results, tmp_path, damage, needle):
@@ -678,3 +696,36 @@ def test_the_report_warns_of_few_runs_and_of_settings_not_the_papers():
     far = {a: [fake_run(a, k, "paper", target=[0.0, 30.0]) for k in range(5)] for a in ten}
     (note,) = warned(far)
     assert "fitness.target=0.0,30.0 where the paper has fitness.target=0.0,40.0" in note
+
+
+def _reproduce_module():
+    path = ROOT / "experiments" / "reproduce.py"
+    spec = importlib.util.spec_from_file_location("reproduce", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_a_swap_keeps_the_folder_s_other_files_and_a_cut_short_one_is_put_right(results, tmp_path):
+    reproduce = _reproduce_module()
+    root, rerun = tmp_path / "results", tmp_path / "rerun"
+    run = root / "sine" / "seed0"
+    run.parent.mkdir(parents=True)
+    for target in (run, rerun):
+        subprocess.run(["cp", "-r", str(results / "sine" / "seed0"), str(target)], check=True)
+    (run / "notes.txt").write_text("mine")
+    (run / "orphaned-20240101-000000").mkdir()
+    (run / "orphaned-20240101-000000" / "result.json").write_text("{}")
+    (rerun / "history.csv").write_text("new")
+    reproduce._swap(run, rerun)
+    assert (run / "notes.txt").read_text() == "mine" and (run / "history.csv").read_text() == "new"
+    assert sorted(p.name for p in run.parent.iterdir()) == ["seed0"]
+    # A folder inside a run, or a hidden one, holds no run of its own.
+    assert reproduce.finished_runs([root]) == [run]
+    # Killed between the two renames: the run is missing and its .old holds it.
+    os.replace(run, run.with_name(".seed0.old"))
+    subprocess.run(["cp", "-r", str(rerun), str(run.with_name(".seed0.rerun"))], check=True)
+    assert reproduce.finished_runs([root]) == []
+    done = reproduce.recover_swaps([root])
+    assert len(done) == 2 and sorted(p.name for p in run.parent.iterdir()) == ["seed0"]
+    assert (run / "notes.txt").read_text() == "mine"

@@ -168,7 +168,10 @@ def value_text(settings: dict, key: str) -> str:
         value = value.get(name) if isinstance(value, dict) else None
     if isinstance(value, (list, tuple)):
         return ",".join(json.dumps(v) for v in value)
-    return value if isinstance(value, str) else json.dumps(value)
+    if isinstance(value, str):
+        # Quoted where it holds a separator, as a shell needs it (extra_terms="a=1, b=2").
+        return json.dumps(value) if ("," in value or " " in value) else value
+    return json.dumps(value)
 
 
 def _table_group(algo: str, groups: list[list[Run]]) -> list[Run]:

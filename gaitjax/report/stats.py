@@ -136,7 +136,8 @@ def population(runs: dict[str, list[Run]]) -> list[dict]:
         batch, the share of it that walked (no posture penalty, no divergence) and the
         mean fitness of those walkers, over the seeds that had any.  NaN where the
         histories predate these columns (``gaitjax.rundir.ADDED_HISTORY_COLUMNS``) or no
-        seed had a walker; ``recorded`` counts the runs whose history holds them.
+        seed had a walker; ``runs`` counts the algorithm's runs and ``recorded`` those
+        whose history holds these columns.
     """
     rows = []
     for algo, algo_runs in runs.items():
@@ -152,6 +153,7 @@ def population(runs: dict[str, list[Run]]) -> list[dict]:
         rows.append(
             {
                 "algorithm": PAPER_NAMES[algo],
+                "runs": len(algo_runs),
                 "recorded": len(last),
                 "median": float(np.mean([float(h["median"]) for h in last])) if last else NAN,
                 "walkers_share": float(np.mean(share)) if share else NAN,

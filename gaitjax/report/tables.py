@@ -191,14 +191,20 @@ def population_markdown(rows: list[dict]) -> str:
         "| algorithm | median | walkers | walkers' mean | seeds with walkers |",
         "|---|---|---|---|---|",
     ]
+    notes: list[str] = []
     for row in rows:
+        if row["recorded"] < row["runs"]:
+            notes.append(
+                f"- {row['algorithm']}: {row['recorded']} of its {row['runs']} runs record "
+                "these columns (the others predate them)"
+            )
         lines.append(
             f"| {row['algorithm']} | {number(row['median'], '.2f')} "
             f"| {number(100 * row['walkers_share'], '.0f')} % "
             f"| {number(row['walkers_mean'], '.2f')} "
             f"| {row['seeds_with_walkers']} of {row['recorded']} |"
         )
-    return "\n".join(lines) + "\n"
+    return "\n".join([*lines, *([""] + notes if notes else [])]) + "\n"
 
 
 def variants_markdown(rows: list[dict]) -> str:
