@@ -34,6 +34,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 import gaitjax
 from gaitjax import config as cfg
@@ -82,14 +83,49 @@ def shown(cmd: list) -> str:
     return " ".join("python" if arg == sys.executable else str(arg) for arg in cmd)
 
 
-def run_one(run: Path, cmd: list, log: Path) -> tuple[Path, int, float]:
+class Job(NamedTuple):
+    """One run of the grid: where it goes, what it is, and its log."""
+
+    run: Path
+    algo: str
+    scale: str
+    seed: int
+    threads: int
+    extra: list[str]
+    log: Path
+
+
+def run_one(job: Job, die_with_parent: bool = False) -> tuple[Path, int, float]:
+    """Runs a job to its end; returns its run directory, exit status and seconds.
+
+    The command is made here, when the job starts, so that a job started again (a Ray
+    task retried after its node died) resumes the run it began.  With
+    ``die_with_parent`` the run's process is killed when this one dies (Linux), as a
+    Ray worker's children must be: a retry would otherwise race a run left going.
+    """
     start = time.perf_counter()
-    log.parent.mkdir(parents=True, exist_ok=True)
-    with open(log, "a") as out:
+    cmd = command(job.run, job.algo, job.scale, job.seed, job.threads, job.extra)
+    job.log.parent.mkdir(parents=True, exist_ok=True)
+    with open(job.log, "a") as out:
         out.write(f"$ {shown(cmd)}\n")
         out.flush()
-        code = subprocess.run(cmd, cwd=CHECKOUT, stdout=out, stderr=subprocess.STDOUT).returncode
-    return run, code, time.perf_counter() - start
+        code = subprocess.run(
+            cmd,
+            cwd=CHECKOUT,
+            stdout=out,
+            stderr=subprocess.STDOUT,
+            preexec_fn=_die_with_parent if die_with_parent else None,
+        ).returncode
+    return job.run, code, time.perf_counter() - start
+
+
+def _die_with_parent() -> None:
+    if sys.platform.startswith("linux"):
+        import ctypes
+        import signal
+
+        PR_SET_PDEATHSIG = 1  # <sys/prctl.h>
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
 
 
 def recorded_commits(folder: Path) -> set[str]:
@@ -191,11 +227,23 @@ def _main(argv: list[str] | None, prog: str, default_results: Path) -> int:
     parser.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE", help="passed on to each run"
     )
+    parser.add_argument(
+        "--ray",
+        metavar="ADDRESS",
+        default=None,
+        help="run each run as a task on a Ray cluster: 'auto' (the cluster of `ray start` on "
+        "this machine), 'local' (start one here), or the head's host:port; --results must "
+        "be a folder every node sees, at the same path (needs gaitjax[cluster])",
+    )
     args = parser.parse_args(argv)
     if not 1 <= args.seeds <= MAX_SEEDS or args.jobs < 1:
         parser.error(f"--seeds must be from 1 to {MAX_SEEDS:,} and --jobs at least 1")
     try:
         settings = planned_settings(args)
+        if args.ray is not None:  # before any work: no Ray, or no cluster there
+            from gaitjax.cluster import connect
+
+            connect(args.ray)
     except cfg.ConfigError as error:
         parser.error(str(error))
     threads = max(1, (os.cpu_count() or 1) // args.jobs)
@@ -227,24 +275,33 @@ def _main(argv: list[str] | None, prog: str, default_results: Path) -> int:
             if (run / "result.json").exists():
                 continue
             log = args.results / args.scale / "logs" / f"{algo}-seed{seed}.log"
-            todo.append((run, command(run, algo, args.scale, seed, threads, extra), log))
+            todo.append(Job(run, algo, args.scale, seed, threads, extra, log))
     total = args.seeds * len(args.algos)
     print(f"{total - len(todo)} of {total} runs already done; {len(todo)} to run", flush=True)
-    return _run_all(todo, args.jobs, args.results)
+    if args.ray is not None:
+        from gaitjax.cluster import run_on_ray
+
+        finished = run_on_ray(todo, args.ray)
+    else:
+        pool = concurrent.futures.ThreadPoolExecutor(max_workers=args.jobs)
+        finished = _as_completed(pool, todo)
+    return _report_runs(finished, len(todo), args.results)
 
 
-def _run_all(todo: list, jobs: int, results: Path) -> int:
-    """Runs the jobs, ``jobs`` at once, with a bar over runs; 1 if any failed."""
+def _as_completed(pool: concurrent.futures.Executor, todo: list[Job]):
+    with pool:
+        futures = [pool.submit(run_one, job) for job in todo]
+        for future in concurrent.futures.as_completed(futures):
+            yield future.result()
+
+
+def _report_runs(finished, count: int, results: Path) -> int:
+    """A bar over the runs as ``finished`` yields them; 1 if any failed."""
     from tqdm import tqdm
 
     failed = 0
-    with (
-        tqdm(total=len(todo), unit="run", dynamic_ncols=True, disable=not todo) as bar,
-        concurrent.futures.ThreadPoolExecutor(max_workers=jobs) as pool,
-    ):
-        futures = [pool.submit(run_one, *job) for job in todo]
-        for future in concurrent.futures.as_completed(futures):
-            run, code, seconds = future.result()
+    with tqdm(total=count, unit="run", dynamic_ncols=True, disable=not count) as bar:
+        for run, code, seconds in finished:
             status = "done" if code == 0 else f"FAILED (exit {code}; see its log)"
             bar.write(f"{run.relative_to(results)}: {status} in {seconds:.0f} s")
             failed += code != 0

@@ -254,3 +254,17 @@ def test_readable_gaits_that_are_not_of_the_algorithm_are_refused():
         gaitjax.evaluate_gait({"joints": [{**joint, "centre": float("nan")}] * 12}, sine_config)
     with pytest.raises(ValueError, match="Config"):
         gaitjax.evaluate_gait({"joints": [joint] * 12}, {"algo": "sine"})
+
+
+def test_the_grid_on_ray_without_ray_is_one_line(monkeypatch, tmp_path, capsys):
+    import sys
+
+    from gaitjax.runner import main as grid
+
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray raises ImportError
+    with pytest.raises(SystemExit) as exit_:
+        grid(["--scale", "smoke", "--seeds", "1", "--ray", "auto", "--results", str(tmp_path)])
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    assert "pip install 'gaitjax[cluster]'" in err and "Traceback" not in err
+    assert err.count("\n") == 1
