@@ -293,7 +293,10 @@ def run_experiment(
     check_fits(config, robot)
     backend = resolve_backend(config.simulation.backend)
     record = run_record(config, robot, backend)
-    simulator = make_simulator(robot, dataclasses.replace(config.simulation, backend=backend))
+    try:
+        simulator = make_simulator(robot, dataclasses.replace(config.simulation, backend=backend))
+    except cfg.ConfigError as error:  # the ray backend: no Ray, or no cluster to join
+        raise UsageError(str(error)) from None
     try:
         engine = Engine.from_config(config, simulator)
     except ValueError as error:  # an extra fitness term that cannot be used

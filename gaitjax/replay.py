@@ -210,6 +210,8 @@ def replay_run(run: Path, backend: str = "native") -> ReplayResult:
         raise UsageError(f"{run / rundir.CONFIG}: {error}") from None
     if backend == "recorded":
         backend = record.get("backend")
+        # A ray run's physics is the native backend's, on actors: it replays natively.
+        backend = "native" if backend == "ray" else backend
         if backend not in ("native", "mjx"):
             raise UsageError(
                 f"{run / rundir.CONFIG}: records no backend (native or mjx) to replay on"

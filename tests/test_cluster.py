@@ -75,3 +75,25 @@ def test_a_run_whose_worker_dies_is_retried_and_resumes_to_the_same_end(cluster,
     log = (remote / "smoke" / "logs" / "sine-seed0.log").read_text()
     assert "--resume" in log  # the retry resumed the run the first task began
     assert outcome(local / "smoke" / "sine" / "seed0") == outcome(run)
+
+
+def test_the_ray_backend_simulates_as_the_native_one_on_two_actors(
+    cluster, robot, simulators, reference_targets, tmp_path
+):
+    from gaitjax.sim.ray_actors import RaySimulator
+
+    sim = RaySimulator(robot, max_speed=20.0, actors=2, nthread=1)
+    try:
+        raw = sim.physics(reference_targets.astype(np.float32))
+        native = simulators["native"].physics(reference_targets.astype(np.float32))
+        np.testing.assert_array_equal(raw, native)
+    finally:
+        sim.close()
+    # A whole run on the ray backend ends as on the native one, and says which it used.
+    from gaitjax.experiment import main as experiment
+
+    argv = ["--algo", "sine_composite", "--scale", "smoke", "--seed", "2", "--quiet"]
+    for backend in ("native", "ray"):
+        assert experiment([*argv, "--backend", backend, "--out", str(tmp_path / backend)]) == 0
+    assert outcome(tmp_path / "native") == outcome(tmp_path / "ray")
+    assert json.loads((tmp_path / "ray" / "config.json").read_text())["backend"] == "ray"

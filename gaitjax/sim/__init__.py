@@ -38,6 +38,17 @@ def make_simulator(robot: Robot, config: SimulationConfig) -> Simulator:
         from gaitjax.sim.mjx import MjxSimulator
 
         return MjxSimulator(robot, max_speed=config.max_speed, chunk=config.chunk)
+    if backend == "ray":
+        from gaitjax.sim.ray_actors import RaySimulator
+
+        return RaySimulator(
+            robot,
+            max_speed=config.max_speed,
+            actors=config.ray_actors,
+            nthread=max(1, config.nthread),
+            chunk=config.chunk,
+            address=config.ray_address,
+        )
     from gaitjax.sim.native import NativeSimulator
 
     return NativeSimulator(

@@ -20,7 +20,7 @@ from gaitjax.checks import at_least, greater_than, one_of
 from gaitjax.robot import DEFAULT_MODEL, SENSORS, Robot
 
 #: ``simulation.backend`` choices: ``auto`` resolves to one of the other two.
-BACKENDS = ("auto", "mjx", "native")
+BACKENDS = ("auto", "mjx", "native", "ray")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -31,11 +31,13 @@ class SimulationConfig:
         model_file: the MJCF model of the robot: a path, or the name of a model shipped
             in gaitjax's ``assets/`` (``gaitjax.robot.model_path``).
         backend: ``auto`` (MJX where JAX sees an accelerator, native MuJoCo otherwise),
-            ``mjx`` or ``native``.
+            ``mjx``, ``native`` or ``ray`` (native simulators on Ray actors, for one
+            run over many CPU hosts; needs gaitjax[cluster]).
         max_speed: a tracked speed above this (m/s) marks a simulation as diverged.  The
             servos move the 5 kg robot at well under 1 m/s; only a blown-up integration
             reaches 20 m/s.
-        nthread: native backend threads; 0 means one per core.
+        nthread: native backend threads; 0 means one per core.  On ``ray``: each
+            actor's threads (and the CPUs it reserves), 0 meaning 1.
         chunk: the most simulations simulated together; 0 means the whole batch at
             once.  Native: per call of MuJoCo's rollout (it bounds the memory of the
             repeated control array; results do not depend on it).  MJX: per compiled
@@ -44,6 +46,10 @@ class SimulationConfig:
             chunk's size, never on the device count, so one device and many give the
             same run; a batch spreads over at most as many devices as it has chunks.
             256 keeps the paper's batch of 500 in two chunks of 250.
+        ray_actors: the ``ray`` backend's actors; each batch is split over them.
+        ray_address: the Ray cluster the ``ray`` backend joins: ``auto`` (the one
+            ``ray start`` made on this machine), ``local`` (start one here) or the
+            head's host:port.
     """
 
     model_file: str = DEFAULT_MODEL
@@ -51,11 +57,13 @@ class SimulationConfig:
     max_speed: float = 20.0
     nthread: int = 0
     chunk: int = 256
+    ray_actors: int = 2
+    ray_address: str = "auto"
 
     def __post_init__(self):
         one_of(self, "backend", BACKENDS)
         greater_than(self, max_speed=0)
-        at_least(self, nthread=0, chunk=0)
+        at_least(self, nthread=0, chunk=0, ray_actors=1)
 
 
 class Rollout(NamedTuple):
