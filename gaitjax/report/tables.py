@@ -45,6 +45,11 @@ def number(value: float, spec: str) -> str:
     return NA if math.isnan(value) else format(value, spec)
 
 
+def percent(share: float) -> str:
+    """A share from 0 to 1 as ``86 %``, or ``n/a``."""
+    return NA if math.isnan(share) else f"{100 * share:.0f} %"
+
+
 def mean_sd(row: dict) -> str:
     """``mean (stdev)``; ``mean (1 run)`` for a single run, ``n/a`` for none."""
     if row["runs"] == 0:
@@ -200,7 +205,7 @@ def population_markdown(rows: list[dict]) -> str:
             )
         lines.append(
             f"| {row['algorithm']} | {number(row['median'], '.2f')} "
-            f"| {number(100 * row['walkers_share'], '.0f')} % "
+            f"| {percent(row['walkers_share'])} "
             f"| {number(row['walkers_mean'], '.2f')} "
             f"| {row['seeds_with_walkers']} of {row['recorded']} |"
         )
