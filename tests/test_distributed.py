@@ -74,3 +74,38 @@ def test_two_processes_run_one_experiment_together(one_device, tmp_path):
     # earlier one is timed, so its step depends on the machine's speed).
     steps = sorted(int(p.name) for p in (run / "checkpoints").iterdir())
     assert steps[-1] == 4 and len(steps) <= 2
+
+
+#: Every algorithm's smoke schedule on the stand-in physics (chunks of 3), in a process
+#: of N devices; prints one digest of each final state.
+_EVERY_ALGORITHM = """
+import hashlib, jax, numpy as np
+from gaitjax import config as cfg
+from gaitjax.algorithms import ALGORITHMS
+from gaitjax.engine import Engine
+from gaitjax.sim.standin import StandInSimulator
+for algo in ALGORITHMS:
+    config = cfg.default_config(algo, "smoke", seed=5)
+    engine = Engine.from_config(config, StandInSimulator(chunk=3))
+    state = engine.init(config.seed)
+    for phase in engine.schedule:
+        state, _ = engine.step(state, phase)
+    leaves = [np.asarray(x) for x in jax.tree.leaves(jax.device_get(state))]
+    print(algo, hashlib.sha256(b"".join(x.tobytes() for x in leaves)).hexdigest())
+"""
+
+
+def test_every_algorithm_ends_bit_for_bit_alike_on_one_and_on_two_devices():
+    digests = []
+    for devices in (1, 2):
+        flags = f"--xla_force_host_platform_device_count={devices}"
+        done = subprocess.run(
+            [sys.executable, "-c", _EVERY_ALGORITHM],
+            env={**os.environ, "XLA_FLAGS": flags},
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
+        assert done.returncode == 0, done.stderr[-2000:]
+        digests.append(done.stdout.split("\n"))
+    assert digests[0] == digests[1] and len(digests[0]) >= 6
