@@ -1,7 +1,7 @@
 """How many simulations the simulation cache saves, per algorithm, in whole runs.
 
     python benchmarks/cache_hits.py [--scale quick] [--seed 0] [--algos gp,sine]
-        [--markdown benchmarks/results/cache_hits.md]
+        [--markdown benchmarks/results/cache_hits.md] [--tiny]
 
 Runs each algorithm once at the scale on the native backend with the cache on
 (``run.cache_simulations``, its default size) and prints, per algorithm, the
@@ -65,7 +65,10 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--algos", default=",".join(ALGORITHMS))
     parser.add_argument("--markdown", type=Path, default=None)
+    parser.add_argument("--tiny", action="store_true", help="one sine run at smoke scale")
     args = parser.parse_args()
+    if args.tiny:
+        args.scale, args.algos = "smoke", "sine"
     algos = args.algos.split(",")
     unknown = [a for a in algos if a not in ALGORITHMS]
     if unknown:

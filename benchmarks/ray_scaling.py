@@ -1,6 +1,6 @@
 """The ray backend's scaling: one batch on 1 and on 2 actors, and the cost per call.
 
-    python benchmarks/ray_scaling.py [--batch 64] [--steps 1500] [--repeats 3]
+    python benchmarks/ray_scaling.py [--batch 64] [--steps 1500] [--repeats 3] [--tiny]
 
 Starts a local Ray instance with as many CPUs as the machine has, then times the
 physics of one batch of random joint targets (best of ``--repeats``) on the native
@@ -43,7 +43,10 @@ def main() -> None:
     parser.add_argument("--batch", type=int, default=64)
     parser.add_argument("--steps", type=int, default=1500)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--tiny", action="store_true", help="2 simulations of 20 steps")
     args = parser.parse_args()
+    if args.tiny:
+        args.batch, args.steps, args.repeats = 2, 20, 1
     import ray
 
     ray.init(num_cpus=os.cpu_count(), include_dashboard=False, log_to_driver=False)
