@@ -27,12 +27,21 @@ RETRIES = 3
 LOST = 255
 
 
-def connect(address: str) -> None:
+#: Seconds to wait for a cluster's head to answer before giving up on it.
+CONNECT_TIMEOUT_S = 10.0
+
+
+def connect(address: str, what: str = "--ray") -> None:
     """Joins the Ray cluster at ``address`` (``auto``, ``local`` or host:port), unless this
     process has joined one already.
 
+    Args:
+        address: where the cluster is.
+        what: the setting that named it, for the error message.
+
     Raises:
-        ConfigError: Ray is not installed, or no cluster answers at ``address``.
+        ConfigError: Ray is not installed, or no cluster answers at ``address`` (within
+            ``CONNECT_TIMEOUT_S`` for a host:port, which Ray itself would retry forever).
     """
     try:
         import ray
@@ -42,16 +51,34 @@ def connect(address: str) -> None:
         ) from None
     if ray.is_initialized():
         return
+    if address not in ("auto", "local"):
+        _check_reachable(address, what)
     try:
         ray.init(
-            address=None if address == "local" else address,
+            # "local" starts a cluster here, whatever RAY_ADDRESS or `ray start` left.
+            address=address,
             include_dashboard=False,
             log_to_driver=False,
             configure_logging=False,
         )
     except (ConnectionError, ValueError, RuntimeError) as error:
         first = (str(error).strip().splitlines() or [""])[0]
-        raise ConfigError(f"--ray {address}: no Ray cluster to join ({first})") from None
+        raise ConfigError(f"{what} {address}: no Ray cluster to join ({first})") from None
+
+
+def _check_reachable(address: str, what: str) -> None:
+    import socket
+
+    host, _, port = address.rpartition(":")
+    host = host.removeprefix("ray://")
+    try:
+        with socket.create_connection((host, int(port)), timeout=CONNECT_TIMEOUT_S):
+            pass
+    except (OSError, ValueError) as error:
+        raise ConfigError(
+            f"{what} {address}: no Ray cluster answers there ({type(error).__name__}: "
+            f"{error}); give host:port of a head started with `ray start --head`"
+        ) from None
 
 
 def run_on_ray(jobs: list[Job], address: str) -> Iterator[tuple[Path, int, float]]:

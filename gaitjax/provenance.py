@@ -29,6 +29,10 @@ def versions() -> dict[str, str]:
     return out
 
 
+#: The committed results, relative to the checkout: outputs, whatever they hold.
+RESULTS = "experiments/results"
+
+
 def code_version() -> dict[str, Any]:
     """The git commit of gaitjax's checkout and whether it has uncommitted changes.
 
@@ -44,8 +48,12 @@ def code_version() -> dict[str, Any]:
 
     try:
         commit = git("rev-parse", "HEAD")
-        # Run directories and logs are outputs, not code: only tracked files count.
-        dirty = bool(git("status", "--porcelain", "--untracked-files=no"))
+        # Run directories and logs are outputs, not code: only tracked files count, and
+        # not the committed results (a rerun that replaces them must not count as a
+        # change of the code that makes the next one).
+        dirty = bool(
+            git("status", "--porcelain", "--untracked-files=no", "--", ".", f":(exclude){RESULTS}")
+        )
     except (OSError, subprocess.CalledProcessError):
         return {"commit": None, "dirty": None}
     return {"commit": commit, "dirty": dirty}

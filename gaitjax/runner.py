@@ -193,6 +193,13 @@ def main(
     """Runs the grid; returns the exit status: 0, 1 if a run failed, 2 for bad input."""
     try:
         return _main(argv, prog, default_results)
+    except KeyboardInterrupt:
+        print(
+            f"{prog}: interrupted; runs that had started are checkpointed: start the same "
+            "command again to resume them",
+            file=sys.stderr,
+        )
+        return 130
     except OSError as error:  # an unwritable results folder, a full disk: one line
         print(f"{prog}: error: {os_error_line(error)}", file=sys.stderr)
         return 2
@@ -289,10 +296,13 @@ def _main(argv: list[str] | None, prog: str, default_results: Path) -> int:
 
 
 def _as_completed(pool: concurrent.futures.Executor, todo: list[Job]):
-    with pool:
+    try:
         futures = [pool.submit(run_one, job) for job in todo]
         for future in concurrent.futures.as_completed(futures):
             yield future.result()
+    finally:
+        # Interrupted: start no queued run (those going checkpoint on their SIGINT).
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _report_runs(finished, count: int, results: Path) -> int:

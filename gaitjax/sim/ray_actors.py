@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from gaitjax.config import ConfigError
 from gaitjax.robot import Robot
 from gaitjax.sim.native import NativeSimulator
 
@@ -60,8 +61,16 @@ class RaySimulator:
     ):
         from gaitjax.cluster import connect
 
-        connect(address)
+        connect(address, what="simulation.ray_address")
         import ray
+
+        cpus = ray.cluster_resources().get("CPU", 0)
+        if actors * nthread > cpus:
+            # Ray would wait forever for CPUs that no node has.
+            raise ConfigError(
+                f"simulation.ray_actors x simulation.nthread = {actors} x {nthread} CPUs, "
+                f"but the Ray cluster has {cpus:g}"
+            )
 
         self._ray = ray
         self.robot = robot
