@@ -26,7 +26,6 @@ import json
 import math
 import os
 import sys
-import time
 from pathlib import Path
 
 import jax
@@ -35,20 +34,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from timing import best_time  # noqa: E402
+
 from gaitjax import gp  # noqa: E402
 from gaitjax.gp import program as prog  # noqa: E402
 from gaitjax.robot import initial_state, load_robot  # noqa: E402
 from gaitjax.sim.native import NativeSimulator  # noqa: E402
-
-
-def best_of(repeats: int, fn) -> float:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return min(times)
-
 
 # -- trees as nested tuples, from gaitjax's postfix arrays ---------------------------
 
@@ -161,11 +152,15 @@ def gp_evaluation(trees: int, repeats: int) -> dict:
     evaluate = jax.jit(gp.evaluate)
     jax.block_until_ready(evaluate(programs, times))  # compiled once
     out = {"trees": trees, "time_samples": len(times)}
-    out["gaitjax_s"] = best_of(repeats, lambda: jax.block_until_ready(evaluate(programs, times)))
+    out["gaitjax_s"] = best_time(
+        repeats=repeats, fn=lambda: jax.block_until_ready(evaluate(programs, times))
+    )
     ops, consts = np.asarray(programs.ops), np.asarray(programs.consts)
     nested = [to_tree(o, c) for o, c in zip(ops, consts, strict=True)]
     t64 = times.astype(np.float64)
-    out["numpy_recursive_s"] = best_of(repeats, lambda: [numpy_eval(n, t64) for n in nested])
+    out["numpy_recursive_s"] = best_time(
+        repeats=repeats, fn=lambda: [numpy_eval(n, t64) for n in nested]
+    )
     reference = np.asarray(evaluate(programs, times), np.float64)
     mine = np.stack([np.broadcast_to(numpy_eval(n, t64), t64.shape) for n in nested])
     out["agree_numpy"] = _agree(reference, mine)
@@ -180,7 +175,7 @@ def gp_evaluation(trees: int, repeats: int) -> dict:
         # DEAP's way: compile each tree to a function, then call it on the times.
         return [dgp.compile(tree, pset)(t64) for tree in dtrees]
 
-    out["deap_compile_and_call_s"] = best_of(repeats, deap_run)
+    out["deap_compile_and_call_s"] = best_time(repeats=repeats, fn=deap_run)
     values = np.stack([np.broadcast_to(v, t64.shape) for v in deap_run()])
     out["agree_deap"] = _agree(reference, values)
     out["deap_over_gaitjax"] = out["deap_compile_and_call_s"] / out["gaitjax_s"]
@@ -203,7 +198,7 @@ def simulation(sims: int, steps: int, repeats: int) -> dict:
     threads = os.cpu_count() or 1
     native = NativeSimulator(robot, max_speed=20.0, nthread=threads, chunk=0)
     out = {"simulations": sims, "control_steps": steps, "threads": threads}
-    out["gaitjax_native_s"] = best_of(repeats, lambda: native.physics(targets))
+    out["gaitjax_native_s"] = best_time(repeats=repeats, fn=lambda: native.physics(targets))
     native.close()
     model, x0, sub = robot.model, initial_state(robot.model), robot.substeps
 
@@ -216,7 +211,7 @@ def simulation(sims: int, steps: int, repeats: int) -> dict:
                 for _ in range(sub):
                     mujoco.mj_step(model, data)
 
-    out["python_mj_step_loop_s"] = best_of(repeats, python_loop)
+    out["python_mj_step_loop_s"] = best_time(repeats=repeats, fn=python_loop)
     out["loop_over_gaitjax"] = out["python_mj_step_loop_s"] / out["gaitjax_native_s"]
     out["loop_over_gaitjax_per_core"] = out["loop_over_gaitjax"] / threads
     return out

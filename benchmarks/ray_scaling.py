@@ -17,25 +17,17 @@ import argparse
 import json
 import os
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from timing import best_time  # noqa: E402
+
 from gaitjax.robot import load_robot  # noqa: E402
 from gaitjax.sim.native import NativeSimulator  # noqa: E402
 from gaitjax.sim.ray_actors import RaySimulator  # noqa: E402
-
-
-def best_of(repeats: int, fn) -> float:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 def main() -> None:
@@ -55,12 +47,14 @@ def main() -> None:
     targets = rng.uniform(-0.5, 0.5, (args.batch, args.steps, 12)).astype(np.float32)
     native = NativeSimulator(robot, max_speed=20.0, nthread=1, chunk=0)
     out = {"batch": args.batch, "steps": args.steps, "cpus": os.cpu_count()}
-    out["native_1_thread_s"] = best_of(args.repeats, lambda: native.physics(targets))
+    out["native_1_thread_s"] = best_time(repeats=args.repeats, fn=lambda: native.physics(targets))
     for actors in (1, 2):
         sim = RaySimulator(robot, max_speed=20.0, actors=actors, nthread=1)
         sim.physics(targets[:actors])  # the actors start
-        out[f"ray_{actors}_actors_s"] = best_of(args.repeats, lambda s=sim: s.physics(targets))
-        one = best_of(args.repeats, lambda s=sim, n=actors: s.physics(targets[:n]))
+        out[f"ray_{actors}_actors_s"] = best_time(
+            repeats=args.repeats, fn=lambda s=sim: s.physics(targets)
+        )
+        one = best_time(repeats=args.repeats, fn=lambda s=sim, n=actors: s.physics(targets[:n]))
         # A call of one simulation per actor, less the physics of one simulation.
         out[f"ray_{actors}_overhead_s"] = one - out["native_1_thread_s"] / args.batch
         sim.close()
