@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import threading
@@ -43,6 +44,9 @@ def test_the_grid_on_ray_gives_the_local_runner_s_results(cluster, tmp_path):
     assert main([*GRID, "--ray", "auto", "--results", str(remote)]) == 0
 
 
+@pytest.mark.skipif(
+    not (shutil.which("pgrep") and shutil.which("ps")), reason="needs pgrep and ps (procps)"
+)
 def test_a_run_whose_worker_dies_is_retried_and_resumes_to_the_same_end(cluster, tmp_path):
     grid = ["--scale", "smoke", "--seeds", "1", "--algos", "sine"]
     grid += ["--set", "evolution.generations=12", "--set", "run.checkpoint_every=1"]
