@@ -261,6 +261,7 @@ class Engine:
         best = update_best(state.best, batch.gaits, fitness, targets, rollout.position)
         diverged = jnp.sum(fitness.diverged).astype(jnp.int32)
         walking = ~fitness.diverged & (fitness.penalty == 0)
+        walkers = jnp.sum(walking).astype(jnp.int32)
         new_state = RunState(
             key=key,
             step=state.step + 1,
@@ -279,8 +280,8 @@ class Engine:
             mean=jnp.mean(fitness.total),
             median=jnp.median(fitness.total),
             diverged=diverged,
-            walkers=jnp.sum(walking).astype(jnp.int32),
-            walkers_mean=jnp.sum(jnp.where(walking, fitness.total, 0.0)) / jnp.sum(walking),
+            walkers=walkers,
+            walkers_mean=jnp.sum(jnp.where(walking, fitness.total, 0.0)) / walkers,
         )
         return new_state, stats
 

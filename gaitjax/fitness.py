@@ -227,7 +227,7 @@ def parse_extra_terms(text: str) -> tuple[tuple[str, float], ...]:
         if not equals or not _NAME.match(name):
             raise ValueError(
                 f"extra_terms: {entry!r} is not name=weight (a name is a term of "
-                f"{', '.join(sorted(set(TERMS) - set(PAPER_TERMS)))} or a module:function)"
+                f"{_extra_names()} or a module:function)"
             )
         if name in PAPER_TERMS:
             raise ValueError(
@@ -236,8 +236,7 @@ def parse_extra_terms(text: str) -> tuple[tuple[str, float], ...]:
             )
         if ":" not in name and name not in TERMS:
             raise ValueError(
-                f"extra_terms: no term {name!r}; one of "
-                f"{', '.join(sorted(set(TERMS) - set(PAPER_TERMS)))}, or a module:function"
+                f"extra_terms: no term {name!r}; one of {_extra_names()}, or a module:function"
             )
         if name in terms:
             raise ValueError(f"extra_terms: {name} is named twice")
@@ -251,6 +250,11 @@ def parse_extra_terms(text: str) -> tuple[tuple[str, float], ...]:
             )
         terms[name] = value
     return tuple(terms.items())
+
+
+def _extra_names() -> str:
+    """The built-in terms that ``extra_terms`` can name."""
+    return ", ".join(sorted(set(TERMS) - set(PAPER_TERMS)))
 
 
 @functools.cache

@@ -290,12 +290,13 @@ def _main(argv: list[str] | None, prog: str, default_results: Path) -> int:
 
         finished = run_on_ray(todo, args.ray)
     else:
-        pool = concurrent.futures.ThreadPoolExecutor(max_workers=args.jobs)
-        finished = _as_completed(pool, todo)
+        finished = _run_locally(todo, args.jobs)
     return _report_runs(finished, len(todo), args.results)
 
 
-def _as_completed(pool: concurrent.futures.Executor, todo: list[Job]):
+def _run_locally(todo: list[Job], jobs: int):
+    """Runs ``todo``, ``jobs`` at once; yields ``(run, exit status, seconds)`` as each ends."""
+    pool = concurrent.futures.ThreadPoolExecutor(max_workers=jobs)
     try:
         futures = [pool.submit(run_one, job) for job in todo]
         for future in concurrent.futures.as_completed(futures):

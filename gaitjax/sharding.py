@@ -36,8 +36,8 @@ def replicated(mesh: Mesh) -> NamedSharding:
     return NamedSharding(mesh, PartitionSpec())
 
 
-def _round_up(n: int, multiple: int) -> int:
-    return -(-n // multiple) * multiple
+def _ceil_div(n: int, d: int) -> int:
+    return -(-n // d)
 
 
 def chunk_size(batch: int, most: int) -> int:
@@ -46,8 +46,7 @@ def chunk_size(batch: int, most: int) -> int:
     """
     if most <= 0 or batch <= most:
         return max(batch, 1)
-    chunks = -(-batch // most)
-    return -(-batch // chunks)
+    return _ceil_div(batch, _ceil_div(batch, most))
 
 
 def over_batch(
@@ -72,7 +71,7 @@ def over_batch(
     def wrapped(x: jax.Array) -> Any:
         batch = x.shape[0]
         size = chunk_size(batch, chunk)
-        chunks = _round_up(_round_up(batch, size) // size, devices)
+        chunks = _ceil_div(_ceil_div(batch, size), devices) * devices
         padded = chunks * size
         if padded != batch:
             x = jnp.concatenate([x, jnp.repeat(x[-1:], padded - batch, axis=0)])

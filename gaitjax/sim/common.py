@@ -10,6 +10,8 @@ physics starts.
 from __future__ import annotations
 
 import dataclasses
+import functools
+from collections.abc import Callable
 from typing import Any, NamedTuple, Protocol
 
 import jax
@@ -158,3 +160,11 @@ def decode_sensors(
     finite = jnp.all(jnp.isfinite(sensors), axis=(1, 2))
     ok = finite & jnp.all(clock_ok, axis=1) & jnp.all(speed <= max_speed, axis=1)
     return Rollout(position=position.astype(jnp.float32), diverged=~ok)
+
+
+def sensor_decoder(robot: Robot, max_speed: float) -> Callable[[jax.Array], Rollout]:
+    """``decode_sensors`` for ``robot``'s sensor rows: the ``decode`` of every backend
+    whose physics records ``sensordata`` (native, MJX, ray)."""
+    return functools.partial(
+        decode_sensors, layout=SensorLayout.of(robot), robot=robot, max_speed=max_speed
+    )

@@ -8,7 +8,6 @@ batch shape and is reused across calls.
 from __future__ import annotations
 
 import contextlib
-import functools
 import io
 
 import jax
@@ -17,7 +16,7 @@ from jax.sharding import Mesh
 
 from gaitjax.robot import Robot
 from gaitjax.sharding import batch_mesh, over_batch
-from gaitjax.sim.common import Rollout, SensorLayout, decode_sensors
+from gaitjax.sim.common import Rollout, sensor_decoder
 
 # mujoco.mjx prints a notice when its optional Warp backend is missing; gaitjax never
 # uses Warp, and importing gaitjax must print nothing.
@@ -47,10 +46,7 @@ class MjxSimulator:
         # On this process's own device: in a multi-process run MJX's default device can
         # belong to another process, and the jitted step closes over the model.
         self._model = mjx.put_model(robot.model, device=jax.local_devices()[0])
-        self._layout = SensorLayout.of(robot)
-        self.decode = functools.partial(
-            decode_sensors, layout=self._layout, robot=robot, max_speed=max_speed
-        )
+        self.decode = sensor_decoder(robot, max_speed)
         self._physics = over_batch(self._simulate, self.mesh, chunk)
         self._rollout = jax.jit(lambda targets: self.decode(self.physics(targets)))
 

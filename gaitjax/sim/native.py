@@ -6,7 +6,6 @@ simulations, so the only Python work per call is a loop over chunks of the batch
 
 from __future__ import annotations
 
-import functools
 import logging
 import os
 
@@ -16,7 +15,7 @@ import numpy as np
 from mujoco import rollout as mj_rollout
 
 from gaitjax.robot import Robot, initial_state
-from gaitjax.sim.common import Rollout, SensorLayout, decode_sensors
+from gaitjax.sim.common import Rollout, SensorLayout, sensor_decoder
 
 _log = logging.getLogger(__name__)
 
@@ -50,9 +49,7 @@ class NativeSimulator:
         self._x0 = initial_state(robot.model)
         self._datas = [mujoco.MjData(robot.model) for _ in range(self.nthread)]
         self._pool = mj_rollout.Rollout(nthread=self.nthread)
-        self.decode = functools.partial(
-            decode_sensors, layout=self._layout, robot=robot, max_speed=max_speed
-        )
+        self.decode = sensor_decoder(robot, max_speed)
         self._decode = jax.jit(self.decode)
 
     def physics(self, targets: np.ndarray) -> np.ndarray:

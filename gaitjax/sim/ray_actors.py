@@ -12,10 +12,12 @@ the native backend makes, on any number of actors (the tests check it).
 
 from __future__ import annotations
 
+import jax
 import numpy as np
 
 from gaitjax.config import ConfigError
 from gaitjax.robot import Robot
+from gaitjax.sim.common import sensor_decoder
 from gaitjax.sim.native import NativeSimulator
 
 
@@ -75,9 +77,8 @@ class RaySimulator:
         self._ray = ray
         self.robot = robot
         # The decoding half is the native backend's own, so a raw row means the same.
-        self._local = NativeSimulator(robot, max_speed=max_speed, nthread=1, chunk=chunk)
-        self._local.close()  # only its decode is used here
-        self.decode = self._local.decode
+        self.decode = sensor_decoder(robot, max_speed)
+        self._decode = jax.jit(self.decode)
         actor = ray.remote(num_cpus=nthread)(_NativeActor)
         self._actors = [
             actor.remote(robot, max_speed, nthread, chunk) for _ in range(max(1, actors))
@@ -93,7 +94,7 @@ class RaySimulator:
 
     def rollout(self, targets):
         """Simulates joint targets (batch, steps, 12); see ``Simulator``."""
-        return self._local._decode(self.physics(np.asarray(targets)))
+        return self._decode(self.physics(np.asarray(targets)))
 
     def close(self) -> None:
         """Ends the actors."""
