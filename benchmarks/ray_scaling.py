@@ -39,28 +39,34 @@ def main() -> None:
     args = parser.parse_args()
     if args.tiny:
         args.batch, args.steps, args.repeats = 2, 20, 1
+    print(json.dumps(measure(args.batch, args.steps, args.repeats)))
+
+
+def measure(batch: int, steps: int, repeats: int) -> dict:
+    """The figures of the module docstring, on a local Ray instance started and stopped
+    here (``benchmarks/throughput.py`` reports them too)."""
     import ray
 
     ray.init(num_cpus=os.cpu_count(), include_dashboard=False, log_to_driver=False)
     robot = load_robot()
     rng = np.random.default_rng(0)
-    targets = rng.uniform(-0.5, 0.5, (args.batch, args.steps, 12)).astype(np.float32)
+    targets = rng.uniform(-0.5, 0.5, (batch, steps, 12)).astype(np.float32)
     native = NativeSimulator(robot, max_speed=20.0, nthread=1, chunk=0)
-    out = {"batch": args.batch, "steps": args.steps, "cpus": os.cpu_count()}
-    out["native_1_thread_s"] = best_time(repeats=args.repeats, fn=lambda: native.physics(targets))
+    out = {"batch": batch, "steps": steps, "cpus": os.cpu_count()}
+    out["native_1_thread_s"] = best_time(repeats=repeats, fn=lambda: native.physics(targets))
     for actors in (1, 2):
         sim = RaySimulator(robot, max_speed=20.0, actors=actors, nthread=1)
         sim.physics(targets[:actors])  # the actors start
         out[f"ray_{actors}_actors_s"] = best_time(
-            repeats=args.repeats, fn=lambda s=sim: s.physics(targets)
+            repeats=repeats, fn=lambda s=sim: s.physics(targets)
         )
-        one = best_time(repeats=args.repeats, fn=lambda s=sim, n=actors: s.physics(targets[:n]))
+        one = best_time(repeats=repeats, fn=lambda s=sim, n=actors: s.physics(targets[:n]))
         # A call of one simulation per actor, less the physics of one simulation.
-        out[f"ray_{actors}_overhead_s"] = one - out["native_1_thread_s"] / args.batch
+        out[f"ray_{actors}_overhead_s"] = one - out["native_1_thread_s"] / batch
         sim.close()
     out["speedup_2_vs_1_actor"] = out["ray_1_actors_s"] / out["ray_2_actors_s"]
-    print(json.dumps({k: round(v, 4) if isinstance(v, float) else v for k, v in out.items()}))
     ray.shutdown()
+    return {k: round(v, 4) if isinstance(v, float) else v for k, v in out.items()}
 
 
 if __name__ == "__main__":

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib.util
 import io
 import json
 import os
@@ -203,8 +204,8 @@ def end_to_end_mjx(robot, steps: int, repeats: int) -> dict:
 # -- one generation, broken down ----------------------------------------------------
 
 
-def generation_breakdown(robot, algo: str, steps: int | None) -> dict:
-    config = paper_config(algo, steps, **{"simulation.backend": "native"})
+def generation_breakdown(robot, algo: str, steps: int | None, **overrides) -> dict:
+    config = paper_config(algo, steps, **{"simulation.backend": "native", **overrides})
     sim = native_simulator(robot, config)
     engine, state = first_generation(config)
     phase = next_phase(engine, state)
@@ -313,6 +314,125 @@ def peak_memory(population: int, backend: str, steps: int = 0) -> float:
     return json.loads(out.stdout.strip().splitlines()[-1])["max_rss_mb"]
 
 
+# -- how the cost grows -----------------------------------------------------------------
+
+SCALING_SNIPPET = """
+import json, sys
+sys.path.insert(0, sys.argv[1])
+import throughput
+from gaitjax.robot import load_robot
+population, steps, max_len = (int(a) for a in sys.argv[2:5])
+figures = throughput.generation_breakdown(
+    load_robot(), "gp_coevolution", steps, **throughput.scaling_overrides(population, max_len)
+)
+status = open("/proc/self/status").read().split("VmHWM:")[1].split()
+print(json.dumps({**figures, "max_rss_mb": int(status[0]) / 1024}))
+"""
+
+
+def scaling_overrides(population: int, max_len: int) -> dict:
+    """GP co-evolution's leg population of ``population`` with trees ``max_len`` long.
+
+    Initial trees are at most depth 4 (31 nodes) at every length, so that every
+    length holds the same trees and only the programs' fixed length changes."""
+    return {"evolution.population": population, "gp.max_len": max_len, "gp.init_max_depth": 4}
+
+
+def scaling_point(population: int, steps: int, max_len: int) -> dict:
+    """One generation of GP co-evolution, broken down, and the peak memory of the fresh
+    process that ran it."""
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            SCALING_SNIPPET,
+            str(HERE),
+            str(population),
+            str(steps),
+            str(max_len),
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    figures = json.loads(out.stdout.strip().splitlines()[-1])
+    return {"population": population, "steps": steps, "max_len": max_len, **figures}
+
+
+#: Where the cost per unit may stray from the smallest point's and still count as linear.
+LINEAR_TOLERANCE = 0.15
+
+
+def sweep(name: str, points: list[dict], units, cost_key: str) -> dict:
+    """A sweep over one size with its cost per unit relative to the smallest point.
+
+    Args:
+        name: the size swept (``population``, ``steps`` or ``max_len``).
+        points: ``scaling_point`` figures, smallest size first.
+        units: the work of a point (for example simulations x control steps).
+        cost_key: the seconds that should grow linearly in the size.
+
+    Returns:
+        The points with ``cost_per_unit_relative`` added, and ``linear_up_to``: the
+        largest size up to which every point's cost per unit is within
+        ``LINEAR_TOLERANCE`` of the smallest point's (cost grows linearly up to there).
+    """
+    first = points[0][cost_key] / units(points[0])
+    linear_up_to = points[0][name]
+    for p in points:
+        p["cost_per_unit_relative"] = p[cost_key] / units(p) / first
+    for p in points:
+        if abs(p["cost_per_unit_relative"] - 1) > LINEAR_TOLERANCE:
+            break
+        linear_up_to = p[name]
+    return {"size": name, "cost": cost_key, "points": points, "linear_up_to": linear_up_to}
+
+
+def scaling(tiny: bool, quick: bool) -> dict:
+    """Throughput and peak memory as population, simulated time and tree length grow."""
+    hz = paper_config("gp_coevolution").fitness.control_hz
+    if tiny:
+        populations, durations, lengths = [8, 16], [10], [64]
+        base = {"population": 8, "steps": 10, "max_len": 64}
+    else:
+        populations = [64, 256, 1024, 4096]
+        durations = [round(seconds * hz) for seconds in (2, 6, 12, 24)]
+        lengths = [32, 64, 128, 256]
+        base = {"population": 256, "steps": round(2 * hz), "max_len": 128}
+        if quick:
+            populations, durations, lengths = populations[:-1], durations[:-1], lengths[:-1]
+    cache: dict[tuple, dict] = {}
+
+    def point(**change) -> dict:
+        args = {**base, **change}
+        key = (args["population"], args["steps"], args["max_len"])
+        if key not in cache:
+            cache[key] = scaling_point(*key)
+        return dict(cache[key])
+
+    simulation_steps = lambda p: p["population"] * p["steps"]  # noqa: E731
+    # The interpreter runs every slot of a program at every time sample.
+    program_slots = lambda p: p["population"] * p["steps"] * p["max_len"]  # noqa: E731
+    return {
+        "control_hz": hz,
+        "sweeps": [
+            sweep(
+                "population",
+                [point(population=n) for n in populations],
+                simulation_steps,
+                "generation_s",
+            ),
+            sweep("steps", [point(steps=n) for n in durations], simulation_steps, "generation_s"),
+            sweep(
+                "max_len",
+                [point(max_len=n, steps=round(12 * hz) if not tiny else 10) for n in lengths],
+                program_slots,
+                "assembly_s",
+            ),
+        ],
+    }
+
+
 # -- report -----------------------------------------------------------------------------
 
 
@@ -364,9 +484,77 @@ def markdown(result: dict) -> str:
     for row in result["memory"]:
         cells = (row["backend"], row["steps"], row["population"], f"{row['max_rss_mb']:,.0f}")
         lines.append("| " + " | ".join(str(c) for c in cells) + " |")
+    lines += scaling_markdown(result["scaling"])
+    r = result["ray"]
+    if r is None:
+        lines += ["", "Ray: not measured (the `[cluster]` extra is not installed)."]
+    else:
+        lines += [
+            "",
+            f"Ray backend, one batch of {r['batch']} simulations x {r['steps']} control steps "
+            f"on {r['cpus']} CPUs: native with 1 thread {r['native_1_thread_s']:.2f} s, 1 actor "
+            f"{r['ray_1_actors_s']:.2f} s, 2 actors {r['ray_2_actors_s']:.2f} s: 2 against 1 "
+            f"actor **{r['speedup_2_vs_1_actor']:.2f}x**; overhead per call "
+            f"{1000 * r['ray_2_overhead_s']:.0f} ms with 2 actors, so that N hosts take "
+            "about physics / N + overhead.",
+        ]
     lines += ["", "Goals:", ""]
     lines += [f"- {name}: {'met' if ok else 'missed'}" for name, ok in result["goals"].items()]
     return "\n".join(lines) + "\n"
+
+
+SWEEP_TITLES = {
+    "population": ("population (simulations)", "generation"),
+    "steps": ("simulated seconds", "generation"),
+    "max_len": ("tree length (program slots)", "GP assembly"),
+}
+
+
+def scaling_markdown(scaling: dict) -> list[str]:
+    hz = scaling["control_hz"]
+    lines = [
+        "",
+        "How the cost grows: one generation of GP co-evolution on the native backend, each "
+        "point in a fresh process.  Cost per unit is the seconds per simulated control step "
+        "(per program slot and sample for tree length), relative to the sweep's smallest "
+        f"point; linear means within {100 * LINEAR_TOLERANCE:.0f} % of it.",
+    ]
+    for s in scaling["sweeps"]:
+        title, cost = SWEEP_TITLES[s["size"]]
+        lines += [
+            "",
+            f"| {title} | population | simulated s | tree length | {cost} s | "
+            "control steps/s | cost per unit | peak MB |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for p in s["points"]:
+            size = p["steps"] / hz if s["size"] == "steps" else p[s["size"]]
+            rate = p["population"] * p["steps"] / p["generation_s"]
+            lines.append(
+                f"| {size:g} | {p['population']} | {p['steps'] / hz:g} | {p['max_len']} | "
+                f"{p[s['cost']]:.3f} | {rate:,.0f} | {p['cost_per_unit_relative']:.2f} | "
+                f"{p['max_rss_mb']:,.0f} |"
+            )
+        last = s["points"][-1][s["size"]]
+
+        def shown(size, name=s["size"]):
+            return size / hz if name == "steps" else size
+
+        upto = shown(s["linear_up_to"])
+        whole = s["linear_up_to"] == last
+        beyond = s["points"][-1]["cost_per_unit_relative"]
+        lines += [
+            "",
+            f"The {cost} time grows linearly in {title} "
+            + (
+                "over the whole range."
+                if whole
+                else f"up to {upto:g}; beyond, "
+                + ("slower" if beyond < 1 else "faster")
+                + f" than linearly (cost per unit {beyond:.2f} at {shown(last):g})."
+            ),
+        ]
+    return lines
 
 
 def main() -> None:
@@ -430,6 +618,15 @@ def main() -> None:
     ]
     # The largest population measured (500, or 8 with --tiny).
     memory_500 = max(r["max_rss_mb"] for r in result["memory"] if r["population"] == sizes[-1])
+    result["scaling"] = scaling(args.tiny, args.quick)
+    if importlib.util.find_spec("ray") is None:
+        result["ray"] = None  # the [cluster] extra is not installed
+    else:
+        import ray_scaling
+
+        result["ray"] = (
+            ray_scaling.measure(2, 20, 1) if args.tiny else ray_scaling.measure(64, 1500, 3)
+        )
     result["goals"] = {
         "end to end >= 0.9 of the bound, native": native["ratio_to_bound"] >= 0.9,
         "end to end >= 0.9 of the bound, mjx": mjx_figures["ratio_to_bound"] >= 0.9,
@@ -441,6 +638,10 @@ def main() -> None:
         ],
         "peak memory at population 500 < 4 GB": memory_500 < 4096,
     }
+    if result["ray"] is not None:
+        result["goals"]["2 ray actors >= 1.8x 1 actor"] = (
+            result["ray"]["speedup_2_vs_1_actor"] >= 1.8
+        )
     print(json.dumps(result, indent=2))
     args.markdown.parent.mkdir(parents=True, exist_ok=True)
     args.markdown.write_text(markdown(result))
