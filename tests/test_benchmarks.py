@@ -37,4 +37,8 @@ def test_benchmark_runs_in_tiny_mode(name, tmp_path):
     assert figures
     if name == "throughput.py":
         assert "ratio_to_bound" in figures["native"]
+        sweeps = {s["size"]: s for s in figures["scaling"]["sweeps"]}
+        assert set(sweeps) == {"population", "steps", "max_len"}
+        assert all(s["points"][0]["cost_per_unit_relative"] == 1 for s in sweeps.values())
+        assert figures["ray"] is None or figures["ray"]["speedup_2_vs_1_actor"] > 0
         assert (tmp_path / "out.md").read_text().startswith("# Throughput")
