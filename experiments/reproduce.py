@@ -119,14 +119,7 @@ def rerun_command(run: Path, out: Path) -> list[str]:
     # Refuses what the experiment would refuse (ConfigError); keys added since get
     # their defaults, which the run had without naming them.
     recorded = cfg.normalised(json.loads((run / "config.json").read_text())["config"])
-    preset = cfg.default_config(recorded["algo"], recorded["scale"], recorded["seed"])
-    # Through JSON, as config.json was written, so that a tuple equals its list.
-    preset = json.loads(json.dumps(cfg.as_dict(preset)))
-    settings = [
-        f"{key}={_lookup(recorded, key)}"
-        for key in cfg.differing_keys(preset, recorded)
-        if not key.startswith(HOW_TO_RUN)
-    ]
+    settings = cfg.command_settings(recorded, skip=HOW_TO_RUN)
     return [
         sys.executable,
         "-m",
@@ -142,14 +135,6 @@ def rerun_command(run: Path, out: Path) -> list[str]:
         str(out),
         *(arg for setting in settings for arg in ("--set", setting)),
     ]
-
-
-def _lookup(tree: dict, dotted: str) -> str:
-    value = tree
-    for part in dotted.split("."):
-        value = value[part]
-    # JSON, so that lists (a target) and booleans read back as the config parses them.
-    return json.dumps(value) if isinstance(value, (list, bool)) else str(value)
 
 
 def differences(committed: Path, rerun: Path) -> list[str]:

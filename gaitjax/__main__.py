@@ -6,7 +6,9 @@ Each subcommand is a module's own command line, under one name:
 - ``grid``: the runner of many runs, seeds x algorithms (``experiments/run.py``);
 - ``report``: Table 1, statistics and figures from a folder of runs;
 - ``replay``: re-simulate a run's best gait from its genome, check it, watch it;
-- ``demo``: simulate the hand-written sanity gait.
+- ``demo``: simulate the hand-written sanity gait;
+- ``primitives``: motion primitives from a co-evolution run, by re-evolving
+  coordination only (``python -m gaitjax.primitives``).
 """
 
 from __future__ import annotations
@@ -25,12 +27,13 @@ COMMANDS = {
     "report": ("gaitjax.report.__main__", "Table 1, statistics and figures from runs"),
     "replay": ("gaitjax.replay", "re-simulate a run's best gait; check, film or view it"),
     "demo": ("gaitjax.demo", "simulate the hand-written sanity gait"),
+    "primitives": ("gaitjax.primitives", "turn, back up, step aside: new GA for frozen legs"),
 }
 
 
 def _usage() -> str:
     lines = ["usage: gaitjax COMMAND [ARGS ...]   (gaitjax COMMAND --help for its options)", ""]
-    lines += [f"  {name:<8}{text}" for name, (_, text) in COMMANDS.items()]
+    lines += [f"  {name:<11}{text}" for name, (_, text) in COMMANDS.items()]
     return "\n".join(lines) + "\n"
 
 

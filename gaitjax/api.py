@@ -21,7 +21,6 @@ from gaitjax.engine import gait_template
 from gaitjax.errors import UsageError
 from gaitjax.fitness import check_extra_terms, evaluate_fitness
 from gaitjax.genome import GENOME_FILE, controls_of, run_gait
-from gaitjax.robot import load_robot
 from gaitjax.sim import Simulator, make_simulator
 
 
@@ -90,7 +89,7 @@ def evaluate_gait(
     controls = controls_of(builder, gait)
     own = simulator is None
     if own:
-        robot = load_robot(config.simulation.model_file, config.fitness.control_hz)
+        robot = cfg.robot_of(config)
         simulator = make_simulator(robot, dataclasses.replace(config.simulation, nthread=1))
     try:
         physics = jax.jit(simulator.physics) if simulator.pure else simulator.physics
@@ -108,7 +107,9 @@ def evaluate_gait(
     @jax.jit
     def score(raw):
         rollout = simulator.decode(raw)
-        return rollout, evaluate_fitness(rollout.position, rollout.diverged, config.fitness)
+        return rollout, evaluate_fitness(
+            rollout.position, rollout.diverged, config.fitness, rollout.yaw
+        )
 
     rollout, fitness = score(jax.tree.map(lambda x: jnp.repeat(x, batch, axis=0), raw))
     return Score(

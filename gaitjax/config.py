@@ -29,8 +29,10 @@ from gaitjax.fitness import FitnessConfig
 from gaitjax.gait import GaitConfig
 from gaitjax.gp.config import GPConfig
 from gaitjax.grid import ALGORITHMS
+from gaitjax.robot import Robot, load_robot
 from gaitjax.sim.common import SimulationConfig
 from gaitjax.sine import SineConfig
+from gaitjax.tasks import needs_yaw
 
 
 class ConfigError(ValueError):
@@ -118,6 +120,46 @@ class RunConfig:
 
 
 @dataclasses.dataclass(frozen=True)
+class PrimitiveConfig:
+    """A motion primitive (the paper's section 6): only coordinations evolve, by the GA
+    module, for single-leg patterns frozen from a finished co-evolution run
+    (``gaitjax primitives``, ``gaitjax.algorithms.primitive``).
+
+    Attributes:
+        legs: the frozen leg patterns, as JSON: a list of legs in ``result.json``'s
+            readable form (``gait.leg``: 3 formulas, or 3 joints' sine parameters), which
+            reads back exactly.  Empty (the default): an ordinary run.
+        generations: GA phases after the initial population is evaluated; each breeds
+            ``evolution.coordination_children`` coordinations, each simulated with
+            every frozen leg.
+        source: the run the legs came from; recorded for the reader, never read.
+    """
+
+    legs: str = ""
+    generations: int = 0
+    source: str = ""
+
+    def __post_init__(self):
+        at_least(self, generations=0)
+        if self.legs:
+            self.leg_descriptions()  # raises ValueError on a bad one
+
+    def leg_descriptions(self) -> list:
+        """The legs' readable forms (``legs`` parsed), at least one.
+
+        Raises:
+            ValueError: ``legs`` is not a JSON list of legs.
+        """
+        try:
+            legs = json.loads(self.legs)
+        except ValueError:
+            raise ValueError("primitive.legs must be JSON: a list of legs") from None
+        if not (isinstance(legs, list) and legs and all(isinstance(x, list) for x in legs)):
+            raise ValueError("primitive.legs must be a JSON list of legs, each a list of 3 joints")
+        return legs
+
+
+@dataclasses.dataclass(frozen=True)
 class Config:
     """A whole run.
 
@@ -138,6 +180,7 @@ class Config:
     fitness: FitnessConfig = FitnessConfig()
     simulation: SimulationConfig = SimulationConfig()
     run: RunConfig = RunConfig()
+    primitive: PrimitiveConfig = PrimitiveConfig()
 
     def __post_init__(self):
         if self.algo not in ALGORITHMS:
@@ -153,6 +196,11 @@ class Config:
             _check_number(key, value)
         if self.decomposition == "coevolution":
             _check_coevolution(self.evolution)
+        if self.primitive.legs and self.decomposition != "coevolution":
+            raise ValueError(
+                f"primitive.legs: a primitive freezes the legs of a co-evolution run, and "
+                f"{self.algo} has no GA module to evolve coordinations with"
+            )
 
     @property
     def decomposition(self) -> str:
@@ -266,6 +314,16 @@ SCALES: dict[str, dict[str, dict[str, Any]]] = {
         "single": {"evolution.population": 600, "evolution.generations": 250},
     },
 }
+
+
+def robot_of(config: Config) -> Robot:
+    """The robot a run of ``config`` simulates: its model at its control rate, recording
+    what its task is scored on (``gaitjax.robot.load_robot``, whose errors it raises)."""
+    return load_robot(
+        config.simulation.model_file,
+        config.fitness.control_hz,
+        orientation=needs_yaw(config.fitness.task),
+    )
 
 
 def default_config(algo: str = "gp_coevolution", scale: str = "quick", seed: int = 0) -> Config:
@@ -492,6 +550,28 @@ def differing_keys(a: Mapping, b: Mapping, prefix: str = "") -> list[str]:
         elif x != y:
             out.append(prefix + key)
     return out
+
+
+def command_settings(recorded: Mapping[str, Any], skip: tuple[str, ...] = ()) -> list[str]:
+    """``key=value``, as ``--set`` reads them, for every setting of a recorded config
+    (``normalised``) that differs from the preset of its algo, scale and seed, apart
+    from keys that start with one of ``skip``: the command line that remakes it."""
+    preset = default_config(recorded["algo"], recorded["scale"], recorded["seed"])
+    # Through JSON, as config.json was written, so that a tuple equals its list.
+    preset = json.loads(json.dumps(as_dict(preset)))
+    return [
+        f"{key}={_setting_text(recorded, key)}"
+        for key in differing_keys(preset, recorded)
+        if not key.startswith(skip)
+    ]
+
+
+def _setting_text(tree: Mapping[str, Any], dotted: str) -> str:
+    value: Any = tree
+    for part in dotted.split("."):
+        value = value[part]
+    # JSON, so that lists (a target) and booleans read back as the config parses them.
+    return json.dumps(value) if isinstance(value, (list, bool)) else str(value)
 
 
 #: Settings that may differ between the runs of one experiment: the seed, and how a

@@ -256,7 +256,7 @@ class Engine:
 
     def _tell(self, phase: Phase, state: RunState, key, batch, targets, raw: Any):
         rollout = self.simulator.decode(raw)
-        fitness = evaluate_fitness(rollout.position, rollout.diverged, self.fitness)
+        fitness = evaluate_fitness(rollout.position, rollout.diverged, self.fitness, rollout.yaw)
         algo = phase.tell(state.algo, batch, fitness, state.generation)
         best = update_best(state.best, batch.gaits, fitness, targets, rollout.position)
         diverged = jnp.sum(fitness.diverged).astype(jnp.int32)

@@ -300,9 +300,10 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
         if run.cache is not None and run.cache.hits
         else ""
     )
+    task = config.fitness.task
     print(
         f"{'already finished: ' if already else ''}{result['paper_name']}: best fitness "
-        f"{result['fitness']:.3f} (distance "
+        f"{result['fitness']:.3f} ({'distance' if task == 'reach' else task} "
         f"{result['distance']:.3f}, penalty {result['penalty']:.0f}"
         f"{f', extra {extra:.3f}' if (extra := result.get('extra', 0.0)) else ''}) after "
         f"{result['simulations']} simulations{saved} in {result['wall_seconds']:.0f} s; "

@@ -2,7 +2,8 @@
 
 The robot starts lying in the centre of a flat arena, gets a start-up period to
 stand up, then walks.  Its fitness is the distance of the central torso block's
-final xy from a target straight to the north, plus a posture penalty: a fixed
+final xy from a target straight to the north (or the term of another task,
+``gaitjax.tasks``, set by ``FitnessConfig.task``), plus a posture penalty: a fixed
 amount for every control step of the walking period in which the central block is
 lower than a minimum height.  Distances are measured in block edges, so the target
 (0, 40) of the paper reads on its scale (Table 1: 33 to 40).
@@ -29,8 +30,9 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from gaitjax.checks import at_least, greater_than
+from gaitjax.checks import at_least, greater_than, one_of
 from gaitjax.robot import BLOCK_EDGE, CONTROL_HZ
+from gaitjax.tasks import TASKS, reach_term, task_term
 
 #: The largest worst fitness: float32 holds every whole number up to 2**24 exactly.
 WORST_FITNESS_MAX = 2**24
@@ -62,6 +64,17 @@ class FitnessConfig:
             commas (empty: the paper's fitness).  A name is one of ``TERMS`` beyond the
             paper's two, or a ``module:function`` to import; weights are at least 0, and
             each term's value is clipped to [0, distance_cap].
+        task: what the gait is asked to do, one of ``gaitjax.tasks.TASKS``: ``reach``
+            (the paper's: walk to ``target``), ``backward``, ``sideways_left`` or
+            ``sideways_right`` (walk to ``target`` turned about the start), or
+            ``turn_left`` or ``turn_right`` (turn in place; section 6's primitives).
+        turn_degrees: the angle of the turning tasks.  90 degrees: the paper's section
+            6 names left and right turns without an angle, and a right angle strings
+            into the square paths of ``gaitjax.navigate``.
+        yaw_scale: block edges per radian of a turning task's angle error.  40 / pi, so
+            that a turn missed by half a revolution costs what standing still costs in
+            the paper's task (its target is 40 block edges away); the paper has no
+            turning task to take a value from.
     """
 
     target: tuple[float, float] = (0.0, 40.0)
@@ -73,13 +86,21 @@ class FitnessConfig:
     control_hz: int = CONTROL_HZ
     distance_cap: float = 1000.0
     extra_terms: str = ""
+    task: str = "reach"
+    turn_degrees: float = 90.0
+    yaw_scale: float = 40.0 / math.pi
 
     def __post_init__(self):
         # One spelling per setting ("bounce = 1" is "bounce=1.0"), so that a resume or
         # the report compares settings, not their typing; raises ValueError on a bad one.
         canonical = ", ".join(f"{n}={w!r}" for n, w in parse_extra_terms(self.extra_terms))
         object.__setattr__(self, "extra_terms", canonical)
-        greater_than(self, min_height=0, walking_seconds=0, block_edge=0, distance_cap=0)
+        one_of(self, "task", TASKS)
+        greater_than(
+            self, min_height=0, walking_seconds=0, block_edge=0, distance_cap=0, yaw_scale=0
+        )
+        if not 0 < self.turn_degrees <= 720:
+            raise ValueError(f"turn_degrees must be in (0, 720], got {self.turn_degrees}")
         at_least(self, penalty=0, startup_seconds=0, control_hz=1)
         if len(self.target) != 2:
             raise ValueError(f"target must be two numbers (x, y), got {self.target}")
@@ -132,7 +153,8 @@ class Fitness(NamedTuple):
 
     Attributes:
         total: the fitness, minimised.
-        distance: distance of the final position from the target, block edges.
+        distance: the task's term (``gaitjax.tasks``): for the paper's task, the distance
+            of the final position from the target, block edges.
         penalty: the posture penalty.
         extra: the weighted sum of the extra terms (``FitnessConfig.extra_terms``).
         diverged: whether the simulation diverged (its total is the worst fitness).
@@ -143,21 +165,6 @@ class Fitness(NamedTuple):
     penalty: jax.Array
     extra: jax.Array
     diverged: jax.Array
-
-
-def distance_term(position: jax.Array, config: FitnessConfig) -> jax.Array:
-    """Distance of the final xy from the target, in block edges.
-
-    Args:
-        position: tracked positions in metres, (batch, steps, 3).
-        config: fitness settings.
-
-    Returns:
-        (batch,) distances, clipped at ``config.distance_cap``.
-    """
-    final_xy = position[:, -1, :2] / config.block_edge
-    distance = jnp.linalg.norm(final_xy - jnp.asarray(config.target, final_xy.dtype), axis=-1)
-    return jnp.minimum(distance, config.distance_cap)
 
 
 def posture_term(position: jax.Array, config: FitnessConfig) -> jax.Array:
@@ -199,7 +206,7 @@ Term = Callable[[jax.Array, FitnessConfig], jax.Array]
 #: The fitness terms by name.  ``FitnessConfig.scales`` weighs the paper's two; any
 #: other is weighed in by naming it in ``FitnessConfig.extra_terms``.
 TERMS: dict[str, Term] = {
-    "distance": distance_term,
+    "distance": reach_term,  # the reach tasks' term (gaitjax.tasks)
     "posture": posture_term,
     "bounce": bounce_term,
 }
@@ -331,7 +338,12 @@ def extra_term(position: jax.Array, config: FitnessConfig) -> jax.Array:
     return total
 
 
-def evaluate_fitness(position: jax.Array, diverged: jax.Array, config: FitnessConfig) -> Fitness:
+def evaluate_fitness(
+    position: jax.Array,
+    diverged: jax.Array,
+    config: FitnessConfig,
+    yaw: jax.Array | None = None,
+) -> Fitness:
     """Scores a batch of simulated trajectories.
 
     Args:
@@ -339,6 +351,8 @@ def evaluate_fitness(position: jax.Array, diverged: jax.Array, config: FitnessCo
             ``steps == config.total_steps``; entries of diverged simulations may be NaN.
         diverged: (batch,) bool, true where the simulation diverged.
         config: fitness settings.
+        yaw: the torso's yaw in radians, (batch, steps), where the simulation recorded
+            it (``Rollout.yaw``); the turning tasks need it.
 
     Returns:
         The ``Fitness``, every field (batch,); finite everywhere.
@@ -349,9 +363,15 @@ def evaluate_fitness(position: jax.Array, diverged: jax.Array, config: FitnessCo
             f"{config.total_steps} (start-up {config.startup_steps} + walk {config.walking_steps})"
         )
     diverged = diverged | ~jnp.all(jnp.isfinite(position), axis=(1, 2))
+    if yaw is not None:
+        diverged = diverged | ~jnp.all(jnp.isfinite(yaw), axis=1)
+        yaw = jnp.where(diverged[:, None], 0.0, yaw)
     # NaN must not reach the terms (NaN < h is False, and norms of NaN are NaN).
     position = jnp.where(diverged[:, None, None], 0.0, position)
-    terms = {name: TERMS[name](position, config) for name in PAPER_TERMS}
+    terms = {
+        "distance": task_term(position, yaw, config),
+        "posture": TERMS["posture"](position, config),
+    }
     scales = config.scales
     total = sum(scales[name] * value for name, value in terms.items())
     if config.extra_scales:

@@ -30,7 +30,6 @@ from gaitjax.genome import GENOME_FILE, save_genome
 from gaitjax.grid import PAPER_NAMES
 from gaitjax.memory import check_fits
 from gaitjax.provenance import resumed_record, run_record
-from gaitjax.robot import load_robot
 from gaitjax.rules import evaluation_rules
 from gaitjax.sim import make_simulator, resolve_backend
 from gaitjax.sim.cache import CacheStats
@@ -120,7 +119,8 @@ def result_record(config: cfg.Config, engine: Engine, state: RunState, wall_s: f
     final_xy = best.trajectory[-1, :2] / config.fitness.block_edge
     return {
         "algo": config.algo,
-        "paper_name": PAPER_NAMES[config.algo],
+        "paper_name": PAPER_NAMES[config.algo]
+        + (f" primitive ({config.fitness.task})" if config.primitive.legs else ""),
         "scale": config.scale,
         "seed": config.seed,
         "fitness": float(best.fitness),
@@ -287,7 +287,7 @@ def run_experiment(
     if primary:
         _check_directory(out, resume)
     try:
-        robot = load_robot(config.simulation.model_file, config.fitness.control_hz)
+        robot = cfg.robot_of(config)
     except (FileNotFoundError, ValueError) as error:
         raise UsageError(str(error)) from None
     check_fits(config, robot)

@@ -150,10 +150,11 @@ def _read_controls(path: Path, shape: tuple[int, ...]) -> np.ndarray:
 
 def _load_robot(record: dict, config: Config, run: Path) -> Robot:
     """The run's robot, refused where the model file's bytes changed since the run."""
-    from gaitjax.robot import load_robot, model_sha256
+    from gaitjax.config import robot_of
+    from gaitjax.robot import model_sha256
 
     try:
-        robot = load_robot(config.simulation.model_file, config.fitness.control_hz)
+        robot = robot_of(config)
     except (FileNotFoundError, ValueError) as error:
         raise UsageError(f"{run}: {error}") from None
     replay = record.get("replay")

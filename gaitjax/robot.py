@@ -50,6 +50,13 @@ TRACKED_SITE = "center"
 #: Sensors the simulators record at every physics step, in this order.
 SENSORS = ("center_pos", "center_vel", "clock")
 
+#: The tracked site's orientation (a unit quaternion), added to the model where a task
+#: needs the torso's yaw (``load_robot(orientation=True)``).  It is added when loading,
+#: not written in the model file, so that the paper's task runs the very model, and
+#: the very compiled programs, that its committed runs were made with; a sensor reads
+#: the state and changes no physics (``tests/test_tasks.py`` checks this).
+ORIENTATION_SENSOR = "center_quat"
+
 #: Joint limits of the blocks' arms (section 2).
 JOINT_LIMIT = np.pi / 2
 
@@ -76,6 +83,9 @@ class Robot:
     def control_dt(self) -> float:
         return self.timestep * self.substeps
 
+    def has_sensor(self, name: str) -> bool:
+        return mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SENSOR, name) >= 0
+
     def sensor_slice(self, name: str) -> slice:
         """Columns of ``sensordata`` that hold sensor ``name``."""
         i = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SENSOR, name)
@@ -101,13 +111,17 @@ def model_sha256(path: str | Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def load_robot(model_file: str | Path = DEFAULT_MODEL, control_hz: int = CONTROL_HZ) -> Robot:
+def load_robot(
+    model_file: str | Path = DEFAULT_MODEL, control_hz: int = CONTROL_HZ, orientation: bool = False
+) -> Robot:
     """Loads and checks the quadruped model.
 
     Args:
         model_file: path of an MJCF file with the layout of ``assets/crab_quadruped.xml``,
             or the name of a model in ``ASSETS`` (see ``model_path``).
         control_hz: control rate; the model's timestep must divide its period.
+        orientation: also record the tracked site's orientation
+            (``ORIENTATION_SENSOR``), for tasks scored on the torso's yaw.
 
     Returns:
         The loaded ``Robot``.
@@ -121,7 +135,7 @@ def load_robot(model_file: str | Path = DEFAULT_MODEL, control_hz: int = CONTROL
     if not path.is_file():
         raise FileNotFoundError(f"model file not found: {path}")
     try:
-        model = mujoco.MjModel.from_xml_path(str(path))
+        model = _compile(path, orientation)
     except ValueError as error:  # MuJoCo's XML errors arrive as ValueError
         raise ValueError(f"cannot load model {path}: {error}") from None
     _check_model(model, path)
@@ -144,6 +158,23 @@ def _check_model(model: mujoco.MjModel, path: Path) -> None:
     for name in SENSORS:
         if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, name) < 0:
             raise ValueError(f"{path}: no sensor named {name!r}")
+
+
+def _compile(path: Path, orientation: bool) -> mujoco.MjModel:
+    model = mujoco.MjModel.from_xml_path(str(path))
+    if (
+        not orientation
+        or mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, ORIENTATION_SENSOR) >= 0
+    ):
+        return model  # a model of the user's own may record it already
+    spec = mujoco.MjSpec.from_file(str(path))
+    spec.add_sensor(
+        name=ORIENTATION_SENSOR,
+        type=mujoco.mjtSensor.mjSENS_FRAMEQUAT,
+        objtype=mujoco.mjtObj.mjOBJ_SITE,
+        objname=TRACKED_SITE,
+    )
+    return spec.compile()
 
 
 def initial_state(model: mujoco.MjModel) -> np.ndarray:

@@ -9,14 +9,19 @@ registry, cover it.
 
 from __future__ import annotations
 
+import jax
+import jax.numpy as jnp
+
 from gaitjax.algorithms.base import Algorithm, Batch, Params, Phase
 from gaitjax.algorithms.coevolution import Coevolution
 from gaitjax.algorithms.composite import Composite
+from gaitjax.algorithms.primitive import FrozenLegs
 from gaitjax.algorithms.undecomposed import Undecomposed
 from gaitjax.config import Config
-from gaitjax.families import make_family
+from gaitjax.families import Family, make_family
 from gaitjax.gait import GaitBuilder
 from gaitjax.grid import ALGORITHMS, DECOMPOSITIONS, FAMILIES, PAPER_NAMES
+from gaitjax.robot import LEG_JOINTS
 
 #: Decomposition -> its algorithm class (each has ``from_config(family, config)``).
 DECOMPOSITION_CLASSES = {
@@ -41,10 +46,33 @@ __all__ = [
 
 
 def make_algorithm(config: Config) -> Algorithm:
-    """The algorithm of ``config.algo``, built from ``config``."""
+    """The algorithm of ``config.algo``, built from ``config``; with frozen legs
+    (``config.primitive.legs``), the GA-only search of a motion primitive."""
     family_name, decomposition = ALGORITHMS[config.algo]
     family = make_family(family_name, config.gp, config.sine)
+    if config.primitive.legs:
+        return FrozenLegs.from_config(family, config, frozen_legs(family, config))
     return DECOMPOSITION_CLASSES[decomposition].from_config(family, config)
+
+
+def frozen_legs(family: Family, config: Config):
+    """The legs of ``config.primitive.legs`` as one genome, leading axes (k, 3).
+
+    Raises:
+        ValueError: a leg is not a readable single-leg pattern of the family.
+    """
+    legs = []
+    for i, description in enumerate(config.primitive.leg_descriptions()):
+        try:
+            leg = family.from_description(description)
+        except ValueError as error:
+            # The first line: a formula's caret display does not fit a one-line error.
+            first = (str(error).splitlines() or [""])[0].rstrip(":")
+            raise ValueError(f"primitive.legs: leg {i}: {first}") from None
+        if jax.tree.leaves(leg)[0].shape[0] != len(LEG_JOINTS):
+            raise ValueError(f"primitive.legs: leg {i} has not {len(LEG_JOINTS)} joints")
+        legs.append(leg)
+    return jax.tree.map(lambda *x: jnp.stack(x), *legs)
 
 
 def make_builder(config: Config) -> GaitBuilder:

@@ -19,7 +19,8 @@ import jax.numpy as jnp
 from jax.sharding import Mesh
 
 from gaitjax.checks import at_least, greater_than, one_of
-from gaitjax.robot import DEFAULT_MODEL, SENSORS, Robot
+from gaitjax.robot import DEFAULT_MODEL, ORIENTATION_SENSOR, SENSORS, Robot
+from gaitjax.tasks import yaw_of_quaternion
 
 #: ``simulation.backend`` choices: ``auto`` resolves to one of the other two.
 BACKENDS = ("auto", "mjx", "native", "ray")
@@ -78,10 +79,14 @@ class Rollout(NamedTuple):
             entry ``k`` is the state one physics step before the end of control step k.
         diverged: (batch,) bool: the simulation produced non-finite values, exceeded
             ``max_speed``, or was reset by MuJoCo's instability guard.
+        yaw: (batch, steps) the tracked site's yaw in radians, read as ``position`` is,
+            where the robot records its orientation (``load_robot(orientation=True)``);
+            else None.
     """
 
     position: jax.Array
     diverged: jax.Array
+    yaw: jax.Array | None = None
 
 
 class Simulator(Protocol):
@@ -126,11 +131,15 @@ class SensorLayout:
     velocity: slice
     clock: slice
     width: int
+    orientation: slice | None = None
 
     @classmethod
     def of(cls, robot: Robot) -> SensorLayout:
         slices = [robot.sensor_slice(name) for name in SENSORS]
-        return cls(*slices, width=int(robot.model.nsensordata))
+        orientation = (
+            robot.sensor_slice(ORIENTATION_SENSOR) if robot.has_sensor(ORIENTATION_SENSOR) else None
+        )
+        return cls(*slices, width=int(robot.model.nsensordata), orientation=orientation)
 
 
 def decode_sensors(
@@ -159,7 +168,10 @@ def decode_sensors(
     clock_ok = jnp.abs(clock - expected) < 0.5 * robot.timestep
     finite = jnp.all(jnp.isfinite(sensors), axis=(1, 2))
     ok = finite & jnp.all(clock_ok, axis=1) & jnp.all(speed <= max_speed, axis=1)
-    return Rollout(position=position.astype(jnp.float32), diverged=~ok)
+    yaw = None
+    if layout.orientation is not None:
+        yaw = yaw_of_quaternion(sensors[..., layout.orientation]).astype(jnp.float32)
+    return Rollout(position=position.astype(jnp.float32), diverged=~ok, yaw=yaw)
 
 
 def sensor_decoder(robot: Robot, max_speed: float) -> Callable[[jax.Array], Rollout]:

@@ -52,11 +52,15 @@ class StandInSimulator:
         north = 0.05 * jnp.cumsum(change * jnp.sign(lift), axis=1)
         east = 0.01 * jnp.cumsum(targets[..., 2::3].mean(axis=-1), axis=1) / targets.shape[1]
         position = jnp.stack([east, north, height], axis=-1)
+        # It turns by the mean of its middle joints' targets, so turning tasks have
+        # something to find too; wrapped into (-pi, pi] as a sensor's yaw is.
+        turned = jnp.cumsum(targets[..., 1::3].mean(axis=-1), axis=1) / targets.shape[1]
+        yaw = jnp.angle(jnp.exp(1j * 4.0 * turned)).astype(jnp.float32)
         diverged = jnp.zeros(targets.shape[0], bool)
         if self.diverge_above is not None:
             diverged = jnp.max(targets, axis=(1, 2)) > self.diverge_above
             position = jnp.where(diverged[:, None, None], jnp.nan, position)
-        return Rollout(position=position, diverged=diverged)
+        return Rollout(position=position, diverged=diverged, yaw=yaw)
 
     def rollout(self, targets: np.ndarray | jax.Array) -> Rollout:
         return self._rollout(targets)

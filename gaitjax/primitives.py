@@ -1,0 +1,204 @@
+"""``gaitjax primitives RUN --tasks backward,turn_left,turn_right``: motion primitives
+from a finished co-evolution run, by re-evolving coordination only (section 6).
+
+For each task, the run's best single-leg pattern (or, with ``--legs K``, its K best
+legs of the final population, from its last checkpoint) is frozen and only
+coordinations evolve, by the GA module (``gaitjax.algorithms.primitive``).  Each
+primitive is an ordinary run of the experiment command, with the run's own settings
+plus ``fitness.task``, ``primitive.legs`` (the frozen legs, exactly) and
+``primitive.generations``, in ``OUT/<task>`` (``OUT`` is ``RUN-primitives`` beside
+the run unless given): the same files, checkpoints, resume and replay as any run.  Calling the
+command again skips the finished primitives and resumes an interrupted one.
+
+The budget is the run's own: ``primitive.generations`` is the most GA phases that,
+with the initial population's evaluation, simulate no more gaits than a full
+co-evolution run of the run's settings, so that a primitive compares with a
+co-evolution on its task at the same budget.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from gaitjax import config as cfg
+from gaitjax.cli import OneLineParser
+from gaitjax.errors import UsageError
+from gaitjax.tasks import TASKS
+
+PROG = "python -m gaitjax.primitives"
+#: Settings of the source run that say how it ran, not what: left to today's defaults.
+HOW_TO_RUN = ("run.", "simulation.nthread")
+
+
+def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
+    parser = OneLineParser(prog=prog, description=__doc__.split("\n\n")[0])
+    parser.add_argument("run", type=Path, help="a finished co-evolution run directory")
+    parser.add_argument(
+        "--tasks",
+        required=True,
+        help=f"comma-separated tasks, of: {', '.join(t for t in TASKS if t != 'reach')}",
+    )
+    parser.add_argument(
+        "--legs", type=int, default=1, metavar="K", help="freeze the K best legs (default 1)"
+    )
+    parser.add_argument("--out", type=Path, help="folder of the primitives (RUN-primitives)")
+    parser.add_argument("--seed", type=int, help="seed of the GA (default: the run's)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    return parser
+
+
+def parse_tasks(text: str) -> list[str]:
+    """``"backward, turn_left"`` as a list of task names, each once."""
+    tasks = [t.strip() for t in text.split(",") if t.strip()]
+    unknown = [t for t in tasks if t not in TASKS]
+    if not tasks or unknown:
+        raise UsageError(
+            f"--tasks: {'no task' if not tasks else 'unknown task ' + ', '.join(unknown)} "
+            f"(choose from {', '.join(TASKS)})"
+        )
+    if len(set(tasks)) != len(tasks):
+        raise UsageError("--tasks: a task is named twice")
+    return tasks
+
+
+def source_config(run: Path) -> tuple[dict, cfg.Config]:
+    """The finished run's recorded config (normalised) and its ``Config``.
+
+    Raises:
+        UsageError: ``run`` is no finished co-evolution run, or not one of a paper task.
+    """
+    for name in ("config.json", "result.json"):
+        if not (run / name).is_file():
+            raise UsageError(f"{run}: no {name}; give a finished run directory")
+    try:
+        recorded = cfg.normalised(json.loads((run / "config.json").read_text())["config"])
+        config = cfg.from_dict(recorded)
+    except (ValueError, KeyError, TypeError) as error:
+        raise UsageError(f"{run / 'config.json'}: not a run's config ({error})") from None
+    if config.decomposition != "coevolution":
+        raise UsageError(
+            f"{run}: a {config.algo} run; primitives freeze the legs of a co-evolution run "
+            "(gp_coevolution or sine_coevolution), whose GA module evolves coordinations"
+        )
+    if config.primitive.legs:
+        raise UsageError(f"{run}: a primitive itself; give the co-evolution run it came from")
+    return recorded, config
+
+
+def best_legs(run: Path, config: cfg.Config, k: int) -> list:
+    """The run's ``k`` best legs in readable form, best first.
+
+    The best one is ``result.json``'s gait; more come from the final population of the
+    run's last checkpoint, ranked by their fitness with their linked coordination.
+    """
+    result = json.loads((run / "result.json").read_text())
+    best = result.get("gait", {}).get("leg") if isinstance(result.get("gait"), dict) else None
+    if not isinstance(best, list):
+        raise UsageError(f"{run / 'result.json'}: no readable best leg (gait.leg)")
+    if k == 1:
+        return [best]
+    import jax
+    import numpy as np
+
+    from gaitjax.algorithms import make_builder
+    from gaitjax.checkpoint import Checkpointer, CheckpointError
+    from gaitjax.engine import Engine
+    from gaitjax.sim.standin import StandInSimulator
+
+    folder = run / "checkpoints"
+    if not folder.is_dir():
+        raise UsageError(f"{run}: --legs {k} reads the run's last checkpoint, and it has none")
+    engine = Engine.from_config(config, StandInSimulator())  # for the state's shapes only
+    try:
+        checkpointer = Checkpointer(folder, keep=config.run.keep_checkpoints)
+        try:
+            _, state = checkpointer.restore(jax.eval_shape(lambda: engine.init(config.seed)))
+        finally:
+            checkpointer.close()
+    except CheckpointError as error:
+        raise UsageError(f"{run}: --legs {k} reads the run's last checkpoint: {error}") from None
+    legs, fitness = state.algo.legs, np.asarray(state.algo.leg_fitness)
+    if k > fitness.shape[0]:
+        raise UsageError(f"--legs {k}: the run's population has {fitness.shape[0]} legs")
+    family = make_builder(config).family
+    order = np.argsort(fitness, kind="stable")[:k]
+    return [family.describe(jax.tree.map(lambda x, i=i: x[i], legs)) for i in order]
+
+
+def budget(config: cfg.Config) -> int:
+    """Simulations of a whole run of ``config``."""
+    from gaitjax.algorithms import make_algorithm
+
+    algorithm = make_algorithm(config)
+    return sum(algorithm.phases[name].batch for name in algorithm.schedule())
+
+
+def primitive_settings(config: cfg.Config, legs: list, task: str, run: Path) -> list[str]:
+    """The ``--set`` settings that make a primitive of ``task`` at ``config``'s budget."""
+    e = config.evolution
+    k = len(legs)
+    initial = e.coordination_population * k
+    generations = max(0, (budget(config) - initial) // (e.coordination_children * k))
+    return [
+        f"fitness.task={task}",
+        f"primitive.legs={json.dumps(legs, separators=(',', ':'))}",
+        f"primitive.generations={generations}",
+        f"primitive.source={run.resolve()}",
+    ]
+
+
+def default_out(run: Path) -> Path:
+    """``RUN-primitives`` beside the run (a run directory holds no other runs)."""
+    run = run.resolve()
+    return run.with_name(f"{run.name}-primitives")
+
+
+def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
+    """Runs the command; returns its exit status (2 for bad input)."""
+    from gaitjax import experiment
+
+    parser = build_parser(prog)
+    args = parser.parse_args(argv)
+    try:
+        tasks = parse_tasks(args.tasks)
+        if args.legs < 1:
+            raise UsageError(f"--legs must be at least 1, got {args.legs}")
+        recorded, config = source_config(args.run)
+        legs = best_legs(args.run, config, args.legs)
+    except UsageError as error:
+        print(f"{prog}: error: {error}", file=sys.stderr)
+        return 2
+    out = args.out if args.out is not None else default_out(args.run)
+    seed = recorded["seed"] if args.seed is None else args.seed
+    quiet = ["--quiet"] if args.quiet else []
+    for task in tasks:
+        folder = out / task
+        if (folder / "result.json").is_file():
+            print(f"{task}: already finished in {folder}")
+            continue
+        if (folder / "config.json").is_file():
+            status = experiment.main(["--resume", str(folder), *quiet], prog=prog)
+        else:
+            settings = [
+                *cfg.command_settings(recorded, skip=HOW_TO_RUN),
+                *primitive_settings(config, legs, task, args.run),
+            ]
+            status = experiment.main(
+                [
+                    "--algo", recorded["algo"], "--scale", recorded["scale"],
+                    "--seed", str(seed), "--out", str(folder), *quiet,
+                    *(arg for setting in settings for arg in ("--set", setting)),
+                ],
+                prog=prog,
+            )  # fmt: skip
+        if status != 0:
+            return status
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
