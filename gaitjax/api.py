@@ -19,7 +19,7 @@ from gaitjax import rundir
 from gaitjax.algorithms import make_algorithm, make_builder
 from gaitjax.engine import gait_template
 from gaitjax.errors import UsageError
-from gaitjax.fitness import check_extra_terms, evaluate_fitness
+from gaitjax.fitness import check_extra_terms, score_rollout
 from gaitjax.genome import GENOME_FILE, controls_of, run_gait
 from gaitjax.sim import Simulator, make_simulator
 
@@ -107,9 +107,7 @@ def evaluate_gait(
     @jax.jit
     def score(raw):
         rollout = simulator.decode(raw)
-        return rollout, evaluate_fitness(
-            rollout.position, rollout.diverged, config.fitness, rollout.yaw
-        )
+        return rollout, score_rollout(rollout, config.fitness)
 
     rollout, fitness = score(jax.tree.map(lambda x: jnp.repeat(x, batch, axis=0), raw))
     return Score(

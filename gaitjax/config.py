@@ -323,6 +323,7 @@ def robot_of(config: Config) -> Robot:
         config.simulation.model_file,
         config.fitness.control_hz,
         orientation=needs_yaw(config.fitness.task),
+        terrain=config.simulation.terrain,
     )
 
 

@@ -27,7 +27,7 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.demo") ->
     choose_gl()
     import numpy as np
 
-    from gaitjax.fitness import FitnessConfig, evaluate_fitness
+    from gaitjax.fitness import FitnessConfig, score_rollout
     from gaitjax.robot import load_robot
     from gaitjax.sanity import sanity_gait
     from gaitjax.sim import BACKENDS, SimulationConfig, make_simulator
@@ -46,7 +46,7 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.demo") ->
     times = np.arange(fitness_config.total_steps) / fitness_config.control_hz
     controls = sanity_gait(times)
     rollout = simulator.rollout(controls[None])
-    fitness = evaluate_fitness(rollout.position, rollout.diverged, fitness_config, rollout.yaw)
+    fitness = score_rollout(rollout, fitness_config)
     final = np.asarray(rollout.position[0, -1]) / fitness_config.block_edge
     print(
         f"backend {simulator.name}: the sanity gait ends at x={final[0]:.2f}, y={final[1]:.2f} "

@@ -22,7 +22,7 @@ import numpy as np
 
 from gaitjax.algorithms import Algorithm, Phase, make_algorithm, make_builder
 from gaitjax.config import Config
-from gaitjax.fitness import Fitness, FitnessConfig, check_extra_terms, evaluate_fitness
+from gaitjax.fitness import Fitness, FitnessConfig, check_extra_terms, score_rollout
 from gaitjax.gait import GaitBuilder
 from gaitjax.robot import JOINT_NAMES
 from gaitjax.sharding import replicated
@@ -256,7 +256,7 @@ class Engine:
 
     def _tell(self, phase: Phase, state: RunState, key, batch, targets, raw: Any):
         rollout = self.simulator.decode(raw)
-        fitness = evaluate_fitness(rollout.position, rollout.diverged, self.fitness, rollout.yaw)
+        fitness = score_rollout(rollout, self.fitness)
         algo = phase.tell(state.algo, batch, fitness, state.generation)
         best = update_best(state.best, batch.gaits, fitness, targets, rollout.position)
         diverged = jnp.sum(fitness.diverged).astype(jnp.int32)

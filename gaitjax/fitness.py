@@ -338,11 +338,19 @@ def extra_term(position: jax.Array, config: FitnessConfig) -> jax.Array:
     return total
 
 
+def score_rollout(rollout, config: FitnessConfig) -> Fitness:
+    """``evaluate_fitness`` of a ``gaitjax.sim.Rollout``, with what it recorded."""
+    return evaluate_fitness(
+        rollout.position, rollout.diverged, config, yaw=rollout.yaw, ground=rollout.ground
+    )
+
+
 def evaluate_fitness(
     position: jax.Array,
     diverged: jax.Array,
     config: FitnessConfig,
     yaw: jax.Array | None = None,
+    ground: jax.Array | None = None,
 ) -> Fitness:
     """Scores a batch of simulated trajectories.
 
@@ -353,6 +361,8 @@ def evaluate_fitness(
         config: fitness settings.
         yaw: the torso's yaw in radians, (batch, steps), where the simulation recorded
             it (``Rollout.yaw``); the turning tasks need it.
+        ground: the height of the ground beneath the torso in metres, (batch, steps),
+            on a terrain (``Rollout.ground``): every term then sees heights above it.
 
     Returns:
         The ``Fitness``, every field (batch,); finite everywhere.
@@ -366,6 +376,8 @@ def evaluate_fitness(
     if yaw is not None:
         diverged = diverged | ~jnp.all(jnp.isfinite(yaw), axis=1)
         yaw = jnp.where(diverged[:, None], 0.0, yaw)
+    if ground is not None:  # heights above the ground beneath, on a terrain
+        position = position.at[..., 2].add(-ground)
     # NaN must not reach the terms (NaN < h is False, and norms of NaN are NaN).
     position = jnp.where(diverged[:, None, None], 0.0, position)
     terms = {

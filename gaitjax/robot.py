@@ -69,11 +69,13 @@ class Robot:
         model: the compiled MuJoCo model.
         model_file: where it was loaded from.
         substeps: physics steps per control step (control at ``CONTROL_HZ``).
+        terrain: the arena built onto the model (``gaitjax.terrain``).
     """
 
     model: mujoco.MjModel
     model_file: Path
     substeps: int
+    terrain: str = "flat"
 
     @property
     def timestep(self) -> float:
@@ -112,7 +114,10 @@ def model_sha256(path: str | Path) -> str:
 
 
 def load_robot(
-    model_file: str | Path = DEFAULT_MODEL, control_hz: int = CONTROL_HZ, orientation: bool = False
+    model_file: str | Path = DEFAULT_MODEL,
+    control_hz: int = CONTROL_HZ,
+    orientation: bool = False,
+    terrain: str = "flat",
 ) -> Robot:
     """Loads and checks the quadruped model.
 
@@ -122,6 +127,7 @@ def load_robot(
         control_hz: control rate; the model's timestep must divide its period.
         orientation: also record the tracked site's orientation
             (``ORIENTATION_SENSOR``), for tasks scored on the torso's yaw.
+        terrain: the arena (``gaitjax.terrain``): ``flat`` is the model file's own.
 
     Returns:
         The loaded ``Robot``.
@@ -135,7 +141,7 @@ def load_robot(
     if not path.is_file():
         raise FileNotFoundError(f"model file not found: {path}")
     try:
-        model = _compile(path, orientation)
+        model = _compile(path, orientation, terrain)
     except ValueError as error:  # MuJoCo's XML errors arrive as ValueError
         raise ValueError(f"cannot load model {path}: {error}") from None
     _check_model(model, path)
@@ -146,7 +152,7 @@ def load_robot(
             f"{path}: timestep {model.opt.timestep} s does not divide the control period "
             f"1/{control_hz} s"
         )
-    return Robot(model=model, model_file=path, substeps=substeps)
+    return Robot(model=model, model_file=path, substeps=substeps, terrain=terrain)
 
 
 def _check_model(model: mujoco.MjModel, path: Path) -> None:
@@ -160,20 +166,23 @@ def _check_model(model: mujoco.MjModel, path: Path) -> None:
             raise ValueError(f"{path}: no sensor named {name!r}")
 
 
-def _compile(path: Path, orientation: bool) -> mujoco.MjModel:
+def _compile(path: Path, orientation: bool, terrain: str) -> mujoco.MjModel:
+    from gaitjax.terrain import build_terrain, parse_terrain
+
     model = mujoco.MjModel.from_xml_path(str(path))
-    if (
-        not orientation
-        or mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, ORIENTATION_SENSOR) >= 0
-    ):
-        return model  # a model of the user's own may record it already
+    recorded = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, ORIENTATION_SENSOR) >= 0
+    orientation = orientation and not recorded  # a model of the user's own may record it
+    if not orientation and parse_terrain(terrain)[0] == "flat":
+        return model  # the model file as it is: the paper's runs compile exactly this
     spec = mujoco.MjSpec.from_file(str(path))
-    spec.add_sensor(
-        name=ORIENTATION_SENSOR,
-        type=mujoco.mjtSensor.mjSENS_FRAMEQUAT,
-        objtype=mujoco.mjtObj.mjOBJ_SITE,
-        objname=TRACKED_SITE,
-    )
+    if orientation:
+        spec.add_sensor(
+            name=ORIENTATION_SENSOR,
+            type=mujoco.mjtSensor.mjSENS_FRAMEQUAT,
+            objtype=mujoco.mjtObj.mjOBJ_SITE,
+            objname=TRACKED_SITE,
+        )
+    build_terrain(spec, terrain, BLOCK_EDGE)
     return spec.compile()
 
 

@@ -19,8 +19,9 @@ import jax.numpy as jnp
 from jax.sharding import Mesh
 
 from gaitjax.checks import at_least, greater_than, one_of
-from gaitjax.robot import DEFAULT_MODEL, ORIENTATION_SENSOR, SENSORS, Robot
+from gaitjax.robot import BLOCK_EDGE, DEFAULT_MODEL, ORIENTATION_SENSOR, SENSORS, Robot
 from gaitjax.tasks import yaw_of_quaternion
+from gaitjax.terrain import ground_height, parse_terrain
 
 #: ``simulation.backend`` choices: ``auto`` resolves to one of the other two.
 BACKENDS = ("auto", "mjx", "native", "ray")
@@ -53,6 +54,9 @@ class SimulationConfig:
         ray_address: the Ray cluster the ``ray`` backend joins: ``auto`` (the one
             ``ray start`` made on this machine), ``local`` (start one here) or the
             head's host:port.
+        terrain: the arena (``gaitjax.terrain``): ``flat`` (the paper's), ``slope:DEG``
+            (degrees, positive uphill toward the target) or ``stairs:H`` (step height
+            in block edges, positive up), built onto the model as it loads.
     """
 
     model_file: str = DEFAULT_MODEL
@@ -62,9 +66,11 @@ class SimulationConfig:
     chunk: int = 256
     ray_actors: int = 2
     ray_address: str = "auto"
+    terrain: str = "flat"
 
     def __post_init__(self):
         one_of(self, "backend", BACKENDS)
+        parse_terrain(self.terrain)  # raises ValueError on a bad one
         greater_than(self, max_speed=0)
         at_least(self, nthread=0, chunk=0, ray_actors=1)
 
@@ -82,11 +88,15 @@ class Rollout(NamedTuple):
         yaw: (batch, steps) the tracked site's yaw in radians, read as ``position`` is,
             where the robot records its orientation (``load_robot(orientation=True)``);
             else None.
+        ground: (batch, steps) the height in metres of the terrain beneath the tracked
+            site (``gaitjax.terrain.ground_height``), on terrains other than flat; else
+            None (the floor is at 0).
     """
 
     position: jax.Array
     diverged: jax.Array
     yaw: jax.Array | None = None
+    ground: jax.Array | None = None
 
 
 class Simulator(Protocol):
@@ -168,10 +178,14 @@ def decode_sensors(
     clock_ok = jnp.abs(clock - expected) < 0.5 * robot.timestep
     finite = jnp.all(jnp.isfinite(sensors), axis=(1, 2))
     ok = finite & jnp.all(clock_ok, axis=1) & jnp.all(speed <= max_speed, axis=1)
-    yaw = None
+    yaw = ground = None
     if layout.orientation is not None:
         yaw = yaw_of_quaternion(sensors[..., layout.orientation]).astype(jnp.float32)
-    return Rollout(position=position.astype(jnp.float32), diverged=~ok, yaw=yaw)
+    position = position.astype(jnp.float32)
+    if robot.terrain != "flat":
+        edge = jnp.float32(BLOCK_EDGE)
+        ground = ground_height(position[..., 1] / edge, robot.terrain) * edge
+    return Rollout(position=position, diverged=~ok, yaw=yaw, ground=ground)
 
 
 def sensor_decoder(robot: Robot, max_speed: float) -> Callable[[jax.Array], Rollout]:

@@ -1,0 +1,131 @@
+"""How the committed best gaits transfer to slopes and stairs (issue 17, item 4).
+
+    python experiments/terrain_transfer.py experiments/results/quick [--out DIR]
+
+Every finished run's best gait (its exact joint targets, ``best_controls.npy``) is
+simulated once on the flat arena and on each terrain of ``TERRAINS`` (native
+backend), and scored with the run's own fitness settings, heights taken above the
+ground beneath the torso (``gaitjax.terrain``).  Writes ``transfer.csv`` (one row per
+run and terrain) and ``transfer.md`` (per algorithm and terrain: the median fitness over
+the runs, and how many still walk, i.e. score no posture penalty) to ``DIR``
+(``experiments/results/terrain`` by default).  The flat column re-simulates each gait
+as its run did, so it must equal the recorded fitness: the table says how closely.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import statistics
+import sys
+from pathlib import Path
+
+import jax
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from gaitjax import config as cfg  # noqa: E402
+from gaitjax.fitness import score_rollout  # noqa: E402
+from gaitjax.grid import PAPER_NAMES  # noqa: E402
+from gaitjax.robot import load_robot  # noqa: E402
+from gaitjax.sim.native import NativeSimulator  # noqa: E402
+
+TERRAINS = ("flat", "slope:5", "slope:10", "slope:-5", "slope:-10",
+            "stairs:0.2", "stairs:0.5", "stairs:-0.2", "stairs:-0.5")  # fmt: skip
+FIELDS = ("run", "algo", "seed", "terrain", "fitness", "distance", "penalty", "walks",
+          "diverged", "recorded")  # fmt: skip
+
+
+def finished(folder: Path) -> list[Path]:
+    return sorted(
+        p.parent for p in folder.rglob("result.json") if not p.parent.name.startswith(".")
+    )
+
+
+def transfer(runs: list[Path]) -> list[dict]:
+    """One row per run and terrain (``FIELDS``)."""
+    configs = [cfg.from_dict(json.loads((r / "config.json").read_text())["config"]) for r in runs]
+    controls = np.stack([np.load(r / "best_controls.npy") for r in runs])
+    rows = []
+    for terrain in TERRAINS:
+        robot = load_robot(terrain=terrain)
+        sim = NativeSimulator(robot, max_speed=configs[0].simulation.max_speed, nthread=0)
+        try:
+            raw = sim.physics(controls)
+        finally:
+            sim.close()
+        rollout = jax.jit(sim.decode)(raw)
+        for i, (run, config) in enumerate(zip(runs, configs, strict=True)):
+            one = jax.tree.map(lambda x, i=i: x[i : i + 1], rollout)
+            # Scored as in a run: jitted, on a batch (of two: see gaitjax.api).
+            two = jax.tree.map(lambda x: np.repeat(np.asarray(x), 2, axis=0), one)
+            fitness = jax.jit(score_rollout, static_argnums=1)(two, config.fitness)
+            recorded = json.loads((run / "result.json").read_text())["fitness"]
+            rows.append(
+                {
+                    "run": str(run.relative_to(ROOT) if run.is_relative_to(ROOT) else run),
+                    "algo": config.algo,
+                    "seed": config.seed,
+                    "terrain": terrain,
+                    "fitness": float(fitness.total[0]),
+                    "distance": float(fitness.distance[0]),
+                    "penalty": float(fitness.penalty[0]),
+                    "walks": bool(fitness.penalty[0] == 0 and not fitness.diverged[0]),
+                    "diverged": bool(fitness.diverged[0]),
+                    "recorded": recorded,
+                }
+            )
+    return rows
+
+
+def markdown(rows: list[dict]) -> str:
+    algos = sorted({r["algo"] for r in rows}, key=list(PAPER_NAMES).index)
+    flat = [r for r in rows if r["terrain"] == "flat"]
+    worst = max(abs(r["fitness"] - r["recorded"]) for r in flat)
+    lines = [
+        "# How the best gaits transfer to slopes and stairs",
+        "",
+        "Median fitness over each algorithm's runs (lower is better; a run that falls "
+        "pays the posture penalty, 100 a step) and, in brackets, how many of them still "
+        "walk (no posture penalty).  Slopes in degrees (negative: "
+        "down), steps in block edges.  The flat column re-simulates each gait as its run "
+        f"did: it differs from the recorded fitness by at most {worst:.2g}.",
+        "",
+        "| algorithm | " + " | ".join(TERRAINS) + " |",
+        "|---" * (len(TERRAINS) + 1) + "|",
+    ]
+    for algo in algos:
+        cells = []
+        for terrain in TERRAINS:
+            mine = [r for r in rows if r["algo"] == algo and r["terrain"] == terrain]
+            walks = sum(r["walks"] for r in mine)
+            cells.append(
+                f"{statistics.median(r['fitness'] for r in mine):.1f} ({walks}/{len(mine)})"
+            )
+        lines.append(f"| {PAPER_NAMES[algo]} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("results", type=Path, help="a folder of finished runs")
+    parser.add_argument("--out", type=Path, default=ROOT / "experiments/results/terrain")
+    args = parser.parse_args()
+    runs = finished(args.results)
+    if not runs:
+        parser.error(f"no finished runs under {args.results}")
+    rows = transfer(runs)
+    args.out.mkdir(parents=True, exist_ok=True)
+    with open(args.out / "transfer.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=FIELDS)
+        writer.writeheader()
+        writer.writerows(rows)
+    (args.out / "transfer.md").write_text(markdown(rows))
+    print(markdown(rows))
+
+
+if __name__ == "__main__":
+    main()
