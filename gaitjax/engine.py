@@ -13,6 +13,7 @@ a run exactly.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from typing import Any, NamedTuple
 
@@ -20,6 +21,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from gaitjax import staging
 from gaitjax.algorithms import Algorithm, Phase, make_algorithm, make_builder
 from gaitjax.config import Config
 from gaitjax.fitness import Fitness, FitnessConfig, check_extra_terms, score_rollout
@@ -130,6 +132,34 @@ def update_best(best: Best, gaits: Any, fitness: Fitness, targets, position) -> 
     return select_tree(candidate.fitness < best.fitness, candidate, best)
 
 
+@dataclasses.dataclass
+class StagingStats:
+    """What staged evaluation simulated in this call (``gaitjax.staging``).
+
+    Attributes:
+        candidates: candidates simulated short.
+        whole: of those, simulated whole.
+        control_steps: control steps simulated, short runs and whole ones.
+        unstaged_control_steps: what simulating every candidate whole would have cost.
+    """
+
+    candidates: int = 0
+    whole: int = 0
+    control_steps: int = 0
+    unstaged_control_steps: int = 0
+
+    def add(self, candidates: int, whole: int, short_steps: int, steps: int) -> None:
+        self.candidates += candidates
+        self.whole += whole
+        self.control_steps += candidates * short_steps + whole * steps
+        self.unstaged_control_steps += candidates * steps
+
+    @property
+    def physics_saved(self) -> float:
+        """The share of control steps not simulated."""
+        return 1 - self.control_steps / max(self.unstaged_control_steps, 1)
+
+
 class Engine:
     """Runs ``algorithm``'s schedule on ``simulator``.
 
@@ -154,6 +184,11 @@ class Engine:
         cache_simulations: int = 0,
     ):
         check_extra_terms(fitness)  # a user's term fails here, not in the first step
+        if fitness.staged_seconds and simulator.pure:
+            raise ValueError(
+                "fitness.staged_seconds: staged evaluation needs host-side physics (the "
+                f"native or ray backend), not {simulator.name}, which simulates whole batches"
+            )
         self.algorithm = algorithm
         self.builder = builder
         self.simulator = simulator
@@ -165,6 +200,10 @@ class Engine:
             if cache_simulations and not simulator.pure
             else None
         )
+        #: staged evaluation (``gaitjax.staging``): its jitted judge of short runs and
+        #: what it simulated in this call, or None where it is off.
+        self.staging = StagingStats() if fitness.staged_seconds else None
+        self._judge = jax.jit(self._short_run)
         self.schedule: list[str] = algorithm.schedule()
         # With several devices the simulator splits the physics over them; the state
         # stays whole on every device (see gaitjax.sharding).
@@ -244,8 +283,26 @@ class Engine:
         ask, tell = self.steps[phase]
         key, batch, targets = ask(state, self.params)
         physics = self.simulator.physics if self.cache is None else self.cache
-        raw = physics(np.asarray(targets))
-        return tell(state, key, batch, targets, raw)
+        if self.staging is None:
+            return tell(state, key, batch, targets, physics(np.asarray(targets)))
+        return tell(state, key, batch, targets, *self._staged_physics(physics, targets))
+
+    def _short_run(self, raw) -> staging.ShortRun:
+        rollout = self.simulator.decode(raw)
+        return staging.short_run(rollout.position, rollout.diverged, self.fitness, rollout.ground)
+
+    def _staged_physics(self, physics, targets) -> tuple[np.ndarray, staging.ShortRun]:
+        """Short simulations of a batch, then whole ones of those that stood: the whole
+        runs' raw rows (zeros for the culled) and the short runs' verdicts."""
+        targets = np.asarray(targets)
+        short_steps = staging.short_steps(self.fitness)
+        short = self._judge(physics(targets[:, :short_steps]))
+        stood = np.asarray(short.stood)
+        whole = physics(targets[stood])
+        raw = np.zeros((targets.shape[0], *whole.shape[1:]), whole.dtype)
+        raw[stood] = whole
+        self.staging.add(len(stood), int(stood.sum()), short_steps, targets.shape[1])
+        return raw, short
 
     # -- the halves of a step ----------------------------------------------------
 
@@ -254,11 +311,18 @@ class Engine:
         batch = phase.ask(ask_key, state.algo, params, state.generation)
         return key, batch, self.builder.targets(batch.gaits)
 
-    def _tell(self, phase: Phase, state: RunState, key, batch, targets, raw: Any):
+    def _tell(self, phase: Phase, state: RunState, key, batch, targets, raw: Any, short=None):
         rollout = self.simulator.decode(raw)
         fitness = score_rollout(rollout, self.fitness)
+        simulated = fitness
+        if short is not None:  # staged: the culled score from their short runs
+            fitness = staging.merge(
+                fitness, staging.culled_fitness(short, self.fitness), short.stood
+            )
+            # The run's best is a gait simulated whole, which replays to its fitness.
+            simulated = fitness._replace(total=jnp.where(short.stood, fitness.total, jnp.inf))
         algo = phase.tell(state.algo, batch, fitness, state.generation)
-        best = update_best(state.best, batch.gaits, fitness, targets, rollout.position)
+        best = update_best(state.best, batch.gaits, simulated, targets, rollout.position)
         diverged = jnp.sum(fitness.diverged).astype(jnp.int32)
         walking = ~fitness.diverged & (fitness.penalty == 0)
         walkers = jnp.sum(walking).astype(jnp.int32)

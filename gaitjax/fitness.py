@@ -71,6 +71,10 @@ class FitnessConfig:
         turn_degrees: the angle of the turning tasks.  90 degrees: the paper's section
             6 names left and right turns without an angle, and a right angle strings
             into the square paths of ``gaitjax.navigate``.
+        staged_seconds: staged evaluation (``gaitjax.staging``; the paper's section 6):
+            every candidate is first simulated for the start-up and this much walking,
+            and only those that stood through it are simulated whole.  0 (the
+            default) turns it off; it needs host-side physics (native or ray).
         yaw_scale: block edges per radian of a turning task's angle error.  40 / pi, so
             that a turn missed by half a revolution costs what standing still costs in
             the paper's task (its target is 40 block edges away); the paper has no
@@ -89,6 +93,7 @@ class FitnessConfig:
     task: str = "reach"
     turn_degrees: float = 90.0
     yaw_scale: float = 40.0 / math.pi
+    staged_seconds: float = 0.0
 
     def __post_init__(self):
         # One spelling per setting ("bounce = 1" is "bounce=1.0"), so that a resume or
@@ -99,6 +104,16 @@ class FitnessConfig:
         greater_than(
             self, min_height=0, walking_seconds=0, block_edge=0, distance_cap=0, yaw_scale=0
         )
+        if not 0 <= self.staged_seconds < self.walking_seconds:
+            raise ValueError(
+                f"staged_seconds must be at least 0 (0: off) and less than walking_seconds="
+                f"{self.walking_seconds}, got {self.staged_seconds}"
+            )
+        if self.staged_seconds and round(self.staged_seconds * self.control_hz) < 1:
+            raise ValueError(
+                f"staged_seconds x control_hz must give at least one control step, got "
+                f"{self.staged_seconds} x {self.control_hz}"
+            )
         if not 0 < self.turn_degrees <= 720:
             raise ValueError(f"turn_degrees must be in (0, 720], got {self.turn_degrees}")
         at_least(self, penalty=0, startup_seconds=0, control_hz=1)

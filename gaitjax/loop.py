@@ -136,6 +136,17 @@ def result_record(config: cfg.Config, engine: Engine, state: RunState, wall_s: f
         "diverged": int(state.diverged),
         "generations": int(state.generation),
         "wall_seconds": round(wall_s, 3),
+    } | ({"staging": staging_record(engine.staging)} if engine.staging is not None else {})
+
+
+def staging_record(stats) -> dict:
+    """``result.json``'s account of staged evaluation in the run's last call."""
+    return {
+        "candidates": stats.candidates,
+        "simulated_whole": stats.whole,
+        "control_steps": stats.control_steps,
+        "unstaged_control_steps": stats.unstaged_control_steps,
+        "physics_saved": round(stats.physics_saved, 6),
     }
 
 
