@@ -168,7 +168,10 @@ def differences(committed: Path, rerun: Path) -> list[str]:
 
 def _rounded(value):
     if isinstance(value, float):
-        return round(value, 6)
+        # The float32 the number stands for, as older runs rounded it: a shortest
+        # decimal that ends in 5 at the 7th place would otherwise round the other way
+        # (0.5804285 is float32 0.58042848..., which older runs wrote as 0.580428).
+        return round(float(np.float32(value)), 6)
     if isinstance(value, dict):
         return {k: _rounded(v) for k, v in value.items()}
     if isinstance(value, list):

@@ -404,6 +404,11 @@ def test_reproduce_replaces_an_older_run_with_its_identical_rerun(results, tmp_p
         writer.writerows(rows)
     result = json.loads((older / "result.json").read_text())
     del result["extra"]
+    # Older runs wrote the readable gait's numbers rounded to 6 decimals.
+    result["gait"] = json.loads(
+        json.dumps(result["gait"]),
+        parse_float=lambda text: round(float(np.float32(float(text))), 6),
+    )
     (older / "result.json").write_text(json.dumps(result))
     record = json.loads((older / "config.json").read_text())
     del record["config"]["fitness"]["extra_terms"]  # a key later code added
@@ -416,6 +421,15 @@ def test_reproduce_replaces_an_older_run_with_its_identical_rerun(results, tmp_p
     assert list(read_history(older / "history.csv")[0]) == list(HISTORY_COLUMNS)
     assert "extra" in json.loads((older / "result.json").read_text())
     assert not list(older.parent.glob(".seed0.*"))  # nothing of the swap left behind
+
+
+def test_reproduce_rounds_a_readable_number_as_older_runs_did():
+    """0.5804285, the shortest decimal of a float32 phase, is 0.58042848... exactly:
+    older runs wrote 0.580428, and rounding the decimal gives 0.580429."""
+    spec = importlib.util.spec_from_file_location("reproduce", ROOT / "experiments/reproduce.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    assert module._rounded({"phase": [0.5804285, 0.0]}) == {"phase": [0.580428, 0.0]}
 
 
 def test_the_runner_refuses_other_settings_in_one_results_folder(results, tmp_path):
