@@ -8,7 +8,8 @@ Each subcommand is a module's own command line, under one name:
 - ``replay``: re-simulate a run's best gait from its genome, check it, watch it;
 - ``demo``: simulate the hand-written sanity gait;
 - ``primitives``: motion primitives from a co-evolution run, by re-evolving
-  coordination only (``python -m gaitjax.primitives``).
+  coordination only (``python -m gaitjax.primitives``);
+- ``navigate``: follow waypoints with a run's primitives (``python -m gaitjax.navigate``).
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ COMMANDS = {
     "replay": ("gaitjax.replay", "re-simulate a run's best gait; check, film or view it"),
     "demo": ("gaitjax.demo", "simulate the hand-written sanity gait"),
     "primitives": ("gaitjax.primitives", "turn, back up, step aside: new GA for frozen legs"),
+    "navigate": ("gaitjax.navigate", "follow waypoints by stringing primitives together"),
 }
 
 

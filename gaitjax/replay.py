@@ -28,7 +28,6 @@ import numpy as np
 from gaitjax.cli import OneLineParser, add_video_arguments, check_viewer, os_error_line, present
 from gaitjax.display import choose_gl
 from gaitjax.errors import UsageError
-from gaitjax.fitness import check_extra_terms
 
 if TYPE_CHECKING:
     from gaitjax.config import Config
@@ -189,6 +188,7 @@ def replay_run(run: Path, backend: str = "native") -> ReplayResult:
     from gaitjax.algorithms import make_algorithm
     from gaitjax.api import evaluate_gait
     from gaitjax.engine import gait_template
+    from gaitjax.fitness import check_extra_terms
     from gaitjax.genome import GENOME_FILE, load_genome
     from gaitjax.sim import make_simulator
 

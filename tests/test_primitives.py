@@ -17,6 +17,7 @@ from gaitjax.algorithms import make_algorithm
 from gaitjax.engine import Engine
 from gaitjax.experiment import main as experiment
 from gaitjax.loop import run_experiment
+from gaitjax.navigate import main as navigate
 from gaitjax.primitives import budget, default_out, main, primitive_settings, source_config
 from gaitjax.replay import replay_run
 from gaitjax.sim.standin import StandInSimulator
@@ -104,6 +105,14 @@ def test_primitives_run_replay_skip_when_done_and_resume_when_cut_short(
     assert sorted(whole) == sorted(resumed)
     for key in whole:
         np.testing.assert_array_equal(whole[key], resumed[key])
+    # The path follower strings them together in MuJoCo.
+    nav = tmp_path / "nav"
+    argv = [str(source), "--waypoints", "0,5;5,5", "--primitives", str(out), "--seconds", "8"]
+    assert navigate([*argv, "--out", str(nav)]) == 0
+    record = json.loads((nav / "navigate.json").read_text())
+    assert set(record["primitives"]) == {"forward", "turn_right", "backward"}
+    assert len(record["waypoint_errors"]) == 2 and np.isfinite(record["worst_error"])
+    assert (nav / "path.png").stat().st_size > 0
 
 
 def test_the_default_folder_lies_beside_the_run(source):

@@ -1,0 +1,309 @@
+"""``gaitjax navigate RUN --waypoints "0,20;20,20;20,0;0,0"``: a path follower that
+strings motion primitives together (Černý & Kubalík, section 6: primitives used "to
+navigate a robot along some desired path").
+
+The primitives are the best gaits of a co-evolution run (``forward``: the run's own,
+which walks toward its target) and of its primitive runs (``gaitjax primitives``:
+``turn_left``, ``turn_right``, ``backward``, ...), each an open-loop function of
+time.  The follower is closed loop at the primitive level and open loop inside one:
+the robot stands up with the forward gait's start-up, then every ``--segment``
+seconds it reads its pose and picks the next primitive, whose walking controls it
+plays for one segment:
+
+- within ``--radius`` of the current waypoint, the next waypoint becomes current;
+- the bearing of the waypoint against the robot's walking direction (the forward
+  gait walks along the torso's +y at yaw 0) decides: within ``--turn-within`` degrees
+  walk forward, beyond ``135`` degrees walk backward where a ``backward`` primitive
+  exists, else turn toward it (``turn_left`` or ``turn_right``).
+
+It stops when the last waypoint is reached or after ``--seconds``.  Each waypoint's
+error is the path's closest approach to it, in block edges.  Writes ``navigate.json``
+(the waypoints, the primitives chosen, their poses, each waypoint's error, the mean
+and the worst) and ``path.png`` to ``--out``, and with ``--video`` a film of the whole
+walk through the replay renderer: the decisions make one sequence of joint targets,
+which replays from rest to the same path.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+
+from gaitjax.cli import OneLineParser
+from gaitjax.display import choose_gl
+from gaitjax.errors import UsageError
+
+PROG = "python -m gaitjax.navigate"
+#: Beyond this bearing (degrees) the follower backs up, where it can.
+BACKWARD_BEYOND = 135.0
+
+
+class Executor(Protocol):
+    """Plays joint targets on one robot and says where it went.
+
+    ``play(name, controls)`` runs the control rows of primitive ``name`` from the
+    robot's present state and returns its pose after each row: (rows, 3) of x and y
+    in block edges and yaw in radians.
+    """
+
+    def play(self, name: str, controls: np.ndarray) -> np.ndarray: ...
+
+
+class MujocoExecutor:
+    """The robot in native MuJoCo, stepped as every backend steps it (each control row
+    held for ``substeps`` physics steps), from rest."""
+
+    def __init__(self, robot, block_edge: float):
+        import mujoco
+
+        self._mujoco = mujoco
+        self.robot = robot
+        self.block_edge = block_edge
+        self.data = mujoco.MjData(robot.model)
+        mujoco.mj_resetData(robot.model, self.data)
+        self._site = mujoco.mj_name2id(robot.model, mujoco.mjtObj.mjOBJ_SITE, "center")
+
+    def pose(self) -> np.ndarray:
+        xy = self.data.site_xpos[self._site, :2] / self.block_edge
+        rotation = self.data.site_xmat[self._site].reshape(3, 3)
+        return np.array([xy[0], xy[1], math.atan2(rotation[1, 0], rotation[0, 0])])
+
+    def play(self, name: str, controls: np.ndarray) -> np.ndarray:
+        poses = np.empty((len(controls), 3))
+        for i, row in enumerate(controls):
+            self.data.ctrl[:] = row
+            for _ in range(self.robot.substeps):
+                self._mujoco.mj_step(self.robot.model, self.data)
+            poses[i] = self.pose()
+        if not np.all(np.isfinite(poses)):
+            raise UsageError(f"the simulation diverged while playing {name}")
+        return poses
+
+
+@dataclass
+class Primitive:
+    """A primitive's joint targets: its start-up and its walk, (steps, 12) each."""
+
+    startup: np.ndarray
+    walk: np.ndarray
+
+
+@dataclass
+class Walk:
+    """A navigation: the primitives chosen, the poses, the joint targets played."""
+
+    choices: list[str] = field(default_factory=list)
+    poses: list[np.ndarray] = field(default_factory=list)
+    controls: list[np.ndarray] = field(default_factory=list)
+
+
+def bearing(pose: np.ndarray, point: np.ndarray) -> float:
+    """Degrees from the robot's walking direction (the torso's +y) to ``point``,
+    counter-clockwise positive, in (-180, 180]."""
+    heading = pose[2] + math.pi / 2
+    wanted = math.atan2(point[1] - pose[1], point[0] - pose[0])
+    return math.degrees(math.remainder(wanted - heading, 2 * math.pi))
+
+
+def choose(pose, point, available: set[str], turn_within: float) -> str:
+    """The primitive that brings ``point`` closer (the module docstring's rule)."""
+    error = bearing(pose, point)
+    if abs(error) <= turn_within:
+        return "forward"
+    if abs(error) > BACKWARD_BEYOND and "backward" in available:
+        return "backward"
+    side = "turn_left" if error > 0 else "turn_right"
+    if side in available:
+        return side
+    other = "turn_right" if side == "turn_left" else "turn_left"
+    return other if other in available else "forward"
+
+
+def follow(
+    executor: Executor,
+    primitives: dict[str, Primitive],
+    waypoints: np.ndarray,
+    segment_steps: int,
+    max_steps: int,
+    radius: float,
+    turn_within: float,
+) -> tuple[Walk, np.ndarray]:
+    """Follows ``waypoints`` ((n, 2) block edges); returns the walk and each waypoint's
+    closest approach (n,)."""
+    walk = Walk()
+    start = primitives["forward"].startup
+    walk.controls.append(start)
+    walk.poses.append(executor.play("forward", start))
+    current, steps = 0, 0
+    while current < len(waypoints) and steps < max_steps:
+        pose = walk.poses[-1][-1]
+        if np.hypot(*(waypoints[current] - pose[:2])) <= radius:
+            current += 1
+            continue
+        name = choose(pose, waypoints[current], set(primitives), turn_within)
+        controls = np.resize(primitives[name].walk, (segment_steps, 12))  # cyclic
+        walk.choices.append(name)
+        walk.controls.append(controls)
+        walk.poses.append(executor.play(name, controls))
+        steps += segment_steps
+    path = np.concatenate(walk.poses)[:, :2]
+    errors = np.array([np.hypot(*(path - w).T).min() for w in waypoints])
+    return walk, errors
+
+
+def parse_waypoints(text: str) -> np.ndarray:
+    """``"0,20;20,20"`` as [[0, 20], [20, 20]] (block edges).
+
+    Raises:
+        UsageError: not pairs of finite numbers separated by ``;``.
+    """
+    try:
+        points = [tuple(float(v) for v in p.split(",")) for p in text.split(";") if p.strip()]
+    except ValueError:
+        points = []
+    if not points or any(len(p) != 2 or not all(map(math.isfinite, p)) for p in points):
+        raise UsageError(f"--waypoints must be x,y pairs separated by ';', got {text!r}")
+    return np.asarray(points, float)
+
+
+def load_primitives(run: Path, folder: Path) -> tuple[dict[str, Primitive], object]:
+    """``forward`` from the run, and every finished primitive run in ``folder``."""
+    from gaitjax import config as cfg
+    from gaitjax.primitives import source_config
+
+    _, config = source_config(run)
+    startup = config.fitness.startup_steps
+    found = {"forward": run}
+    if folder.is_dir():
+        for sub in sorted(folder.iterdir()):
+            if (sub / "result.json").is_file() and (sub / "best_controls.npy").is_file():
+                found[sub.name] = sub
+    primitives = {}
+    for name, where in found.items():
+        try:
+            controls = np.load(where / "best_controls.npy")
+            other = cfg.from_dict(json.loads((where / "config.json").read_text())["config"])
+        except (OSError, ValueError, KeyError) as error:
+            raise UsageError(f"{where}: not a finished run ({error})") from None
+        if name != "forward" and other.fitness.task != name:
+            raise UsageError(f"{where}: a run of task {other.fitness.task}, not {name}")
+        if controls.ndim != 2 or controls.shape[1] != 12 or len(controls) <= startup:
+            raise UsageError(f"{where}/best_controls.npy: not (steps, 12) joint targets")
+        primitives[name] = Primitive(controls[:startup], controls[startup:])
+    return primitives, config
+
+
+def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
+    parser = OneLineParser(prog=prog, description=__doc__.split("\n\n")[0])
+    parser.add_argument("run", type=Path, help="a finished co-evolution run (its gait: forward)")
+    parser.add_argument("--waypoints", required=True, help="x,y;x,y;... block edges")
+    parser.add_argument("--primitives", type=Path, help="primitive runs (RUN-primitives)")
+    parser.add_argument("--segment", type=float, default=2.0, help="seconds per decision (2)")
+    parser.add_argument("--seconds", type=float, default=120.0, help="time limit (120)")
+    parser.add_argument("--radius", type=float, default=3.0, help="reached within (3)")
+    parser.add_argument("--turn-within", type=float, default=30.0,
+                        help="walk forward within this bearing, degrees (30)")  # fmt: skip
+    parser.add_argument("--out", type=Path, help="folder of the results (RUN-navigate)")
+    parser.add_argument("--video", type=Path, help="also film the walk (.mp4 or .gif)")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
+    """Runs the command; returns its exit status (2 for bad input)."""
+    choose_gl()  # offscreen rendering for --video, before MuJoCo's first import
+    from gaitjax import config as cfg
+    from gaitjax.primitives import default_out
+
+    parser = build_parser(prog)
+    args = parser.parse_args(argv)
+    try:
+        waypoints = parse_waypoints(args.waypoints)
+        for name in ("segment", "seconds", "radius"):
+            value = getattr(args, name)
+            if not (math.isfinite(value) and value > 0):
+                raise UsageError(f"--{name} must be a number above 0, got {value}")
+        if not 0 < args.turn_within < 180:
+            raise UsageError(f"--turn-within must be in (0, 180), got {args.turn_within}")
+        folder = args.primitives if args.primitives is not None else default_out(args.run)
+        primitives, config = load_primitives(args.run, folder)
+        if not {"turn_left", "turn_right"} & set(primitives):
+            raise UsageError(f"{folder}: no turn_left or turn_right primitive to steer with")
+        hz = config.fitness.control_hz
+        segment = max(1, round(args.segment * hz))
+        robot = cfg.robot_of(config)
+        executor = MujocoExecutor(robot, config.fitness.block_edge)
+        walk, errors = follow(executor, primitives, waypoints, segment,
+                              round(args.seconds * hz), args.radius, args.turn_within)  # fmt: skip
+        out = args.out if args.out is not None else args.run.resolve().with_name(
+            f"{args.run.resolve().name}-navigate")  # fmt: skip
+        out.mkdir(parents=True, exist_ok=True)
+        record = {
+            "run": str(args.run),
+            "waypoints": waypoints.tolist(),
+            "primitives": sorted(primitives),
+            "segment_seconds": segment / hz,
+            "choices": walk.choices,
+            "poses": [p[-1].round(4).tolist() for p in walk.poses],
+            "waypoint_errors": errors.round(4).tolist(),
+            "mean_error": float(errors.mean()),
+            "worst_error": float(errors.max()),
+            "seconds": sum(len(c) for c in walk.controls) / hz,
+        }
+        (out / "navigate.json").write_text(json.dumps(record, indent=2) + "\n")
+        plot_path(out / "path.png", np.concatenate(walk.poses), waypoints, errors)
+        if args.video is not None:
+            from gaitjax.render import save_video
+
+            controls = np.concatenate(walk.controls)
+            trajectory = np.concatenate(walk.poses)[:, :2] * config.fitness.block_edge
+            trajectory = np.concatenate([trajectory, np.zeros((len(trajectory), 1))], axis=1)
+            import dataclasses
+
+            fitness = dataclasses.replace(config.fitness, target=tuple(waypoints[-1]))
+            save_video(args.video, robot.model, controls, robot.substeps, fitness, trajectory)
+    except UsageError as error:
+        print(f"{prog}: error: {error}", file=sys.stderr)
+        return 2
+    except OSError as error:
+        print(f"{prog}: error: {error}", file=sys.stderr)
+        return 2
+    print(
+        f"{len(walk.choices)} primitives in {record['seconds']:.0f} s; waypoint error mean "
+        f"{record['mean_error']:.2f}, worst {record['worst_error']:.2f} block edges; "
+        f"results in {out}"
+    )
+    return 0
+
+
+def plot_path(path: Path, poses: np.ndarray, waypoints: np.ndarray, errors: np.ndarray) -> None:
+    """The walked path with the waypoints, each labelled with its error."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib import pyplot as plt
+
+    figure, axes = plt.subplots(figsize=(5, 5))
+    axes.plot(poses[:, 0], poses[:, 1], lw=1.2, label="torso")
+    axes.plot(*np.vstack([[0, 0], waypoints]).T, "k--", lw=0.8, label="planned")
+    for (x, y), e in zip(waypoints, errors, strict=True):
+        axes.plot(x, y, "ro")
+        axes.annotate(f"{e:.1f}", (x, y), textcoords="offset points", xytext=(4, 4))
+    axes.set_aspect("equal")
+    axes.set_xlabel("x (block edges)")
+    axes.set_ylabel("y (block edges)")
+    axes.legend(loc="best")
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+    plt.close(figure)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

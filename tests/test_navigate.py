@@ -1,0 +1,104 @@
+"""The path follower (gaitjax.navigate): its decisions on a kinematic stand-in robot,
+and the command's answers to bad input."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from gaitjax.navigate import Primitive, bearing, choose, follow, main, parse_waypoints
+
+
+class KinematicRobot:
+    """A stand-in executor: each primitive moves the pose by a fixed amount per control
+    row (forward and backward along the walking direction, turns about the spot)."""
+
+    MOTION = {"forward": (0.2, 0.0), "backward": (-0.2, 0.0),
+              "turn_left": (0.0, 0.05), "turn_right": (0.0, -0.05)}  # fmt: skip
+
+    def __init__(self):
+        self.pose = np.zeros(3)
+
+    def play(self, name: str, controls: np.ndarray) -> np.ndarray:
+        speed, turn = self.MOTION[name]
+        poses = []
+        for _ in controls:
+            heading = self.pose[2] + math.pi / 2
+            self.pose = self.pose + [speed * math.cos(heading), speed * math.sin(heading), turn]
+            poses.append(self.pose.copy())
+        return np.array(poses)
+
+
+def primitives(names) -> dict[str, Primitive]:
+    return {n: Primitive(startup=np.zeros((5, 12)), walk=np.zeros((20, 12))) for n in names}
+
+
+def test_the_follower_walks_a_square_through_its_waypoints():
+    square = np.array([[0, 20], [20, 20], [20, 0], [0, 0]], float)
+    walk, errors = follow(
+        KinematicRobot(),
+        primitives(KinematicRobot.MOTION),
+        square,
+        segment_steps=10,
+        max_steps=5000,
+        radius=2.0,
+        turn_within=20.0,
+    )
+    assert errors.max() <= 2.0
+    assert {"forward", "turn_right"} <= set(walk.choices)
+    # Controls played: the start-up, then one segment per choice.
+    assert sum(len(c) for c in walk.controls) == 5 + 10 * len(walk.choices)
+
+
+def test_without_turns_the_follower_stops_at_its_time_limit():
+    walk, errors = follow(
+        KinematicRobot(),
+        primitives(["forward"]),
+        np.array([[20.0, 0.0]]),
+        segment_steps=10,
+        max_steps=200,
+        radius=1.0,
+        turn_within=20.0,
+    )
+    assert len(walk.choices) == 20 and errors[0] > 10
+
+
+def test_bearings_and_choices():
+    at_rest = np.zeros(3)
+    assert bearing(at_rest, np.array([0.0, 10.0])) == pytest.approx(0)
+    assert bearing(at_rest, np.array([-10.0, 0.0])) == pytest.approx(90)
+    assert bearing(at_rest, np.array([10.0, 0.0])) == pytest.approx(-90)
+    every = set(KinematicRobot.MOTION)
+    assert choose(at_rest, np.array([1.0, 10.0]), every, 30) == "forward"
+    assert choose(at_rest, np.array([-10.0, 1.0]), every, 30) == "turn_left"
+    assert choose(at_rest, np.array([0.5, -10.0]), every, 30) == "backward"
+    assert choose(at_rest, np.array([0.5, -10.0]), every - {"backward"}, 30) == "turn_right"
+
+
+@pytest.mark.parametrize("text", ["", "1", "1,2;3", "a,b", "1,nan", ";;"])
+def test_bad_waypoints_are_refused(text):
+    with pytest.raises(Exception, match="--waypoints"):
+        parse_waypoints(text)
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--waypoints", "0,10", "--segment", "0"], "--segment"),
+        (["--waypoints", "0,10", "--seconds", "nan"], "--seconds"),
+        (["--waypoints", "0,10", "--turn-within", "200"], "--turn-within"),
+        (["--waypoints", "x"], "--waypoints"),
+    ],
+)
+def test_bad_arguments_are_one_line_and_status_2(tmp_path, args, message, capsys):
+    assert main([str(tmp_path / "no-run"), *args]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1
+
+
+def test_a_missing_run_is_one_line_and_status_2(tmp_path, capsys):
+    assert main([str(tmp_path / "no-run"), "--waypoints", "0,10"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "no config.json" in err and len(err.splitlines()) == 1
