@@ -43,6 +43,10 @@ _EXPORTS = {
     "RunFiles": "gaitjax.api",
     "FitnessConfig": "gaitjax.fitness",
     "evaluate_fitness": "gaitjax.fitness",
+    # Beyond the paper (its section 6): tasks and terrains are settings
+    # (fitness.task, simulation.terrain, fitness.staged_seconds); these two build on runs.
+    "primitive_config": "gaitjax.primitives",
+    "follow_waypoints": "gaitjax.navigate",
 }
 
 #: Literal, so that linters and type checkers read it; a test checks it is ``_EXPORTS``.
@@ -61,11 +65,13 @@ __all__ = [
     "default_config",
     "evaluate_fitness",
     "evaluate_gait",
+    "follow_waypoints",
     "load_robot",
     "make_algorithm",
     "make_builder",
     "make_simulator",
     "override",
+    "primitive_config",
     "read_run",
     "run_experiment",
 ]
@@ -91,5 +97,7 @@ if TYPE_CHECKING:  # what type checkers and IDEs see
     from gaitjax.fitness import FitnessConfig, evaluate_fitness
     from gaitjax.grid import ALGORITHMS
     from gaitjax.loop import Progress, RunResult, run_experiment
+    from gaitjax.navigate import follow_waypoints
+    from gaitjax.primitives import primitive_config
     from gaitjax.robot import Robot, load_robot
     from gaitjax.sim import SimulationConfig, make_simulator

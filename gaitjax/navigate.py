@@ -216,71 +216,133 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
-    """Runs the command; returns its exit status (2 for bad input)."""
-    choose_gl()  # offscreen rendering for --video, before MuJoCo's first import
+@dataclass
+class Navigation:
+    """A followed path (``follow_waypoints``).
+
+    Attributes:
+        record: what ``navigate.json`` holds: the waypoints, the primitives, the choices
+            and poses, each waypoint's error and their mean and worst (block edges).
+        walk: the primitives chosen, the poses after every control step and the joint
+            targets played.
+        robot: the robot simulated.
+        fitness: its run's fitness settings (units, control rate).
+    """
+
+    record: dict
+    walk: Walk
+    robot: object
+    fitness: object
+
+
+def follow_waypoints(
+    run: str | Path,
+    waypoints,
+    primitives: str | Path | None = None,
+    *,
+    segment: float = 2.0,
+    seconds: float = 120.0,
+    radius: float = 3.0,
+    turn_within: float = 30.0,
+) -> Navigation:
+    """Follows ``waypoints`` ((n, 2) block edges, or ``"x,y;x,y"``) with the primitives of
+    the co-evolution run ``run`` (from ``primitives``, default ``RUN-primitives``).
+
+    Raises:
+        UsageError: a setting out of range, no run or no turning primitive, or the
+            simulation diverged.
+    """
     from gaitjax import config as cfg
     from gaitjax.primitives import default_out
 
+    run = Path(run)
+    if isinstance(waypoints, str):
+        waypoints = parse_waypoints(waypoints)
+    waypoints = np.asarray(waypoints, float).reshape(-1, 2)
+    for name, value in (("segment", segment), ("seconds", seconds), ("radius", radius)):
+        if not (math.isfinite(value) and value > 0):
+            raise UsageError(f"--{name} must be a number above 0, got {value}")
+    if not 0 < turn_within < 180:
+        raise UsageError(f"--turn-within must be in (0, 180), got {turn_within}")
+    folder = Path(primitives) if primitives is not None else default_out(run)
+    found, config = load_primitives(run, folder)
+    if not {"turn_left", "turn_right"} & set(found):
+        raise UsageError(f"{folder}: no turn_left or turn_right primitive to steer with")
+    hz = config.fitness.control_hz
+    steps = max(1, round(segment * hz))
+    robot = cfg.robot_of(config)
+    executor = MujocoExecutor(robot, config.fitness.block_edge)
+    walk, errors = follow(
+        executor, found, waypoints, steps, round(seconds * hz), radius, turn_within
+    )
+    record = {
+        "run": str(run),
+        "waypoints": waypoints.tolist(),
+        "primitives": sorted(found),
+        "segment_seconds": steps / hz,
+        "choices": walk.choices,
+        "poses": [p[-1].round(4).tolist() for p in walk.poses],
+        "waypoint_errors": errors.round(4).tolist(),
+        "mean_error": float(errors.mean()),
+        "worst_error": float(errors.max()),
+        "seconds": sum(len(c) for c in walk.controls) / hz,
+    }
+    return Navigation(record, walk, robot, config.fitness)
+
+
+def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
+    """Runs the command; returns its exit status (2 for bad input)."""
+    choose_gl()  # offscreen rendering for --video, before MuJoCo's first import
     parser = build_parser(prog)
     args = parser.parse_args(argv)
     try:
-        waypoints = parse_waypoints(args.waypoints)
-        for name in ("segment", "seconds", "radius"):
-            value = getattr(args, name)
-            if not (math.isfinite(value) and value > 0):
-                raise UsageError(f"--{name} must be a number above 0, got {value}")
-        if not 0 < args.turn_within < 180:
-            raise UsageError(f"--turn-within must be in (0, 180), got {args.turn_within}")
-        folder = args.primitives if args.primitives is not None else default_out(args.run)
-        primitives, config = load_primitives(args.run, folder)
-        if not {"turn_left", "turn_right"} & set(primitives):
-            raise UsageError(f"{folder}: no turn_left or turn_right primitive to steer with")
-        hz = config.fitness.control_hz
-        segment = max(1, round(args.segment * hz))
-        robot = cfg.robot_of(config)
-        executor = MujocoExecutor(robot, config.fitness.block_edge)
-        walk, errors = follow(executor, primitives, waypoints, segment,
-                              round(args.seconds * hz), args.radius, args.turn_within)  # fmt: skip
-        out = args.out if args.out is not None else args.run.resolve().with_name(
-            f"{args.run.resolve().name}-navigate")  # fmt: skip
+        result = follow_waypoints(
+            args.run,
+            parse_waypoints(args.waypoints),
+            args.primitives,
+            segment=args.segment,
+            seconds=args.seconds,
+            radius=args.radius,
+            turn_within=args.turn_within,
+        )
+        run = args.run.resolve()
+        out = args.out if args.out is not None else run.with_name(f"{run.name}-navigate")
         out.mkdir(parents=True, exist_ok=True)
-        record = {
-            "run": str(args.run),
-            "waypoints": waypoints.tolist(),
-            "primitives": sorted(primitives),
-            "segment_seconds": segment / hz,
-            "choices": walk.choices,
-            "poses": [p[-1].round(4).tolist() for p in walk.poses],
-            "waypoint_errors": errors.round(4).tolist(),
-            "mean_error": float(errors.mean()),
-            "worst_error": float(errors.max()),
-            "seconds": sum(len(c) for c in walk.controls) / hz,
-        }
-        (out / "navigate.json").write_text(json.dumps(record, indent=2) + "\n")
-        plot_path(out / "path.png", np.concatenate(walk.poses), waypoints, errors)
+        (out / "navigate.json").write_text(json.dumps(result.record, indent=2) + "\n")
+        poses = np.concatenate(result.walk.poses)
+        plot_path(out / "path.png", poses, np.asarray(result.record["waypoints"]),
+                  np.asarray(result.record["waypoint_errors"]))  # fmt: skip
         if args.video is not None:
-            from gaitjax.render import save_video
-
-            controls = np.concatenate(walk.controls)
-            trajectory = np.concatenate(walk.poses)[:, :2] * config.fitness.block_edge
-            trajectory = np.concatenate([trajectory, np.zeros((len(trajectory), 1))], axis=1)
-            import dataclasses
-
-            fitness = dataclasses.replace(config.fitness, target=tuple(waypoints[-1]))
-            save_video(args.video, robot.model, controls, robot.substeps, fitness, trajectory)
+            save_walk_video(args.video, result)
     except UsageError as error:
         print(f"{prog}: error: {error}", file=sys.stderr)
         return 2
     except OSError as error:
         print(f"{prog}: error: {error}", file=sys.stderr)
         return 2
+    r = result.record
     print(
-        f"{len(walk.choices)} primitives in {record['seconds']:.0f} s; waypoint error mean "
-        f"{record['mean_error']:.2f}, worst {record['worst_error']:.2f} block edges; "
-        f"results in {out}"
+        f"{len(r['choices'])} primitives in {r['seconds']:.0f} s; waypoint error mean "
+        f"{r['mean_error']:.2f}, worst {r['worst_error']:.2f} block edges; results in {out}"
     )
     return 0
+
+
+def save_walk_video(path: Path, result: Navigation) -> None:
+    """Films a navigation through the replay renderer, the last waypoint marked."""
+    import dataclasses
+
+    from gaitjax.render import save_video
+
+    edge = result.fitness.block_edge
+    xy = np.concatenate(result.walk.poses)[:, :2] * edge
+    trajectory = np.concatenate([xy, np.zeros((len(xy), 1))], axis=1)
+    fitness = dataclasses.replace(result.fitness, target=tuple(result.record["waypoints"][-1]))
+    controls = np.concatenate(result.walk.controls)
+    try:
+        save_video(path, result.robot.model, controls, result.robot.substeps, fitness, trajectory)
+    except ValueError as error:
+        raise UsageError(str(error)) from None
 
 
 def plot_path(path: Path, poses: np.ndarray, waypoints: np.ndarray, errors: np.ndarray) -> None:

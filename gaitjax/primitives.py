@@ -157,6 +157,35 @@ def default_out(run: Path) -> Path:
     return run.with_name(f"{run.name}-primitives")
 
 
+def primitive_config(
+    run: str | Path, task: str, legs: int = 1, seed: int | None = None
+) -> cfg.Config:
+    """The config of a primitive of ``task`` from the finished co-evolution run ``run``:
+    its ``legs`` best legs frozen, at its budget (for ``gaitjax.run_experiment``).
+
+    Raises:
+        UsageError: ``run`` is no finished co-evolution run, ``task`` no task, or the
+            legs cannot be read.
+    """
+    run = Path(run)
+    parse_tasks(task)
+    if legs < 1:
+        raise UsageError(f"legs must be at least 1, got {legs}")
+    recorded, config = source_config(run)
+    settings = dict(
+        s.split("=", 1)
+        for s in [
+            *cfg.command_settings(recorded, skip=HOW_TO_RUN),
+            *primitive_settings(config, best_legs(run, config, legs), task, run),
+        ]
+    )
+    seed = recorded["seed"] if seed is None else seed
+    try:
+        return cfg.override(cfg.default_config(recorded["algo"], recorded["scale"], seed), settings)
+    except (ValueError, cfg.ConfigError) as error:  # a seed out of range
+        raise UsageError(str(error)) from None
+
+
 def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
     """Runs the command; returns its exit status (2 for bad input)."""
     from gaitjax import experiment

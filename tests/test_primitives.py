@@ -115,6 +115,19 @@ def test_primitives_run_replay_skip_when_done_and_resume_when_cut_short(
     assert (nav / "path.png").stat().st_size > 0
 
 
+def test_the_python_api_builds_primitives_and_follows_a_path(source, tmp_path):
+    import gaitjax
+
+    config = gaitjax.primitive_config(source, "turn_left", seed=5)
+    assert config.fitness.task == "turn_left" and config.seed == 5
+    assert config.primitive.generations > 0 and json.loads(config.primitive.legs)
+    run = gaitjax.run_experiment(config, tmp_path / "prims" / "turn_left")
+    assert run.finished
+    result = gaitjax.follow_waypoints(source, "0,4", tmp_path / "prims", seconds=4)
+    assert len(result.record["waypoint_errors"]) == 1
+    assert result.record["primitives"] == ["forward", "turn_left"]
+
+
 def test_the_default_folder_lies_beside_the_run(source):
     assert default_out(source) == source.resolve().with_name("source-primitives")
 
