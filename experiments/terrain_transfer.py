@@ -2,7 +2,8 @@
 
     python experiments/terrain_transfer.py experiments/results/quick [--out DIR]
 
-Every finished run's best gait (its exact joint targets, ``best_controls.npy``) is
+Every finished run's best gait of the paper's task on the flat arena (others are
+skipped, with a note) (its exact joint targets, ``best_controls.npy``) is
 simulated once on the flat arena and on each terrain of ``TERRAINS`` (native
 backend), and scored with the run's own fitness settings, heights taken above the
 ground beneath the torso (``gaitjax.terrain``).  Writes ``transfer.csv`` (one row per
@@ -39,15 +40,33 @@ FIELDS = ("run", "algo", "seed", "terrain", "fitness", "distance", "penalty", "w
           "diverged", "recorded")  # fmt: skip
 
 
-def finished(folder: Path) -> list[Path]:
-    return sorted(
-        p.parent for p in folder.rglob("result.json") if not p.parent.name.startswith(".")
-    )
+def finished(folder: Path) -> tuple[list[Path], list[Path]]:
+    """The finished runs under ``folder`` of the paper's task on the flat arena, and the
+    others (turning tasks, primitives, runs evolved on a terrain), which are skipped."""
+    paper, other = [], []
+    for result in sorted(folder.rglob("result.json")):
+        run = result.parent
+        if any(part.startswith(".") for part in run.relative_to(folder).parts):
+            continue
+        config = cfg.from_dict(json.loads((run / "config.json").read_text())["config"])
+        own = (
+            config.fitness.task == "reach"
+            and config.simulation.terrain == "flat"
+            and not config.primitive.legs
+        )
+        (paper if own else other).append(run)
+    return paper, other
 
 
 def transfer(runs: list[Path]) -> list[dict]:
     """One row per run and terrain (``FIELDS``)."""
     configs = [cfg.from_dict(json.loads((r / "config.json").read_text())["config"]) for r in runs]
+    lengths = {c.fitness.total_steps for c in configs}
+    if len(lengths) > 1:
+        raise SystemExit(
+            f"terrain_transfer.py: error: the runs simulate {sorted(lengths)} control steps; "
+            "give a folder of runs of one scale"
+        )
     controls = np.stack([np.load(r / "best_controls.npy") for r in runs])
     rows = []
     for terrain in TERRAINS:
@@ -112,11 +131,23 @@ def markdown(rows: list[dict]) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("results", type=Path, help="a folder of finished runs")
-    parser.add_argument("--out", type=Path, default=ROOT / "experiments/results/terrain")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=ROOT / "experiments/results/terrain",
+        help="folder of transfer.csv and transfer.md (the committed table's by default)",
+    )
     args = parser.parse_args()
-    runs = finished(args.results)
+    try:
+        runs, skipped = finished(args.results)
+    except (OSError, ValueError, KeyError) as error:
+        parser.error(f"{args.results}: a run's config.json cannot be read ({error})")
+    if skipped:
+        print(
+            f"skipped {len(skipped)} runs of other tasks, terrains or primitives", file=sys.stderr
+        )
     if not runs:
-        parser.error(f"no finished runs under {args.results}")
+        parser.error(f"no finished runs of the paper's task on the flat arena under {args.results}")
     rows = transfer(runs)
     args.out.mkdir(parents=True, exist_ok=True)
     with open(args.out / "transfer.csv", "w", newline="") as f:

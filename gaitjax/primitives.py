@@ -147,8 +147,23 @@ def primitive_settings(config: cfg.Config, legs: list, task: str, run: Path) -> 
         f"fitness.task={task}",
         f"primitive.legs={json.dumps(legs, separators=(',', ':'))}",
         f"primitive.generations={generations}",
-        f"primitive.source={run.resolve()}",
+        # The run's last folders, not the machine's: a run directory names no host paths.
+        f"primitive.source={'/'.join(run.resolve().parts[-3:])}",
     ]
+
+
+def _check_same_legs(folder: Path, legs: list) -> None:
+    """Refuses a primitive folder that holds a primitive of other frozen legs."""
+    try:
+        recorded = json.loads((folder / "config.json").read_text())["config"]["primitive"]["legs"]
+        same = json.loads(recorded) == legs
+    except (OSError, ValueError, KeyError, TypeError):
+        same = False
+    if not same:
+        raise UsageError(
+            f"{folder} holds a primitive of other legs (another --legs or source); give "
+            "another --out"
+        )
 
 
 def default_out(run: Path) -> Path:
@@ -207,9 +222,19 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
     for task in tasks:
         folder = out / task
         if (folder / "result.json").is_file():
+            try:
+                _check_same_legs(folder, legs)
+            except UsageError as error:
+                print(f"{prog}: error: {error}", file=sys.stderr)
+                return 2
             print(f"{task}: already finished in {folder}")
             continue
         if (folder / "config.json").is_file():
+            try:
+                _check_same_legs(folder, legs)
+            except UsageError as error:
+                print(f"{prog}: error: {error}", file=sys.stderr)
+                return 2
             status = experiment.main(["--resume", str(folder), *quiet], prog=prog)
         else:
             settings = [

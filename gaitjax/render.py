@@ -31,6 +31,7 @@ from PIL import Image, ImageDraw, ImageFont
 from gaitjax.cli import VIDEO_SUFFIXES
 from gaitjax.fitness import FitnessConfig
 from gaitjax.robot import SENSORS
+from gaitjax.tasks import needs_yaw, task_target
 
 #: Colours of the start and target marks (RGBA), named in every frame's legend.
 START_RGBA = (0.1, 0.8, 0.2, 1.0)
@@ -58,9 +59,17 @@ def start_metres(model: mujoco.MjModel) -> np.ndarray:
     return data.sensordata[_position_columns(model)][:2].copy()
 
 
+def target_block_edges(fitness: FitnessConfig) -> np.ndarray:
+    """Where the task's gait is to walk, (x, y) in block edges: the target, turned for a
+    heading task (``gaitjax.tasks``); a turning task turns in place, at the start."""
+    if needs_yaw(fitness.task):
+        return np.zeros(2)
+    return np.asarray(task_target(fitness.task, fitness.target), dtype=float)
+
+
 def target_metres(fitness: FitnessConfig) -> np.ndarray:
-    """The fitness target (x, y) in metres (``FitnessConfig.target`` is in block edges)."""
-    return np.asarray(fitness.target, dtype=float) * fitness.block_edge
+    """``target_block_edges`` in metres."""
+    return target_block_edges(fitness) * fitness.block_edge
 
 
 def frame_steps(total_steps: int, control_hz: int, fps: int) -> list[int]:
@@ -188,8 +197,16 @@ def caption(steps: int, position: np.ndarray, fitness: FitnessConfig) -> list[st
     """
     period = "start-up" if steps <= fitness.startup_steps else "walking"
     xy = np.asarray(position[:2], dtype=float) / fitness.block_edge
-    distance = float(np.linalg.norm(xy - np.asarray(fitness.target, dtype=float)))
-    target = ", ".join(f"{v:g}" for v in fitness.target)
+    goal = target_block_edges(fitness)
+    distance = float(np.linalg.norm(xy - goal))
+    if needs_yaw(fitness.task):
+        return [
+            f"t = {steps / fitness.control_hz:5.2f} s  {period}",
+            f"task {fitness.task} by {fitness.turn_degrees:g} deg; "
+            f"{distance:6.2f} block edges from the start",
+            "green: start",
+        ]
+    target = ", ".join(f"{v:g}" for v in goal)
     return [
         f"t = {steps / fitness.control_hz:5.2f} s  {period}",
         f"distance to target: {distance:6.2f} block edges",

@@ -86,12 +86,16 @@ def test_primitives_run_replay_skip_when_done_and_resume_when_cut_short(
         record = json.loads((out / task / "config.json").read_text())["config"]
         assert record["fitness"]["task"] == task
         assert len(json.loads(record["primitive"]["legs"])) == 2
+        assert not record["primitive"]["source"].startswith("/")  # no host paths
         result = json.loads((out / task / "result.json").read_text())
         assert result["paper_name"] == f"GP_co-evolution primitive ({task})"
         assert replay_run(out / task).fitness == result["fitness"]
     capsys.readouterr()
     assert main([*argv, "--quiet"]) == 0
     assert capsys.readouterr().out.count("already finished") == 2
+    # The folder holds 2-leg primitives: 1 leg is another primitive, refused.
+    assert main([*argv[:-4], "--legs", "1", "--out", str(out), "--quiet"]) == 2
+    assert "other legs" in capsys.readouterr().err
     # Cut short, the command resumes it and ends as the uninterrupted run did.
     cut = tmp_path / "cut"
     config = cfg.from_dict(json.loads((out / "turn_right" / "config.json").read_text())["config"])

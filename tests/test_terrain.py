@@ -5,8 +5,12 @@ stairs end to end with its replay."""
 from __future__ import annotations
 
 import contextlib
+import csv
 import io
 import json
+import subprocess
+import sys
+from pathlib import Path
 
 import jax.numpy as jnp
 import mujoco
@@ -22,6 +26,7 @@ from gaitjax.sim.common import SimulationConfig
 from gaitjax.sim.native import NativeSimulator
 from gaitjax.terrain import ground_height, parse_terrain
 
+ROOT = Path(__file__).resolve().parent.parent
 TERRAINS = ["slope:5", "slope:10", "slope:-5", "slope:-10",
             "stairs:0.2", "stairs:0.5", "stairs:-0.2", "stairs:-0.5"]  # fmt: skip
 
@@ -127,3 +132,17 @@ def test_a_run_on_stairs_replays_on_its_stairs(tmp_path):
     assert record["config"]["simulation"]["terrain"] == "stairs:0.2"
     result = json.loads((run / "result.json").read_text())
     assert replay_run(run).fitness == result["fitness"]
+    # The transfer table takes the paper's task on the flat only: this run is skipped.
+    script = [sys.executable, "experiments/terrain_transfer.py", str(tmp_path)]
+    done = subprocess.run([*script, "--out", str(tmp_path / "t")], cwd=ROOT,
+                          capture_output=True, text=True)  # fmt: skip
+    assert done.returncode == 2 and "no finished runs of the paper's task" in done.stderr
+    flat = tmp_path / "flat"
+    assert main([*argv[:6], "--out", str(flat), "--quiet"]) == 0
+    done = subprocess.run([*script, "--out", str(tmp_path / "t")], cwd=ROOT,
+                          capture_output=True, text=True, check=True)  # fmt: skip
+    assert "skipped 1 runs" in done.stderr
+    rows = list(csv.DictReader((tmp_path / "t" / "transfer.csv").read_text().splitlines()))
+    assert len(rows) == 9 and {r["run"] for r in rows} == {str(flat)}
+    flat_row = next(r for r in rows if r["terrain"] == "flat")
+    assert float(flat_row["fitness"]) == float(flat_row["recorded"])
