@@ -40,16 +40,28 @@ FIELDS = ("run", "algo", "seed", "terrain", "fitness", "distance", "penalty", "w
           "diverged", "recorded")  # fmt: skip
 
 
+def fail(message: str) -> None:
+    """Bad input: one line and status 2."""
+    print(f"terrain_transfer.py: error: {message}", file=sys.stderr)
+    sys.exit(2)
+
+
 def finished(folder: Path) -> tuple[list[Path], list[Path]]:
     """The finished runs under ``folder`` of the paper's task on the flat arena, and the
-    others (turning tasks, primitives, runs evolved on a terrain), which are skipped."""
+    others (turning tasks, primitives, runs evolved on a terrain, damaged runs), which
+    are skipped."""
     paper, other = [], []
     for result in sorted(folder.rglob("result.json")):
         run = result.parent
         if any(part.startswith(".") for part in run.relative_to(folder).parts):
             continue
-        config = cfg.from_dict(json.loads((run / "config.json").read_text())["config"])
-        own = (
+        try:
+            config = cfg.from_dict(json.loads((run / "config.json").read_text())["config"])
+            json.loads(result.read_text())["fitness"]
+            readable = (run / "best_controls.npy").is_file()
+        except (OSError, ValueError, KeyError, TypeError, AttributeError):
+            readable = False
+        own = readable and (
             config.fitness.task == "reach"
             and config.simulation.terrain == "flat"
             and not config.primitive.legs
@@ -63,10 +75,7 @@ def transfer(runs: list[Path]) -> list[dict]:
     configs = [cfg.from_dict(json.loads((r / "config.json").read_text())["config"]) for r in runs]
     lengths = {c.fitness.total_steps for c in configs}
     if len(lengths) > 1:
-        raise SystemExit(
-            f"terrain_transfer.py: error: the runs simulate {sorted(lengths)} control steps; "
-            "give a folder of runs of one scale"
-        )
+        fail(f"the runs simulate {sorted(lengths)} control steps; give runs of one scale")
     controls = np.stack([np.load(r / "best_controls.npy") for r in runs])
     rows = []
     for terrain in TERRAINS:
@@ -138,16 +147,14 @@ def main() -> None:
         help="folder of transfer.csv and transfer.md (the committed table's by default)",
     )
     args = parser.parse_args()
-    try:
-        runs, skipped = finished(args.results)
-    except (OSError, ValueError, KeyError) as error:
-        parser.error(f"{args.results}: a run's config.json cannot be read ({error})")
+    runs, skipped = finished(args.results) if args.results.is_dir() else ([], [])
     if skipped:
         print(
-            f"skipped {len(skipped)} runs of other tasks, terrains or primitives", file=sys.stderr
+            f"skipped {len(skipped)} runs of other tasks, terrains or primitives, or damaged",
+            file=sys.stderr,
         )
     if not runs:
-        parser.error(f"no finished runs of the paper's task on the flat arena under {args.results}")
+        fail(f"no finished runs of the paper's task on the flat arena under {args.results}")
     rows = transfer(runs)
     args.out.mkdir(parents=True, exist_ok=True)
     with open(args.out / "transfer.csv", "w", newline="") as f:

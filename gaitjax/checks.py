@@ -14,6 +14,14 @@ def at_least(section: Any, **minimums: float) -> None:
             raise ValueError(f"{name} must be at least {minimum}, got {value}")
 
 
+def at_most(section: Any, **maximums: float) -> None:
+    """Every named field is ``<=`` its maximum."""
+    for name, maximum in maximums.items():
+        value = getattr(section, name)
+        if not value <= maximum:
+            raise ValueError(f"{name} must be at most {maximum:g}, got {value}")
+
+
 def greater_than(section: Any, **bounds: float) -> None:
     """Every named field is ``>`` its bound."""
     for name, bound in bounds.items():

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from gaitjax.checks import at_least, greater_than
+from gaitjax.checks import at_least, at_most, greater_than
 from gaitjax.coordination import CoordinationConfig
 from gaitjax.fitness import FitnessConfig
 from gaitjax.gait import GaitConfig
@@ -33,6 +33,9 @@ from gaitjax.robot import Robot, load_robot
 from gaitjax.sim.common import SimulationConfig
 from gaitjax.sine import SineConfig
 from gaitjax.tasks import needs_yaw
+
+#: The most steps (generations, GA phases) a run's schedule may list.
+MAX_STEPS = 1_000_000
 
 
 class ConfigError(ValueError):
@@ -77,6 +80,8 @@ class EvolutionConfig:
 
     def __post_init__(self):
         at_least(self, population=2, generations=1, tournament_size=1)
+        # A schedule is a list of steps: a million is days of physics, more is a typo.
+        at_most(self, generations=MAX_STEPS)
         at_least(self, coordination_population=1, startup_generations=1)
         at_least(self, generations_per_phase=1, coordination_children=1)
         at_least(self, coordination_candidates=1)
@@ -141,6 +146,7 @@ class PrimitiveConfig:
 
     def __post_init__(self):
         at_least(self, generations=0)
+        at_most(self, generations=MAX_STEPS)
         if self.legs:
             self.leg_descriptions()  # raises ValueError on a bad one
 
@@ -196,6 +202,11 @@ class Config:
             _check_number(key, value)
         if self.decomposition == "coevolution":
             _check_coevolution(self.evolution)
+        if self.simulation.terrain != "flat" and self.fitness.task != "reach":
+            raise ValueError(
+                f"simulation.terrain={self.simulation.terrain} lies to the north, on the way "
+                f"of the paper's task (reach); task {self.fitness.task} walks elsewhere"
+            )
         if self.primitive.legs and self.decomposition != "coevolution":
             raise ValueError(
                 f"primitive.legs: a primitive freezes the legs of a co-evolution run, and "

@@ -30,7 +30,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from gaitjax.checks import at_least, greater_than, one_of
+from gaitjax.checks import at_least, at_most, greater_than, one_of
 from gaitjax.robot import BLOCK_EDGE, CONTROL_HZ
 from gaitjax.tasks import TASKS, reach_term, task_term
 
@@ -101,6 +101,7 @@ class FitnessConfig:
         canonical = ", ".join(f"{n}={w!r}" for n, w in parse_extra_terms(self.extra_terms))
         object.__setattr__(self, "extra_terms", canonical)
         one_of(self, "task", TASKS)
+        at_most(self, yaw_scale=1e6)
         greater_than(
             self, min_height=0, walking_seconds=0, block_edge=0, distance_cap=0, yaw_scale=0
         )
@@ -109,10 +110,12 @@ class FitnessConfig:
                 f"staged_seconds must be at least 0 (0: off) and less than walking_seconds="
                 f"{self.walking_seconds}, got {self.staged_seconds}"
             )
-        if self.staged_seconds and round(self.staged_seconds * self.control_hz) < 1:
+        short = round(self.staged_seconds * self.control_hz)
+        if self.staged_seconds and not 1 <= short < self.walking_steps:
             raise ValueError(
-                f"staged_seconds x control_hz must give at least one control step, got "
-                f"{self.staged_seconds} x {self.control_hz}"
+                f"staged_seconds x control_hz must give at least one control step and fewer "
+                f"than the walk's {self.walking_steps}, got {self.staged_seconds} x "
+                f"{self.control_hz}"
             )
         if not 0 < self.turn_degrees <= 720:
             raise ValueError(f"turn_degrees must be in (0, 720], got {self.turn_degrees}")

@@ -77,7 +77,7 @@ def source_config(run: Path) -> tuple[dict, cfg.Config]:
     try:
         recorded = cfg.normalised(json.loads((run / "config.json").read_text())["config"])
         config = cfg.from_dict(recorded)
-    except (ValueError, KeyError, TypeError) as error:
+    except (ValueError, KeyError, TypeError, AttributeError) as error:
         raise UsageError(f"{run / 'config.json'}: not a run's config ({error})") from None
     if config.decomposition != "coevolution":
         raise UsageError(
@@ -93,10 +93,14 @@ def best_legs(run: Path, config: cfg.Config, k: int) -> list:
     """The run's ``k`` best legs in readable form, best first.
 
     The best one is ``result.json``'s gait; more come from the final population of the
-    run's last checkpoint, ranked by their fitness with their linked coordination.
+    run's last checkpoint, ranked by their fitness with their linked coordination, the
+    best one's equals left out.
     """
-    result = json.loads((run / "result.json").read_text())
-    best = result.get("gait", {}).get("leg") if isinstance(result.get("gait"), dict) else None
+    try:
+        result = json.loads((run / "result.json").read_text())
+        best = result["gait"]["leg"]
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        raise UsageError(f"{run / 'result.json'}: no readable best leg ({error})") from None
     if not isinstance(best, list):
         raise UsageError(f"{run / 'result.json'}: no readable best leg (gait.leg)")
     if k == 1:
@@ -112,7 +116,9 @@ def best_legs(run: Path, config: cfg.Config, k: int) -> list:
     folder = run / "checkpoints"
     if not folder.is_dir():
         raise UsageError(f"{run}: --legs {k} reads the run's last checkpoint, and it has none")
-    engine = Engine.from_config(config, StandInSimulator())  # for the state's shapes only
+    # For the state's shapes only: without staging or extra terms, which change none.
+    shapes = cfg.override(config, {"fitness.staged_seconds": 0.0, "fitness.extra_terms": ""})
+    engine = Engine.from_config(shapes, StandInSimulator())
     try:
         checkpointer = Checkpointer(folder, keep=config.run.keep_checkpoints)
         try:
@@ -125,8 +131,14 @@ def best_legs(run: Path, config: cfg.Config, k: int) -> list:
     if k > fitness.shape[0]:
         raise UsageError(f"--legs {k}: the run's population has {fitness.shape[0]} legs")
     family = make_builder(config).family
-    order = np.argsort(fitness, kind="stable")[:k]
-    return [family.describe(jax.tree.map(lambda x, i=i: x[i], legs)) for i in order]
+    chosen = [best]
+    for i in np.argsort(fitness, kind="stable"):
+        leg = family.describe(jax.tree.map(lambda x, i=i: x[i], legs))
+        if leg not in chosen:
+            chosen.append(leg)
+        if len(chosen) == k:
+            return chosen
+    raise UsageError(f"--legs {k}: the run's final population has {len(chosen)} distinct legs")
 
 
 def budget(config: cfg.Config) -> int:
@@ -142,7 +154,12 @@ def primitive_settings(config: cfg.Config, legs: list, task: str, run: Path) -> 
     e = config.evolution
     k = len(legs)
     initial = e.coordination_population * k
-    generations = max(0, (budget(config) - initial) // (e.coordination_children * k))
+    if initial > budget(config):
+        raise UsageError(
+            f"{k} legs x {e.coordination_population} coordinations ({initial} simulations) "
+            f"exceed the run's budget of {budget(config)}; freeze fewer legs"
+        )
+    generations = (budget(config) - initial) // (e.coordination_children * k)
     return [
         f"fitness.task={task}",
         f"primitive.legs={json.dumps(legs, separators=(',', ':'))}",
@@ -152,18 +169,26 @@ def primitive_settings(config: cfg.Config, legs: list, task: str, run: Path) -> 
     ]
 
 
-def _check_same_legs(folder: Path, legs: list) -> None:
-    """Refuses a primitive folder that holds a primitive of other frozen legs."""
+def _check_same(folder: Path, config: cfg.Config) -> None:
+    """Refuses a folder that holds another run than the primitive ``config`` makes."""
     try:
-        recorded = json.loads((folder / "config.json").read_text())["config"]["primitive"]["legs"]
-        same = json.loads(recorded) == legs
-    except (OSError, ValueError, KeyError, TypeError):
-        same = False
-    if not same:
+        recorded = cfg.normalised(json.loads((folder / "config.json").read_text())["config"])
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as error:
         raise UsageError(
-            f"{folder} holds a primitive of other legs (another --legs or source); give "
-            "another --out"
+            f"{folder / 'config.json'}: unreadable ({error}); give another --out"
+        ) from None
+    wanted = json.loads(json.dumps(cfg.as_dict(config)))
+    differing = [k for k in cfg.differing_keys(wanted, recorded) if not k.startswith(HOW_TO_RUN)]
+    if differing:
+        raise UsageError(
+            f"{folder} holds another run than this primitive ({', '.join(differing[:3])} "
+            "differ); give another --out"
         )
+    if (folder / "result.json").is_file():
+        try:
+            json.loads((folder / "result.json").read_text())["fitness"]
+        except (OSError, ValueError, KeyError, TypeError) as error:
+            raise UsageError(f"{folder / 'result.json'}: damaged ({error}); move it away") from None
 
 
 def default_out(run: Path) -> Path:
@@ -209,47 +234,39 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
     args = parser.parse_args(argv)
     try:
         tasks = parse_tasks(args.tasks)
-        if args.legs < 1:
-            raise UsageError(f"--legs must be at least 1, got {args.legs}")
-        recorded, config = source_config(args.run)
-        legs = best_legs(args.run, config, args.legs)
+        configs = {t: primitive_config(args.run, t, args.legs, args.seed) for t in tasks}
     except UsageError as error:
         print(f"{prog}: error: {error}", file=sys.stderr)
         return 2
     out = args.out if args.out is not None else default_out(args.run)
-    seed = recorded["seed"] if args.seed is None else args.seed
     quiet = ["--quiet"] if args.quiet else []
-    for task in tasks:
+    for task, config in configs.items():
         folder = out / task
+        try:
+            if (folder / "config.json").is_file():
+                _check_same(folder, config)
+        except UsageError as error:
+            print(f"{prog}: error: {error}", file=sys.stderr)
+            return 2
         if (folder / "result.json").is_file():
-            try:
-                _check_same_legs(folder, legs)
-            except UsageError as error:
-                print(f"{prog}: error: {error}", file=sys.stderr)
-                return 2
             print(f"{task}: already finished in {folder}")
             continue
         if (folder / "config.json").is_file():
-            try:
-                _check_same_legs(folder, legs)
-            except UsageError as error:
-                print(f"{prog}: error: {error}", file=sys.stderr)
-                return 2
             status = experiment.main(["--resume", str(folder), *quiet], prog=prog)
         else:
-            settings = [
-                *cfg.command_settings(recorded, skip=HOW_TO_RUN),
-                *primitive_settings(config, legs, task, args.run),
-            ]
+            record = json.loads(json.dumps(cfg.as_dict(config)))
+            settings = cfg.command_settings(record, skip=HOW_TO_RUN)
             status = experiment.main(
                 [
-                    "--algo", recorded["algo"], "--scale", recorded["scale"],
-                    "--seed", str(seed), "--out", str(folder), *quiet,
+                    "--algo", config.algo, "--scale", config.scale, "--seed", str(config.seed),
+                    "--out", str(folder), *quiet,
                     *(arg for setting in settings for arg in ("--set", setting)),
                 ],
                 prog=prog,
             )  # fmt: skip
         if status != 0:
+            if status == 130 or status == 143:
+                print(f"{prog}: call the same command again to continue", file=sys.stderr)
             return status
     return 0
 

@@ -221,7 +221,10 @@ def replay_run(run: Path, backend: str = "native") -> ReplayResult:
         raise UsageError(f"unknown backend {backend!r}; choose one of {', '.join(REPLAY_BACKENDS)}")
     recorded = _read_fitness(run / "result.json")
     robot = _load_robot(record, config, run)
-    algorithm = make_algorithm(config)
+    try:
+        algorithm = make_algorithm(config)
+    except ValueError as error:  # a primitive's frozen legs, edited unreadable
+        raise UsageError(f"{run / rundir.CONFIG}: {error}") from None
     try:
         gait = load_genome(run / GENOME_FILE, gait_template(algorithm))
     except ValueError as error:

@@ -54,7 +54,8 @@ SLAB = 1.0
 MAX_DEGREES = 20.0
 MAX_STEP = 1.0
 
-_TERRAIN = re.compile(r"^(flat|slope:([+-]?\d+(\.\d+)?)|stairs:([+-]?\d+(\.\d+)?))$")
+# ASCII digits only, and the whole text (``$`` would also match before a newline).
+_TERRAIN = re.compile(r"\A(flat|slope:[+-]?\d+(\.\d+)?|stairs:[+-]?\d+(\.\d+)?)\Z", re.ASCII)
 
 
 def parse_terrain(name: str) -> tuple[str, float]:
@@ -74,6 +75,12 @@ def parse_terrain(name: str) -> tuple[str, float]:
             f"terrain {name}: the {kind}'s parameter must be nonzero, at most {bound:g} either way"
         )
     return kind, value
+
+
+def canonical_terrain(name: str) -> str:
+    """One spelling per terrain (``slope:+05`` is ``slope:5``), so that runs compare."""
+    kind, value = parse_terrain(name)
+    return kind if kind == "flat" else f"{kind}:{value:g}"
 
 
 def build_terrain(spec: mujoco.MjSpec, name: str, block_edge: float) -> None:

@@ -85,7 +85,9 @@ def test_primitives_run_replay_skip_when_done_and_resume_when_cut_short(
     for task in ("turn_right", "backward"):
         record = json.loads((out / task / "config.json").read_text())["config"]
         assert record["fitness"]["task"] == task
-        assert len(json.loads(record["primitive"]["legs"])) == 2
+        frozen = json.loads(record["primitive"]["legs"])
+        best = json.loads((source / "result.json").read_text())["gait"]["leg"]
+        assert len(frozen) == 2 and frozen[0] == best and frozen[1] != best
         assert not record["primitive"]["source"].startswith("/")  # no host paths
         result = json.loads((out / task / "result.json").read_text())
         assert result["paper_name"] == f"GP_co-evolution primitive ({task})"
@@ -95,7 +97,7 @@ def test_primitives_run_replay_skip_when_done_and_resume_when_cut_short(
     assert capsys.readouterr().out.count("already finished") == 2
     # The folder holds 2-leg primitives: 1 leg is another primitive, refused.
     assert main([*argv[:-4], "--legs", "1", "--out", str(out), "--quiet"]) == 2
-    assert "other legs" in capsys.readouterr().err
+    assert "holds another run than this primitive" in capsys.readouterr().err
     # Cut short, the command resumes it and ends as the uninterrupted run did.
     cut = tmp_path / "cut"
     config = cfg.from_dict(json.loads((out / "turn_right" / "config.json").read_text())["config"])
@@ -130,6 +132,11 @@ def test_the_python_api_builds_primitives_and_follows_a_path(source, tmp_path):
     result = gaitjax.follow_waypoints(source, "0,4", tmp_path / "prims", seconds=4)
     assert len(result.record["waypoint_errors"]) == 1
     assert result.record["primitives"] == ["forward", "turn_left"]
+
+
+def test_a_schedule_too_long_for_memory_is_refused():
+    with pytest.raises(cfg.ConfigError, match="at most"):
+        cfg.override(cfg.default_config(), {"primitive.generations": 2**31 - 1})
 
 
 def test_the_default_folder_lies_beside_the_run(source):

@@ -65,7 +65,7 @@ def test_the_one_that_stood_longest_goes_on_even_when_all_fall():
     assert np.asarray(short.stood).tolist() == [False, True, False]
 
 
-@pytest.mark.parametrize("bad", [-1.0, 2.0, 5.0, 0.001])
+@pytest.mark.parametrize("bad", [-1.0, 2.0, 5.0, 0.001, 1.999])
 def test_bad_staged_seconds_are_refused(bad):
     with pytest.raises(ValueError, match="staged_seconds"):
         FitnessConfig(startup_seconds=0.4, walking_seconds=2.0, staged_seconds=bad)

@@ -109,13 +109,26 @@ def test_heights_in_the_fitness_are_above_the_ground():
     assert float(evaluate_fitness(*args).penalty[0]) > 0
 
 
-@pytest.mark.parametrize("bad", ["hill", "slope:0", "slope:45", "stairs:2", "stairs:", "slope:1e3",
-                                 "flat:1", " slope:5"])  # fmt: skip
+BAD = ["hill", "slope:0", "slope:45", "stairs:2", "stairs:", "slope:1e3", "flat:1", " slope:5",
+       "flat\n", "slope:\u0665", "stairs:\uff10.\uff15"]  # fmt: skip
+
+
+@pytest.mark.parametrize("bad", BAD)
 def test_bad_terrains_are_refused(bad):
     with pytest.raises(ValueError, match="terrain"):
         parse_terrain(bad)
     with pytest.raises(ValueError, match="terrain"):
         SimulationConfig(terrain=bad)
+
+
+def test_a_terrain_has_one_spelling_and_lies_on_the_papers_task_only():
+    assert SimulationConfig(terrain="slope:+05").terrain == "slope:5"
+    from gaitjax import config as cfg
+
+    with pytest.raises(cfg.ConfigError, match="lies to the north"):
+        cfg.override(
+            cfg.default_config(), {"simulation.terrain": "slope:5", "fitness.task": "backward"}
+        )
 
 
 def test_the_flat_terrain_is_the_model_file_itself():

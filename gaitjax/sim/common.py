@@ -21,7 +21,7 @@ from jax.sharding import Mesh
 from gaitjax.checks import at_least, greater_than, one_of
 from gaitjax.robot import BLOCK_EDGE, DEFAULT_MODEL, ORIENTATION_SENSOR, SENSORS, Robot
 from gaitjax.tasks import yaw_of_quaternion
-from gaitjax.terrain import ground_height, parse_terrain
+from gaitjax.terrain import canonical_terrain, ground_height
 
 #: ``simulation.backend`` choices: ``auto`` resolves to one of the other two.
 BACKENDS = ("auto", "mjx", "native", "ray")
@@ -70,7 +70,8 @@ class SimulationConfig:
 
     def __post_init__(self):
         one_of(self, "backend", BACKENDS)
-        parse_terrain(self.terrain)  # raises ValueError on a bad one
+        # One spelling per terrain; raises ValueError on a bad one.
+        object.__setattr__(self, "terrain", canonical_terrain(self.terrain))
         greater_than(self, max_speed=0)
         at_least(self, nthread=0, chunk=0, ray_actors=1)
 
