@@ -392,7 +392,8 @@ def scaling(tiny: bool, quick: bool) -> dict:
     """Throughput and peak memory as population, simulated time and tree length grow."""
     hz = paper_config("gp_coevolution").fitness.control_hz
     if tiny:
-        populations, durations, lengths = [8, 16], [10], [64]
+        # One point, in one fresh process: every code path, at a test's cost.
+        populations, durations, lengths = [8], [10], [64]
         base = {"population": 8, "steps": 10, "max_len": 64}
     else:
         populations = [64, 256, 1024, 4096]
