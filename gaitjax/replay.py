@@ -147,6 +147,17 @@ def _read_controls(path: Path, shape: tuple[int, ...]) -> np.ndarray:
     return controls
 
 
+def _is_frozen_leg(leg, frozen) -> bool:
+    """Whether the leg pattern ``leg`` is one of ``frozen`` (leading axis k), exactly."""
+    import jax
+
+    pairs = list(zip(jax.tree.leaves(leg), jax.tree.leaves(frozen), strict=True))
+    return any(
+        all(np.array_equal(np.asarray(a), np.asarray(b)[i]) for a, b in pairs)
+        for i in range(np.asarray(pairs[0][1]).shape[0])
+    )
+
+
 def _load_robot(record: dict, config: Config, run: Path) -> Robot:
     """The run's robot, refused where the model file's bytes changed since the run."""
     from gaitjax.config import robot_of
@@ -229,6 +240,11 @@ def replay_run(run: Path, backend: str = "native") -> ReplayResult:
         gait = load_genome(run / GENOME_FILE, gait_template(algorithm))
     except ValueError as error:
         raise UsageError(str(error)) from None
+    if config.primitive.legs and not _is_frozen_leg(gait.leg, algorithm.legs):
+        raise UsageError(
+            f"{run}: the genome's leg is none of the frozen legs config.json records "
+            "(primitive.legs was edited, or the genome replaced)"
+        )
     # One gait: one thread; the other simulation settings (max_speed) as in the run.
     simulator = make_simulator(
         robot, dataclasses.replace(config.simulation, backend=backend, nthread=1)

@@ -15,6 +15,7 @@ import pytest
 from gaitjax import config as cfg
 from gaitjax.algorithms import make_algorithm
 from gaitjax.engine import Engine
+from gaitjax.errors import UsageError
 from gaitjax.experiment import main as experiment
 from gaitjax.loop import run_experiment
 from gaitjax.navigate import main as navigate
@@ -92,6 +93,14 @@ def test_primitives_run_replay_skip_when_done_and_resume_when_cut_short(
         result = json.loads((out / task / "result.json").read_text())
         assert result["paper_name"] == f"GP_co-evolution primitive ({task})"
         assert replay_run(out / task).fitness == result["fitness"]
+    # Frozen legs edited in config.json: the genome's leg is none of them any more.
+    edited = tmp_path / "edited"
+    shutil.copytree(out / "backward", edited, ignore=shutil.ignore_patterns("checkpoints"))
+    record = json.loads((edited / "config.json").read_text())
+    record["config"]["primitive"]["legs"] = json.dumps([["t", "t", "t"]])
+    (edited / "config.json").write_text(json.dumps(record))
+    with pytest.raises(UsageError, match="none of the frozen legs"):
+        replay_run(edited)
     capsys.readouterr()
     assert main([*argv, "--quiet"]) == 0
     assert capsys.readouterr().out.count("already finished") == 2
