@@ -37,7 +37,7 @@ from typing import Protocol
 
 import numpy as np
 
-from gaitjax.cli import OneLineParser
+from gaitjax.cli import OneLineParser, os_error_line
 from gaitjax.display import choose_gl
 from gaitjax.errors import UsageError
 
@@ -314,11 +314,9 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
                   np.asarray(result.record["waypoint_errors"]))  # fmt: skip
         if args.video is not None:
             save_walk_video(args.video, result)
-    except UsageError as error:
-        print(f"{prog}: error: {error}", file=sys.stderr)
-        return 2
-    except OSError as error:
-        print(f"{prog}: error: {error}", file=sys.stderr)
+    except (UsageError, OSError) as error:  # OSError: a full disk, an unwritable folder
+        line = os_error_line(error) if isinstance(error, OSError) else error
+        print(f"{prog}: error: {line}", file=sys.stderr)
         return 2
     r = result.record
     print(
