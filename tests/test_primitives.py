@@ -18,8 +18,16 @@ from gaitjax.engine import Engine
 from gaitjax.errors import UsageError
 from gaitjax.experiment import main as experiment
 from gaitjax.loop import run_experiment
+from gaitjax.navigate import follow_waypoints
 from gaitjax.navigate import main as navigate
-from gaitjax.primitives import budget, default_out, main, primitive_settings, source_config
+from gaitjax.primitives import (
+    budget,
+    default_out,
+    main,
+    primitive_config,
+    primitive_settings,
+    source_config,
+)
 from gaitjax.replay import replay_run
 from gaitjax.sim.standin import StandInSimulator
 
@@ -109,7 +117,8 @@ def test_primitives_run_replay_skip_when_done_and_resume_when_cut_short(
     assert "holds another run than this primitive" in capsys.readouterr().err
     # Cut short, the command resumes it and ends as the uninterrupted run did.
     cut = tmp_path / "cut"
-    config = cfg.from_dict(json.loads((out / "turn_right" / "config.json").read_text())["config"])
+    # Started from Python (the same config as the command's, or it would refuse the folder).
+    config = primitive_config(source, "turn_right", legs=2)
     assert not run_experiment(config, cut / "turn_right", callback=stop_after(2)).finished
     assert main([*argv[:-2], "--tasks", "turn_right", "--out", str(cut), "--quiet"]) == 0
     np.testing.assert_array_equal(
@@ -128,19 +137,16 @@ def test_primitives_run_replay_skip_when_done_and_resume_when_cut_short(
     assert set(record["primitives"]) == {"forward", "turn_right", "backward"}
     assert len(record["waypoint_errors"]) == 2 and np.isfinite(record["worst_error"])
     assert (nav / "path.png").stat().st_size > 0
+    again = follow_waypoints(source, "0,5;5,5", out, seconds=8)  # from Python: the same walk
+    assert again.record["waypoint_errors"] == record["waypoint_errors"]
 
 
-def test_the_python_api_builds_primitives_and_follows_a_path(source, tmp_path):
+def test_the_python_api_makes_a_primitives_config(source):
     import gaitjax
 
     config = gaitjax.primitive_config(source, "turn_left", seed=5)
     assert config.fitness.task == "turn_left" and config.seed == 5
-    assert config.primitive.generations > 0 and json.loads(config.primitive.legs)
-    run = gaitjax.run_experiment(config, tmp_path / "prims" / "turn_left")
-    assert run.finished
-    result = gaitjax.follow_waypoints(source, "0,4", tmp_path / "prims", seconds=4)
-    assert len(result.record["waypoint_errors"]) == 1
-    assert result.record["primitives"] == ["forward", "turn_left"]
+    assert config.primitive.generations > 0 and len(json.loads(config.primitive.legs)) == 1
 
 
 def test_a_schedule_too_long_for_memory_is_refused():
