@@ -40,7 +40,7 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     parser.add_argument(
         "--tasks",
         required=True,
-        help=f"comma-separated tasks, of: {', '.join(t for t in TASKS if t != 'reach')}",
+        help=f"comma-separated tasks, of: {', '.join(TASKS)} (reach: the run's own task)",
     )
     parser.add_argument(
         "--legs", type=int, default=1, metavar="K", help="freeze the K best legs (default 1)"

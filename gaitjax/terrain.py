@@ -72,7 +72,8 @@ def parse_terrain(name: str) -> tuple[str, float]:
     bound = MAX_DEGREES if kind == "slope" else MAX_STEP
     if kind != "flat" and not (0 < abs(value) <= bound):
         raise ValueError(
-            f"terrain {name}: the {kind}'s parameter must be nonzero, at most {bound:g} either way"
+            f"terrain {name}: the {'angle' if kind == 'slope' else 'step height'} must be "
+            f"nonzero and at most {bound:g} either way"
         )
     return kind, value
 
