@@ -17,7 +17,8 @@ plays for one segment:
   exists, else turn toward it (``turn_left`` or ``turn_right``).
 
 It stops when the last waypoint is reached or after ``--seconds``.  Each waypoint's
-error is the path's closest approach to it, in block edges.  Writes ``navigate.json``
+error is the path's closest approach to it while it was the waypoint walked to, in
+block edges (one never walked to: the distance from the end of the path).  Writes ``navigate.json``
 (the waypoints, the primitives chosen, their poses, each waypoint's error, the mean
 and the worst) and ``path.png`` to ``--out``, and with ``--video`` a film of the whole
 walk through the replay renderer: the decisions make one sequence of joint targets,
@@ -143,19 +144,33 @@ def follow(
     walk.controls.append(start)
     walk.poses.append(executor.play("forward", start))
     current, steps = 0, 0
+    # Where in the path each waypoint became the one walked to (the first at the start).
+    since = [0]
+    played = len(walk.poses[-1])
     while current < len(waypoints) and steps < max_steps:
         pose = walk.poses[-1][-1]
         if np.hypot(*(waypoints[current] - pose[:2])) <= radius:
             current += 1
+            since.append(played - 1)
             continue
         name = choose(pose, waypoints[current], set(primitives), turn_within)
         controls = np.resize(primitives[name].walk, (segment_steps, 12))  # cyclic
         walk.choices.append(name)
         walk.controls.append(controls)
         walk.poses.append(executor.play(name, controls))
+        played += segment_steps
         steps += segment_steps
     path = np.concatenate(walk.poses)[:, :2]
-    errors = np.array([np.hypot(*(path - w).T).min() for w in waypoints])
+    # A waypoint's error: the closest approach of the path while it was the one walked
+    # to (so a waypoint at the start is not met by the start); one never walked to
+    # measures from the end of the path.
+    since += [len(path) - 1] * (len(waypoints) + 1 - len(since))
+    errors = np.array(
+        [
+            np.hypot(*(path[since[i] : since[i + 1] + 1] - w).T).min()
+            for i, w in enumerate(waypoints)
+        ]
+    )
     return walk, errors
 
 

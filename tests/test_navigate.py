@@ -52,6 +52,14 @@ def test_the_follower_walks_a_square_through_its_waypoints():
     assert sum(len(c) for c in walk.controls) == 5 + 10 * len(walk.choices)
 
 
+def test_a_waypoint_at_the_start_is_not_met_by_the_start():
+    there_and_back = np.array([[0, 10], [0, 0]], float)
+    _, errors = follow(KinematicRobot(), primitives(["forward", "turn_left"]), there_and_back,
+                       segment_steps=10, max_steps=80, radius=1.0, turn_within=20.0)  # fmt: skip
+    # It never turns round in time: the start is where it went from, not an arrival.
+    assert errors[0] <= 1.0 and errors[1] > 1.0
+
+
 def test_without_turns_the_follower_stops_at_its_time_limit():
     walk, errors = follow(
         KinematicRobot(),
