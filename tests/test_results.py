@@ -11,13 +11,23 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import jax.numpy as jnp
 import mujoco
 import numpy as np
 import pytest
 from mujoco import rollout
 
 from gaitjax.fitness import FitnessConfig, evaluate_fitness
-from gaitjax.robot import initial_state, model_path, model_sha256
+from gaitjax.robot import (
+    BLOCK_EDGE,
+    ORIENTATION_SENSOR,
+    initial_state,
+    load_robot,
+    model_path,
+    model_sha256,
+)
+from gaitjax.tasks import needs_yaw, yaw_of_quaternion
+from gaitjax.terrain import ground_height
 
 RESULTS = Path(__file__).resolve().parent.parent / "experiments" / "results"
 NO_LOAD_SPEED = 63 * 2 * np.pi / 60  # rad/s, Dynamixel MX-64 datasheet at 12 V
@@ -37,7 +47,12 @@ def test_a_committed_run_replays_to_its_fitness(run):
     assert not Path(replay["model_file"]).is_absolute()  # no machine's paths
     assert replay["model_sha256"] == model_sha256(path), "run made on another model"
     assert record["code"]["commit"] and record["code"]["dirty"] is False
-    model = mujoco.MjModel.from_xml_path(str(path))
+    fitness_settings = record["config"]["fitness"]
+    task = fitness_settings.get("task", "reach")
+    terrain = record["config"]["simulation"].get("terrain", "flat")
+    # The model file itself; a turning task adds its orientation sensor and a terrain
+    # its boxes, as the run's loader did (gaitjax.robot.load_robot).
+    model = load_robot(path, orientation=needs_yaw(task), terrain=terrain).model
     controls = np.load(run / "best_controls.npy")
     sub = replay["substeps"]
     states, sensors = rollout.rollout(
@@ -49,10 +64,18 @@ def test_a_committed_run_replays_to_its_fitness(run):
     adr = model.sensor(replay["position_sensor"]).adr[0]
     position = sensors[0, sub - 1 :: sub, adr : adr + 3]
     np.testing.assert_allclose(position, np.load(run / "best_trajectory.npy"), atol=1e-6)
-    settings = dict(record["config"]["fitness"])
+    settings = dict(fitness_settings)
     settings["target"] = tuple(settings["target"])
+    yaw = ground = None
+    if needs_yaw(task):
+        adr = model.sensor(ORIENTATION_SENSOR).adr[0]
+        yaw = yaw_of_quaternion(jnp.asarray(sensors[0, sub - 1 :: sub, adr : adr + 4]))[None]
+    position = position.astype(np.float32)
+    if terrain != "flat":
+        edge = np.float32(BLOCK_EDGE)
+        ground = ground_height(jnp.asarray(position[:, 1]) / edge, terrain)[None] * edge
     fitness = evaluate_fitness(
-        position[None].astype(np.float32), np.zeros(1, bool), FitnessConfig(**settings)
+        position[None], np.zeros(1, bool), FitnessConfig(**settings), yaw=yaw, ground=ground
     )
     assert float(fitness.total[0]) == pytest.approx(result["fitness"], abs=1e-4)
 
