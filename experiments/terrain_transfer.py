@@ -156,13 +156,29 @@ def main() -> None:
     if not runs:
         fail(f"no finished runs of the paper's task on the flat arena under {args.results}")
     rows = transfer(runs)
-    args.out.mkdir(parents=True, exist_ok=True)
-    with open(args.out / "transfer.csv", "w", newline="") as f:
+    write(rows, args.out)
+    print(markdown(rows))
+
+
+def write(rows: list[dict], folder: Path) -> None:
+    """``transfer.csv`` and ``transfer.md`` into ``folder``."""
+    folder.mkdir(parents=True, exist_ok=True)
+    with open(folder / "transfer.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=FIELDS)
         writer.writeheader()
         writer.writerows(rows)
-    (args.out / "transfer.md").write_text(markdown(rows))
-    print(markdown(rows))
+    (folder / "transfer.md").write_text(markdown(rows))
+
+
+def typed(rows: list[dict]) -> list[dict]:
+    """Rows read back from ``transfer.csv`` (all text) as ``transfer`` makes them."""
+
+    def truth(text: str) -> bool:
+        return text == "True"
+
+    kinds = {"seed": int, "fitness": float, "distance": float, "penalty": float,
+             "recorded": float, "walks": truth, "diverged": truth}  # fmt: skip
+    return [{k: kinds.get(k, str)(v) for k, v in row.items()} for row in rows]
 
 
 if __name__ == "__main__":

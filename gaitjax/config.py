@@ -586,9 +586,10 @@ def _setting_text(tree: Mapping[str, Any], dotted: str) -> str:
     return json.dumps(value) if isinstance(value, (list, bool)) else str(value)
 
 
-#: Settings that may differ between the runs of one experiment: the seed, and how a
-#: run was driven (checkpoints, threads), which changes no result.
-FREE_KEYS = ("seed", "run.", "simulation.nthread")
+#: Settings that may differ between the runs of one experiment: the seed, how a run
+#: was driven (checkpoints, threads), which changes no result, and a primitive's source
+#: run, recorded for the reader and never read.
+FREE_KEYS = ("seed", "run.", "simulation.nthread", "primitive.source")
 #: What may also differ between its algorithms: the algorithm and its population sizes.
 PER_ALGORITHM_KEYS = ("algo", "evolution.")
 
@@ -621,8 +622,22 @@ def experiment_differences(a: Mapping, b: Mapping) -> list[str]:
     return [
         key
         for key in differing_keys(a, b)
-        if not key.startswith(free) and reads(a.get("algo"), key) and reads(b.get("algo"), key)
+        if not key.startswith(free)
+        and reads(a.get("algo"), key)
+        and reads(b.get("algo"), key)
+        and not (key == "primitive.legs" and frozen_legs(a) == frozen_legs(b))
     ]
+
+
+def frozen_legs(settings: Mapping) -> int:
+    """How many legs a primitive freezes (0: an ordinary run).  The legs themselves come
+    from the source run of each seed, as the seed's own evolution would: primitives of
+    one task over seeds are one experiment when they freeze as many legs."""
+    legs = settings.get("primitive", {}).get("legs", "")
+    try:
+        return len(json.loads(legs)) if legs else 0
+    except (TypeError, ValueError):
+        return -1  # unreadable: apart from every readable one
 
 
 def as_dict(config: Any) -> dict[str, Any]:

@@ -203,7 +203,7 @@ class Engine:
         #: staged evaluation (``gaitjax.staging``): its jitted judge of short runs and
         #: what it simulated in this call, or None where it is off.
         self.staging = StagingStats() if fitness.staged_seconds else None
-        self._judge = jax.jit(self._short_run)
+        self._judge = jax.jit(self._short_run) if self.staging is not None else None
         self.schedule: list[str] = algorithm.schedule()
         # With several devices the simulator splits the physics over them; the state
         # stays whole on every device (see gaitjax.sharding).

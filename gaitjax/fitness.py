@@ -196,7 +196,23 @@ def posture_term(position: jax.Array, config: FitnessConfig) -> jax.Array:
     Returns:
         (batch,) counts, as floats.
     """
-    height = position[:, -config.walking_steps :, 2] / config.block_edge
+    return low_steps(position, config, config.walking_steps)
+
+
+def low_steps(position: jax.Array, config: FitnessConfig, steps: int) -> jax.Array:
+    """Number of the last ``steps`` steps in which the central block is below
+    ``config.min_height``: the posture rule, over any window (a staged evaluation's
+    short walk, ``gaitjax.staging``).
+
+    Args:
+        position: tracked positions in metres, (batch, at least ``steps``, 3).
+        config: fitness settings.
+        steps: the window, the last steps of ``position``.
+
+    Returns:
+        (batch,) counts, as floats of ``position``'s type.
+    """
+    height = position[:, -steps:, 2] / config.block_edge
     return jnp.sum(height < config.min_height, axis=-1).astype(position.dtype)
 
 

@@ -18,8 +18,9 @@ plays for one segment:
 
 It stops when the last waypoint is reached or after ``--seconds``.  Each waypoint's
 error is the path's closest approach to it while it was the waypoint walked to, in
-block edges (one never walked to: the distance from the end of the path).  Writes ``navigate.json``
-(the waypoints, the primitives chosen, their poses, each waypoint's error, the mean
+block edges (one never walked to: the distance from the end of the path).  Writes
+``navigate.json`` (the waypoints, the follower's settings and the code's commit, so
+that it replays; the primitives chosen, their poses, each waypoint's error, the mean
 and the worst) and ``path.png`` to ``--out``, and with ``--video`` a film of the whole
 walk through the replay renderer: the decisions make one sequence of joint targets,
 which replays from rest to the same path.
@@ -269,6 +270,7 @@ def follow_waypoints(
     """
     from gaitjax import config as cfg
     from gaitjax.primitives import default_out
+    from gaitjax.provenance import code_version
 
     run = Path(run)
     if isinstance(waypoints, str):
@@ -293,6 +295,16 @@ def follow_waypoints(
     record = {
         "run": str(run),
         "waypoints": waypoints.tolist(),
+        # Every setting of the follower, and the code: the record replays
+        # (``follow_waypoints(**replay_arguments(record))``).
+        "settings": {
+            "primitives": str(folder),
+            "segment": segment,
+            "seconds": seconds,
+            "radius": radius,
+            "turn_within": turn_within,
+        },
+        "code": code_version(),
         "primitives": sorted(found),
         "segment_seconds": steps / hz,
         "choices": walk.choices,
@@ -303,6 +315,11 @@ def follow_waypoints(
         "seconds": sum(len(c) for c in walk.controls) / hz,
     }
     return Navigation(record, walk, robot, config.fitness)
+
+
+def replay_arguments(record: dict) -> dict:
+    """``follow_waypoints``'s arguments that remake the navigation of a ``navigate.json``."""
+    return {"run": record["run"], "waypoints": record["waypoints"], **record["settings"]}
 
 
 def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:

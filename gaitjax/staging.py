@@ -27,7 +27,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from gaitjax.fitness import Fitness, FitnessConfig
+from gaitjax.fitness import Fitness, FitnessConfig, low_steps
 
 
 class ShortRun(NamedTuple):
@@ -63,10 +63,9 @@ def short_run(position: jax.Array, diverged: jax.Array, config: FitnessConfig,
         The ``ShortRun``.
     """
     diverged = diverged | ~jnp.all(jnp.isfinite(position), axis=(1, 2))
-    height = position[:, config.startup_steps :, 2]
-    if ground is not None:
-        height = height - ground[:, config.startup_steps :]
-    low = jnp.sum(height / config.block_edge < config.min_height, axis=-1)
+    if ground is not None:  # heights above the ground beneath, as the whole run's
+        position = position.at[..., 2].add(-ground)
+    low = low_steps(position, config, short_steps(config) - config.startup_steps)
     low = jnp.where(diverged, 0, low).astype(jnp.float32)
     stood = ~diverged & (low == 0)
     # At least one goes on, the one that stood longest, so that every batch has a gait

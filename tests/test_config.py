@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import pytest
 
@@ -89,3 +90,21 @@ def test_unknown_algo_and_scale():
 def test_round_trip_through_a_dict():
     config = cfg.override(cfg.default_config("sine", "smoke"), {"fitness.target": "1,2"})
     assert cfg.from_dict(cfg.as_dict(config)) == config
+
+
+def test_primitives_of_one_task_over_seeds_are_one_experiment():
+    def ordinary() -> dict:
+        return json.loads(json.dumps(cfg.as_dict(cfg.default_config("gp_coevolution", "smoke"))))
+
+    def primitive(seed: int, legs: int) -> dict:
+        settings = ordinary()
+        settings["seed"] = seed
+        # Each seed's legs (and source) come from its own run: other formulas.
+        frozen = [{"leg": f"seed {seed}, leg {i}"} for i in range(legs)]
+        settings["primitive"]["legs"] = json.dumps(frozen)
+        settings["primitive"]["source"] = f"runs/seed{seed}"
+        return settings
+
+    assert cfg.experiment_differences(primitive(0, 1), primitive(1, 1)) == []
+    assert cfg.experiment_differences(primitive(0, 1), primitive(1, 2)) == ["primitive.legs"]
+    assert cfg.experiment_differences(primitive(0, 1), ordinary()) == ["primitive.legs"]

@@ -32,6 +32,7 @@ from gaitjax.terrain import ground_height
 RESULTS = Path(__file__).resolve().parent.parent / "experiments" / "results"
 NO_LOAD_SPEED = 63 * 2 * np.pi / 60  # rad/s, Dynamixel MX-64 datasheet at 12 V
 RUNS = sorted(p.parent for p in RESULTS.rglob("result.json"))
+NAVIGATIONS = sorted(RESULTS.rglob("navigate.json"))
 
 
 def test_committed_results_exist():
@@ -96,3 +97,34 @@ def test_a_committed_run_replays_to_its_fitness(run):
     servo = np.clip(model.actuator_gainprm[:, 0] * (u - q), -stall, stall) - damping * w
     fast = np.abs(w) > 1.01 * NO_LOAD_SPEED  # the model's line ends within 1 % of it
     assert (servo[fast] * w[fast] <= 0).all()
+
+
+@pytest.mark.parametrize(
+    "record", NAVIGATIONS, ids=[str(r.parent.relative_to(RESULTS)) for r in NAVIGATIONS]
+)
+def test_a_committed_navigation_replays(record):
+    from gaitjax.navigate import follow_waypoints, replay_arguments
+
+    recorded = json.loads(record.read_text())
+    assert recorded["code"]["commit"] and recorded["code"]["dirty"] is False
+    arguments = replay_arguments(recorded)
+    root = RESULTS.parent.parent  # the record's paths are relative to the repository
+    arguments["run"] = root / arguments["run"]
+    arguments["primitives"] = root / arguments["primitives"]
+    again = follow_waypoints(**arguments).record
+    assert again["choices"] == recorded["choices"]
+    assert again["waypoint_errors"] == recorded["waypoint_errors"]
+
+
+def test_the_readme_holds_the_beyond_the_paper_tables_the_committed_runs_give():
+    import sys
+
+    sys.path.insert(0, str(RESULTS.parent))
+    import beyond
+
+    readme = RESULTS.parent.parent / "README.md"
+    made = beyond.tables(RESULTS, "quick", simulate=False)
+    assert beyond.into_readme(readme.read_text(), made) == readme.read_text(), (
+        "the README's tables are not the committed runs': run python experiments/beyond.py"
+    )
+    assert (RESULTS / "beyond.md").read_text() == beyond.document("quick", made)
