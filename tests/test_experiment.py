@@ -33,8 +33,18 @@ def load_result(run):
     return json.loads((run / "result.json").read_text())
 
 
-@pytest.mark.parametrize("backend", ["native", "mjx"])
-@pytest.mark.parametrize("algo", ALGORITHMS)
+#: Algorithms also run end to end on MJX: one of each family, the paper's algorithm
+#: and the best sine one.  Every algorithm's jitted whole step (the path MJX takes) runs
+#: on the pure stand-in physics (test_engine, test_distributed), and MJX's physics in a
+#: step is the same program for every algorithm, so the other four would each compile
+#: some 30 s to test nothing new.
+MJX_END_TO_END = ("gp_coevolution", "sine_composite")
+
+
+@pytest.mark.parametrize(
+    ("algo", "backend"),
+    [(algo, "native") for algo in ALGORITHMS] + [(algo, "mjx") for algo in MJX_END_TO_END],
+)
 def test_every_algorithm_runs_at_smoke_scale(algo, backend, tmp_path):
     run = tmp_path / "run"
     argv = ["--algo", algo, "--scale", "smoke", "--backend", backend, "--out", str(run)]
