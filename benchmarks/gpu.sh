@@ -9,7 +9,10 @@
 #    host's cores, from benchmarks/rollout_throughput.py;
 # 2. one paper-scale generation of GP co-evolution's leg phase on MJX, end to end
 #    (500 legs x 12 s, assembly + physics + fitness + variation), timed after its
-#    compilation (the first step).
+#    compilation (the first step);
+# 3. where warp-lang is installed (gaitjax[warp]), MJX on MuJoCo Warp against native
+#    MuJoCo and MJX's JAX implementation on 24 committed gaits
+#    (benchmarks/warp_agreement.py).
 # Prints the accelerator's name first; every figure comes from this one run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -50,3 +53,8 @@ print(json.dumps({f"{scale}_generation": {"population": batch,
       "first_step_s": round(compile_and_first, 2), "generation_s": round(generation, 3),
       "simulations_per_s": round(batch / generation, 1)}}))
 PY
+if [ "${1:-}" = "--tiny" ]; then
+  $PY benchmarks/warp_agreement.py --tiny
+else
+  timeout 200 $PY benchmarks/warp_agreement.py --gaits 24
+fi

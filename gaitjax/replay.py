@@ -245,10 +245,16 @@ def replay_run(run: Path, backend: str = "native") -> ReplayResult:
             f"{run}: the genome's leg is none of the frozen legs config.json records "
             "(primitive.legs was edited, or the genome replaced)"
         )
-    # One gait: one thread; the other simulation settings (max_speed) as in the run.
-    simulator = make_simulator(
-        robot, dataclasses.replace(config.simulation, backend=backend, nthread=1)
-    )
+    # One gait: one thread; the other simulation settings (max_speed) as in the run,
+    # and MJX's implementation where it replays on MJX.
+    impl = config.simulation.mjx_impl if backend == "mjx" else "jax"
+    try:
+        simulator = make_simulator(
+            robot,
+            dataclasses.replace(config.simulation, backend=backend, nthread=1, mjx_impl=impl),
+        )
+    except cfg.ConfigError as error:  # a Warp run replayed where warp-lang is missing
+        raise UsageError(str(error)) from None
     try:
         score = evaluate_gait(gait, config, simulator)
     finally:

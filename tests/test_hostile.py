@@ -317,6 +317,8 @@ def test_os_refusals_are_one_line(stopped_run, tmp_path, capsys):
         (["--set", "seed=4"], "give the seed once"),
         (["--set", "scale=paper"], "selects a preset"),
         (["--set", "algo=gp"], "selects a preset"),
+        (["--set", "simulation.mjx_impl=cuda"], "mjx_impl must be one of jax, warp"),
+        (["--set", "simulation.mjx_impl=warp"], "an implementation of the mjx backend"),
     ],
 )
 def test_hostile_settings_are_refused_before_any_file(args, needle, tmp_path, capsys):

@@ -31,13 +31,31 @@ def resolve_backend(backend: str) -> str:
 
 
 def make_simulator(robot: Robot, config: SimulationConfig) -> Simulator:
-    """Builds the simulator that ``config.backend`` names (``auto`` resolved)."""
+    """Builds the simulator that ``config.backend`` names (``auto`` resolved).
+
+    Raises:
+        ConfigError: the backend cannot run here (no Ray, no cluster, no warp-lang for
+            ``simulation.mjx_impl=warp``), or ``mjx_impl=warp`` on another backend.
+    """
+    from gaitjax.config import ConfigError
+
     backend = resolve_backend(config.backend)
+    if config.mjx_impl != "jax" and backend != "mjx":
+        raise ConfigError(
+            f"simulation.mjx_impl={config.mjx_impl} is an implementation of the mjx "
+            f"backend, and this run simulates on {backend}; add --backend mjx"
+        )
     # Each backend is imported only when used: importing MJX alone takes seconds.
     if backend == "mjx":
-        from gaitjax.sim.mjx import MjxSimulator
+        from gaitjax.sim.mjx import MjxSimulator, check_impl
 
-        return MjxSimulator(robot, max_speed=config.max_speed, chunk=config.chunk)
+        try:
+            check_impl(config.mjx_impl)
+        except RuntimeError as error:
+            raise ConfigError(str(error)) from None
+        return MjxSimulator(
+            robot, max_speed=config.max_speed, chunk=config.chunk, impl=config.mjx_impl
+        )
     if backend == "ray":
         from gaitjax.sim.ray_actors import RaySimulator
 

@@ -57,6 +57,9 @@ class SimulationConfig:
         terrain: the arena (``gaitjax.terrain``): ``flat`` (the paper's), ``slope:DEG``
             (degrees, positive uphill toward the target) or ``stairs:H`` (step height
             in block edges, positive up), built onto the model as it loads.
+        mjx_impl: the ``mjx`` backend's implementation: ``jax`` (MJX's own) or ``warp``
+            (MuJoCo Warp, for NVIDIA GPUs, also on CPUs; needs gaitjax[warp]).  Read by
+            the ``mjx`` backend alone, so another backend refuses ``warp``.
     """
 
     model_file: str = DEFAULT_MODEL
@@ -67,9 +70,11 @@ class SimulationConfig:
     ray_actors: int = 2
     ray_address: str = "auto"
     terrain: str = "flat"
+    mjx_impl: str = "jax"
 
     def __post_init__(self):
         one_of(self, "backend", BACKENDS)
+        one_of(self, "mjx_impl", ("jax", "warp"))
         # One spelling per terrain; raises ValueError on a bad one.
         object.__setattr__(self, "terrain", canonical_terrain(self.terrain))
         greater_than(self, max_speed=0)

@@ -18,10 +18,56 @@ from gaitjax.robot import Robot
 from gaitjax.sharding import batch_mesh, over_batch
 from gaitjax.sim.common import Rollout, sensor_decoder
 
-# mujoco.mjx prints a notice when its optional Warp backend is missing; gaitjax never
-# uses Warp, and importing gaitjax must print nothing.
+# mujoco.mjx prints a notice when its optional Warp backend is missing, and importing
+# gaitjax must print nothing.
 with contextlib.redirect_stdout(io.StringIO()):
     from mujoco import mjx
+
+#: MJX's implementations (``simulation.mjx_impl``): its own JAX one, and MuJoCo Warp
+#: (``pip install 'gaitjax[warp]'``: warp-lang; NVIDIA GPUs, and CPUs).
+IMPLS = ("jax", "warp")
+
+#: Warp holds every contact and constraint row in buffers of a size fixed before the
+#: run; a contact beyond them is dropped (Warp prints an "overflow" warning) and the
+#: physics goes wrong.  Each world gets this many times what MJX's JAX implementation
+#: allocates for the model (its contacts and constraint rows for every colliding pair
+#: at once), because MuJoCo's box-box collider, which Warp follows, can give a pair
+#: more contacts than JAX's; measured on the robot: 2 leaves no overflow on any terrain.
+WARP_HEADROOM = 2
+
+
+def warp_bounds(model) -> tuple[int, int]:
+    """Contacts and constraint rows per simulated world for Warp (``WARP_HEADROOM``)."""
+    data = mjx.make_data(mjx.put_model(model, impl="jax"))
+    return (
+        WARP_HEADROOM * data._impl.contact.dist.shape[0],
+        WARP_HEADROOM * data._impl.efc_J.shape[0],
+    )
+
+
+def quiet_iteration_caps(model):
+    """A Warp model that does not print when the solver stops at the model's iteration
+    caps (``opt.iterations``, ``opt.ls_iterations``), which the native engine applies
+    silently too; Warp would print at every such step.  Buffer overflows still print."""
+    from mujoco.mjx.third_party.mujoco_warp import OverflowType
+
+    caps = OverflowType.ITERATIONS | OverflowType.LS_ITERATIONS
+    impl = model.opt._impl
+    impl = impl.replace(warn_overflow=int(impl.warn_overflow & ~caps))
+    return model.replace(opt=model.opt.replace(_impl=impl))
+
+
+def check_impl(impl: str) -> None:
+    """Raises ``RuntimeError`` with the fix where ``impl`` cannot run here."""
+    if impl == "warp":
+        try:
+            import warp
+        except ImportError:
+            raise RuntimeError(
+                "simulation.mjx_impl=warp needs warp-lang: pip install 'gaitjax[warp]'"
+            ) from None
+        # Warp reports every kernel it loads on stdout; its warnings (overflows) stay.
+        warp.config.log_level = warp.LOG_WARNING
 
 
 class MjxSimulator:
@@ -35,17 +81,43 @@ class MjxSimulator:
             devices share the chunks, and a simulation's arithmetic depends on the chunk
             size alone, so any number of devices gives the same results.  0: the
             whole batch in one chunk.
+        impl: MJX's implementation, ``IMPLS``: ``jax`` or ``warp`` (MuJoCo Warp, which
+            follows the C engine's colliders and solver: it agrees with the native
+            backend far more closely than ``jax``, see the README).
+
+    Raises:
+        RuntimeError: ``impl`` is ``warp`` and warp-lang is not installed.
     """
 
     name = "mjx"
     pure = True
 
-    def __init__(self, robot: Robot, *, max_speed: float, mesh: Mesh | None = None, chunk: int = 0):
+    def __init__(
+        self,
+        robot: Robot,
+        *,
+        max_speed: float,
+        mesh: Mesh | None = None,
+        chunk: int = 0,
+        impl: str = "jax",
+    ):
+        if impl not in IMPLS:
+            raise ValueError(f"unknown MJX implementation {impl!r}; choose one of {IMPLS}")
+        check_impl(impl)
         self.robot = robot
+        self.impl = impl
         self.mesh = mesh if mesh is not None else batch_mesh()
         # On this process's own device: in a multi-process run MJX's default device can
         # belong to another process, and the jitted step closes over the model.
-        self._model = mjx.put_model(robot.model, device=jax.local_devices()[0])
+        device = jax.local_devices()[0]
+        if impl == "jax":
+            self._model = mjx.put_model(robot.model, device=device)
+        else:
+            self._bounds = warp_bounds(robot.model)
+            with contextlib.redirect_stdout(io.StringIO()):  # Warp's banner
+                self._model = quiet_iteration_caps(
+                    mjx.put_model(robot.model, device=device, impl="warp")
+                )
         self.decode = sensor_decoder(robot, max_speed)
         self._physics = over_batch(self._simulate, self.mesh, chunk)
         self._rollout = jax.jit(lambda targets: self.decode(self.physics(targets)))
@@ -66,9 +138,17 @@ class MjxSimulator:
             data = mjx.step(model, data)
             return data, data.sensordata
 
+        if self.impl == "jax":
+            make_data = lambda: mjx.make_data(model)  # noqa: E731
+        else:
+            # Warp's contact buffer is shared by the worlds of a call: one chunk's worth.
+            contacts, rows = self._bounds
+            make_data = lambda: mjx.make_data(  # noqa: E731
+                self.robot.model, impl="warp", naconmax=contacts * targets.shape[0], njmax=rows
+            )
+
         def simulate(episode_targets):
-            data = mjx.make_data(model)
-            _, sensors = jax.lax.scan(control_step, data, episode_targets)
+            _, sensors = jax.lax.scan(control_step, make_data(), episode_targets)
             return sensors
 
         return jax.vmap(simulate)(jnp.asarray(targets, jnp.float32))
