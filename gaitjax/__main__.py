@@ -65,8 +65,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     # a fitness term of one's own (fitness.extra_terms="myterms:f=1") is found.
     if "" not in sys.path and os.getcwd() not in sys.path:
         sys.path.insert(0, "")
-    module = importlib.import_module(COMMANDS[name][0])
-    return module.main(rest, prog=f"gaitjax {name}") or 0
+    try:
+        module = importlib.import_module(COMMANDS[name][0])
+        return module.main(rest, prog=f"gaitjax {name}") or 0
+    except KeyboardInterrupt:  # before the command took charge (importing JAX: seconds)
+        sys.stderr.write(f"gaitjax {name}: interrupted\n")
+        return 130
 
 
 if __name__ == "__main__":
