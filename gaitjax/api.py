@@ -48,7 +48,11 @@ class Score:
 
 
 def evaluate_gait(
-    gait: Any, config: cfg.Config | None = None, simulator: Simulator | None = None
+    gait: Any,
+    config: cfg.Config | None = None,
+    simulator: Simulator | None = None,
+    *,
+    batch: int | None = None,
 ) -> Score:
     """Simulates one gait and scores it, bit for bit as a run of ``config`` would.
 
@@ -66,6 +70,10 @@ def evaluate_gait(
             ``default_config()``.  A sine gait needs a sine algorithm's config.
         simulator: the physics to use; default the config's backend on its model,
             with one thread.
+        batch: the size of the run's batch that simulated the gait (default: its first
+            batch's).  The gait is scored repeated to that many rows, and on MJX also
+            simulated so, since MJX's arithmetic depends on its chunk's size
+            (``gaitjax.sharding``): then the score is the run's bit for bit.
 
     Returns:
         The ``Score``.
@@ -91,25 +99,31 @@ def evaluate_gait(
     if own:
         robot = cfg.robot_of(config)
         simulator = make_simulator(robot, dataclasses.replace(config.simulation, nthread=1))
-    try:
-        physics = jax.jit(simulator.physics) if simulator.pure else simulator.physics
-        raw = physics(controls[None])
-    finally:
-        if own and hasattr(simulator, "close"):
-            simulator.close()
     # A batch of one compiles to another program than a run's batches, and its
     # distance rounded differently in the last bit for 35 of the 100 committed runs;
     # every batch of two or more tried (2, 40, 80, 100) scores as the runs did.  So the
-    # one simulation is scored repeated to the size of the run's first batch, decoded
-    # and scored in one jitted function as in the run's step.
-    batch = algorithm.phases[algorithm.schedule()[0]].batch
+    # one simulation is scored repeated to the size of a run's batch, decoded and
+    # scored in one jitted function as in the run's step.
+    batch = algorithm.phases[algorithm.schedule()[0]].batch if batch is None else batch
+    if batch < 1:
+        raise ValueError(f"batch must be at least 1, got {batch}")
+    try:
+        if simulator.pure:  # MJX: simulated in the run's chunks, as the run did
+            raw = jax.jit(simulator.physics)(jnp.repeat(controls[None], batch, axis=0))
+        else:  # native physics is the same whatever the batch around a simulation
+            raw = jax.tree.map(
+                lambda x: jnp.repeat(x, batch, axis=0), simulator.physics(controls[None])
+            )
+    finally:
+        if own and hasattr(simulator, "close"):
+            simulator.close()
 
     @jax.jit
     def score(raw):
         rollout = simulator.decode(raw)
         return rollout, score_rollout(rollout, config.fitness)
 
-    rollout, fitness = score(jax.tree.map(lambda x: jnp.repeat(x, batch, axis=0), raw))
+    rollout, fitness = score(raw)
     return Score(
         fitness=float(fitness.total[0]),
         distance=float(fitness.distance[0]),

@@ -1,8 +1,9 @@
 """Re-simulates a finished run's best gait from its genome: ``python -m gaitjax.replay RUN``.
 
 The gait is rebuilt from ``best_genome.npz`` and ``config.json`` alone
-(``gaitjax.genome``), assembled into joint targets, simulated on the native backend (or
-another, ``--backend``) and scored by ``gaitjax.fitness`` exactly as the run scored it.
+(``gaitjax.genome``), assembled into joint targets, simulated on the run's own backend (or another,
+``--backend``; on MJX in batches of the size that found it, as MJX's arithmetic
+depends on it) and scored by ``gaitjax.fitness`` exactly as the run scored it.
 The command says in one line whether that reproduces ``result.json``'s fitness, bit
 for bit or within a tolerance, and whether the rebuilt targets equal
 ``best_controls.npy``; it exits 0 if both hold, 1 if not, 2 on bad input.
@@ -179,13 +180,14 @@ def _load_robot(record: dict, config: Config, run: Path) -> Robot:
     return robot
 
 
-def replay_run(run: Path, backend: str = "native") -> ReplayResult:
+def replay_run(run: Path, backend: str = "recorded") -> ReplayResult:
     """Re-simulates a finished run's best gait from its genome and scores it.
 
     Args:
         run: the run directory: ``config.json``, ``best_genome.npz``, ``result.json``
             and ``best_controls.npy`` are read.
-        backend: ``native``, ``mjx``, or ``recorded`` for the backend the run recorded.
+        backend: ``recorded`` (the backend the run recorded; a ray run's is native),
+            ``native`` or ``mjx``.
 
     Returns:
         The ``ReplayResult``.
@@ -256,7 +258,7 @@ def replay_run(run: Path, backend: str = "native") -> ReplayResult:
     except cfg.ConfigError as error:  # a Warp run replayed where warp-lang is missing
         raise UsageError(str(error)) from None
     try:
-        score = evaluate_gait(gait, config, simulator)
+        score = evaluate_gait(gait, config, simulator, batch=_batch_of_best(run, algorithm))
     finally:
         if hasattr(simulator, "close"):
             simulator.close()
@@ -280,6 +282,19 @@ def replay_run(run: Path, backend: str = "native") -> ReplayResult:
     )
 
 
+def _batch_of_best(run: Path, algorithm) -> int | None:
+    """The size of the batch that found the run's best gait: that of the phase of the
+    first history row at the final best.  None where the history cannot say."""
+    from gaitjax.rundir import read_history
+
+    try:
+        rows = read_history(run / "history.csv")
+        row = next(r for r in rows if r["best"] == rows[-1]["best"])
+        return algorithm.phases[row["phase"]].batch
+    except (OSError, UnicodeDecodeError, IndexError, KeyError, StopIteration, TypeError):
+        return None
+
+
 def build_parser(prog: str) -> OneLineParser:
     parser = OneLineParser(
         prog=prog,
@@ -299,8 +314,9 @@ def build_parser(prog: str) -> OneLineParser:
     parser.add_argument(
         "--backend",
         choices=REPLAY_BACKENDS,
-        default="native",
-        help="simulate on native MuJoCo (default), MJX, or the backend the run recorded",
+        default="recorded",
+        help="simulate on the backend the run recorded (default; a ray run's is native), "
+        "on native MuJoCo, or on MJX",
     )
     parser.add_argument(
         "--tolerance",

@@ -15,6 +15,7 @@ from gaitjax.experiment import main
 from gaitjax.fitness import FitnessConfig, evaluate_fitness
 from gaitjax.genome import run_controls
 from gaitjax.loop import run_experiment
+from gaitjax.replay import replay_run
 from gaitjax.robot import model_path, model_sha256
 from gaitjax.rundir import HISTORY_COLUMNS, read_history
 
@@ -86,6 +87,10 @@ def test_every_algorithm_runs_at_smoke_scale(algo, backend, tmp_path):
     if ALGORITHMS[algo][0] == "gp":
         formulas = gait["leg"] if "leg" in gait else gait["joints"]
         assert all(isinstance(f, str) and f for f in formulas)
+    # It replays from its genome on its own backend bit for bit; on MJX that takes the
+    # size of the batch that found the best gait, whose arithmetic MJX's depends on.
+    replayed = replay_run(run)
+    assert (replayed.backend, replayed.bit_for_bit) == (backend, True), replayed.line()
 
 
 @pytest.fixture(scope="module")
