@@ -25,7 +25,7 @@ else
   timeout 300 $PY benchmarks/rollout_throughput.py --steps 100 --native-batch 256 \
       --mjx-steps 100 --mjx-batches 500 4096 16384 --repeats 2
 fi
-timeout 280 $PY - <<'PY'
+timeout 240 $PY - <<'PY'
 import json, os, time
 import jax
 from gaitjax import config as cfg
@@ -55,6 +55,8 @@ print(json.dumps({f"{scale}_generation": {"population": batch,
 PY
 if [ "${1:-}" = "--tiny" ]; then
   $PY benchmarks/warp_agreement.py --tiny
+elif $PY -c "import warp" 2>/dev/null; then
+  timeout 150 $PY benchmarks/warp_agreement.py --gaits 24
 else
-  timeout 200 $PY benchmarks/warp_agreement.py --gaits 24
+  echo "warp-lang is not installed: the Warp agreement is skipped"
 fi

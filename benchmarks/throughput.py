@@ -568,7 +568,13 @@ def main() -> None:
         action="store_true",
         help="every code path at tiny sizes, in seconds (for the tests; figures meaningless)",
     )
-    parser.add_argument("--markdown", type=Path, default=HERE / "results" / "throughput.md")
+    parser.add_argument(
+        "--markdown",
+        type=Path,
+        default=None,
+        help="where the markdown table goes (default benchmarks/results/throughput.md; "
+        "with --tiny, none unless given: a tiny run's figures mean nothing)",
+    )
     args = parser.parse_args()
     steps = None
     if args.tiny:
@@ -644,8 +650,11 @@ def main() -> None:
             result["ray"]["speedup_2_vs_1_actor"] >= 1.8
         )
     print(json.dumps(result, indent=2))
-    args.markdown.parent.mkdir(parents=True, exist_ok=True)
-    args.markdown.write_text(markdown(result))
+    if args.markdown is None and not args.tiny:
+        args.markdown = HERE / "results" / "throughput.md"
+    if args.markdown is not None:
+        args.markdown.parent.mkdir(parents=True, exist_ok=True)
+        args.markdown.write_text(markdown(result))
 
 
 if __name__ == "__main__":

@@ -15,7 +15,6 @@ control steps.
 
 from __future__ import annotations
 
-import argparse
 import importlib.util
 import json
 import sys
@@ -29,6 +28,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from gaitjax import config as cfg  # noqa: E402
+from gaitjax.cli import OneLineParser  # noqa: E402
 from gaitjax.fitness import score_rollout  # noqa: E402
 from gaitjax.robot import load_robot  # noqa: E402
 from gaitjax.sim.common import SimulationConfig  # noqa: E402
@@ -37,12 +37,18 @@ from gaitjax.sim.native import NativeSimulator  # noqa: E402
 RUNS = ROOT / "experiments" / "results" / "quick"
 
 
+def fail(message: str) -> None:
+    """Bad input: one line and status 2."""
+    print(f"warp_agreement.py: error: {message}", file=sys.stderr)
+    sys.exit(2)
+
+
 def committed_gaits(count: int) -> tuple[np.ndarray, cfg.FitnessConfig, list[str]]:
     """The best controls of ``count`` Table 1 runs, seeds in turn over the algorithms."""
     runs = sorted(RUNS.glob("*/seed*/best_controls.npy"), key=lambda p: (p.parent.name, str(p)))
+    if not 1 <= count <= len(runs):
+        fail(f"--gaits must be from 1 to {len(runs)} (the runs under {RUNS}), got {count}")
     runs = [p.parent for p in runs][:count]
-    if not runs:
-        sys.exit(f"warp_agreement.py: error: no committed runs under {RUNS}")
     record = json.loads((runs[0] / "config.json").read_text())["config"]
     fitness = cfg.from_dict(record).fitness
     controls = np.stack([np.load(r / "best_controls.npy") for r in runs]).astype(np.float32)
@@ -88,7 +94,7 @@ def compare(rollout, reference, fitness: cfg.FitnessConfig, edge: float) -> dict
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = OneLineParser(prog="warp_agreement.py", description=__doc__.splitlines()[0])
     parser.add_argument("--gaits", type=int, default=12, help="committed gaits to simulate")
     parser.add_argument("--tiny", action="store_true", help="2 random gaits, 10 steps")
     args = parser.parse_args()

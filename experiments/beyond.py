@@ -3,8 +3,9 @@
     python experiments/beyond.py                  # simulates the terrain transfer: ~1 min
     python experiments/beyond.py --no-simulate    # reads terrain/transfer.csv instead
 
-Reads every finished run under ``--results`` (``experiments/results``) at ``--scale``
-and sorts it by its ``config.json``, whatever folder it lies in:
+Reads every finished run under ``--results`` (``experiments/results``) at quick scale,
+the scale of the README's tables, and sorts it by its ``config.json``, whatever folder
+it lies in:
 
 - **Table 1**: the paper's task on the flat arena, unstaged, at its algorithm's default
   settings (``gaitjax.report``'s Table 1 groups);
@@ -45,6 +46,8 @@ from gaitjax.report.runs import Run, find_runs, load_run  # noqa: E402
 from gaitjax.report.stats import holm, rank_test  # noqa: E402
 
 RESULTS = ROOT / "experiments" / "results"
+#: The scale of the README's tables (and of Table 1's runs the transfer simulates).
+SCALE = "quick"
 #: The sections, in the README's order.
 SECTIONS = ("primitives", "navigation", "transfer", "terrain_evolution", "staging")
 #: The README's marker pair of a section.
@@ -178,7 +181,7 @@ def navigations(results: Path, scale: str) -> list[tuple[Path, dict]]:
     for path in sorted(results.rglob("navigate.json")):
         try:
             record = json.loads(path.read_text())
-            source = ROOT / record["run"]
+            source = path.parent / record["run"]  # relative to the record's folder
             config = json.loads((source / "config.json").read_text())["config"]
         except (OSError, ValueError, KeyError, TypeError) as error:
             fail(f"{path}: not a navigation of a readable run ({error})")
@@ -303,17 +306,35 @@ def staging_table(runs: Sorted) -> str:
     return "\n".join(lines)
 
 
+#: What damaged input raises on the way to a table.
+DAMAGE = (OSError, ValueError, KeyError, TypeError, IndexError, ZeroDivisionError)
+
+
 def tables(results: Path, scale: str, simulate: bool) -> dict[str, str]:
-    """Each section's markdown table, by name (``SECTIONS``)."""
+    """Each section's markdown table, by name (``SECTIONS``); a damaged file or run
+    is one line (``fail``)."""
     runs = sort_runs(results, scale)
-    transfer = transfer_rows(results, simulate)
-    return {
-        "primitives": primitives_table(runs),
-        "navigation": navigation_table(results, scale),
-        "transfer": transfer_table(transfer),
-        "terrain_evolution": terrain_table(runs, transfer),
-        "staging": staging_table(runs),
+    try:
+        transfer = transfer_rows(results, simulate)
+    except DAMAGE as error:
+        where = results / "terrain" / "transfer.csv"
+        fail(f"{where}: unreadable ({error}); run without --no-simulate to remake it")
+    makers = {
+        "primitives": lambda: primitives_table(runs),
+        "navigation": lambda: navigation_table(results, scale),
+        "transfer": lambda: transfer_table(transfer),
+        "terrain_evolution": lambda: terrain_table(runs, transfer),
+        "staging": lambda: staging_table(runs),
     }
+    made = {}
+    for name, make in makers.items():
+        try:
+            made[name] = make()
+        except DAMAGE as error:  # statistics.StatisticsError is a ValueError
+            fail(
+                f"{name}: a damaged run or record under {results} ({type(error).__name__}: {error})"
+            )
+    return made
 
 
 def document(scale: str, made: dict[str, str]) -> str:
@@ -340,7 +361,6 @@ def into_readme(text: str, made: dict[str, str]) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--results", type=Path, default=RESULTS, help="folder of runs")
-    parser.add_argument("--scale", default="quick", choices=list(cfg.SCALES))
     parser.add_argument("--out", type=Path, default=RESULTS / "beyond.md")
     parser.add_argument("--readme", type=Path, default=ROOT / "README.md")
     parser.add_argument(
@@ -351,15 +371,18 @@ def main() -> None:
     )
     args = parser.parse_args()
     if not args.results.is_dir():
-        fail(f"{args.results}: no such folder")
-    made = tables(args.results, args.scale, args.simulate)
+        fail(f"{args.results}: {'not a folder' if args.results.exists() else 'no such folder'}")
+    made = tables(args.results, SCALE, args.simulate)
     try:
         readme = into_readme(args.readme.read_text(), made)
     except (OSError, ValueError) as error:
         fail(f"{args.readme}: {error}")
-    args.out.write_text(document(args.scale, made))
-    args.readme.write_text(readme)
-    print(document(args.scale, made))
+    for path, text in ((args.out, document(SCALE, made)), (args.readme, readme)):
+        try:
+            path.write_text(text)
+        except OSError as error:
+            fail(f"{path}: cannot be written ({error.strerror or error})")
+    print(document(SCALE, made))
 
 
 if __name__ == "__main__":

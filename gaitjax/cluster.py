@@ -61,9 +61,13 @@ def connect(address: str, what: str = "--ray") -> None:
             log_to_driver=False,
             configure_logging=False,
         )
-    except (ConnectionError, ValueError, RuntimeError) as error:
-        first = (str(error).strip().splitlines() or [""])[0]
-        raise ConfigError(f"{what} {address}: no Ray cluster to join ({first})") from None
+    except (ConnectionError, ValueError, RuntimeError):
+        # Ray's own message names its flags, which gaitjax does not have.
+        local = f"{what} local" if what.startswith("--") else f"--set {what}=local"
+        hint = f"; start one with `ray start --head`, or give {local} to start one here"
+        raise ConfigError(
+            f"{what} {address}: no Ray cluster to join{hint if address == 'auto' else ''}"
+        ) from None
 
 
 def _check_reachable(address: str, what: str) -> None:

@@ -175,9 +175,10 @@ def _start_line(prog: str, config: cfg.Config, start: Start) -> str:
         if start.steps_done
         else (f"run directory {start.directory}")
     )
+    impl = f" ({config.simulation.mjx_impl})" if config.simulation.mjx_impl != "jax" else ""
     return (
         f"{prog}: {config.algo} {config.scale} seed {config.seed}; {where}; backend "
-        f"{start.backend}; {start.total_steps} steps, {start.total_generations} generations, "
+        f"{start.backend}{impl}; {start.total_steps} steps, {start.total_generations} generations, "
         f"{start.planned_simulations:,} simulations planned; compiling..."
     )
 

@@ -20,8 +20,9 @@ It stops when the last waypoint is reached or after ``--seconds``.  Each waypoin
 error is the path's closest approach to it while it was the waypoint walked to, in
 block edges (one never walked to: the distance from the end of the path).  Writes
 ``navigate.json`` (the waypoints, the follower's settings and the code's commit, so
-that it replays; the primitives chosen, their poses, each waypoint's error, the mean
-and the worst) and ``path.png`` to ``--out``, and with ``--video`` a film of the whole
+that it replays, with the paths of the run and its primitives relative to its
+folder; the primitives chosen, their poses, each waypoint's error, the mean and the
+worst) and ``path.png`` to ``--out``, and with ``--video`` a film of the whole
 walk through the replay renderer: the decisions make one sequence of joint targets,
 which replays from rest to the same path.
 """
@@ -31,6 +32,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -46,6 +48,10 @@ from gaitjax.errors import UsageError
 PROG = "python -m gaitjax.navigate"
 #: Beyond this bearing (degrees) the follower backs up, where it can.
 BACKWARD_BEYOND = 135.0
+#: The longest walk, seconds: an hour of joint targets is 450,000 control steps (22 MB).
+MAX_SECONDS = 3600.0
+#: The farthest waypoint, block edges from the start: 100 times the paper's target.
+MAX_DISTANCE = 4000.0
 
 
 class Executor(Protocol):
@@ -187,7 +193,21 @@ def parse_waypoints(text: str) -> np.ndarray:
         points = []
     if not points or any(len(p) != 2 or not all(map(math.isfinite, p)) for p in points):
         raise UsageError(f"--waypoints must be x,y pairs separated by ';', got {text!r}")
-    return np.asarray(points, float)
+    return checked_waypoints(points)
+
+
+def checked_waypoints(points) -> np.ndarray:
+    """Waypoints as an (n, 2) array of block edges.
+
+    Raises:
+        UsageError: none, not finite, or beyond ``MAX_DISTANCE`` from the start.
+    """
+    points = np.asarray(points, float).reshape(-1, 2)
+    if not len(points) or not np.all(np.isfinite(points)):
+        raise UsageError("--waypoints must be one or more pairs of finite numbers")
+    if np.abs(points).max() > MAX_DISTANCE:
+        raise UsageError(f"--waypoints must lie within {MAX_DISTANCE:g} block edges of the start")
+    return points
 
 
 def load_primitives(run: Path, folder: Path) -> tuple[dict[str, Primitive], object]:
@@ -273,12 +293,17 @@ def follow_waypoints(
     from gaitjax.provenance import code_version
 
     run = Path(run)
-    if isinstance(waypoints, str):
-        waypoints = parse_waypoints(waypoints)
-    waypoints = np.asarray(waypoints, float).reshape(-1, 2)
+    waypoints = (
+        parse_waypoints(waypoints) if isinstance(waypoints, str) else checked_waypoints(waypoints)
+    )
     for name, value in (("segment", segment), ("seconds", seconds), ("radius", radius)):
         if not (math.isfinite(value) and value > 0):
             raise UsageError(f"--{name} must be a number above 0, got {value}")
+    if seconds > MAX_SECONDS or segment > seconds:
+        raise UsageError(
+            f"--seconds must be at most {MAX_SECONDS:g} and --segment at most --seconds, "
+            f"got {seconds:g} and {segment:g}"
+        )
     if not 0 < turn_within < 180:
         raise UsageError(f"--turn-within must be in (0, 180), got {turn_within}")
     folder = Path(primitives) if primitives is not None else default_out(run)
@@ -296,7 +321,7 @@ def follow_waypoints(
         "run": str(run),
         "waypoints": waypoints.tolist(),
         # Every setting of the follower, and the code: the record replays
-        # (``follow_waypoints(**replay_arguments(record))``).
+        # (``follow_waypoints(**replay_arguments(record, folder))``).
         "settings": {
             "primitives": str(folder),
             "segment": segment,
@@ -317,9 +342,25 @@ def follow_waypoints(
     return Navigation(record, walk, robot, config.fitness)
 
 
-def replay_arguments(record: dict) -> dict:
-    """``follow_waypoints``'s arguments that remake the navigation of a ``navigate.json``."""
-    return {"run": record["run"], "waypoints": record["waypoints"], **record["settings"]}
+def replay_arguments(record: dict, folder: Path) -> dict:
+    """``follow_waypoints``'s arguments that remake the navigation of the ``navigate.json``
+    in ``folder``, whose paths are relative to it."""
+    settings = dict(record["settings"])
+    settings["primitives"] = Path(folder) / settings["primitives"]
+    return {"run": Path(folder) / record["run"], "waypoints": record["waypoints"], **settings}
+
+
+def relative_paths(record: dict, folder: Path) -> dict:
+    """The record with its run's and primitives' paths relative to ``folder``, where it
+    is written: a navigation names no machine's folders, and moves with its runs."""
+    out = Path(folder).resolve()
+    settings = dict(record["settings"])
+    settings["primitives"] = os.path.relpath(Path(settings["primitives"]).resolve(), out)
+    return {
+        **record,
+        "run": os.path.relpath(Path(record["run"]).resolve(), out),
+        "settings": settings,
+    }
 
 
 def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
@@ -340,7 +381,8 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
         run = args.run.resolve()
         out = args.out if args.out is not None else run.with_name(f"{run.name}-navigate")
         out.mkdir(parents=True, exist_ok=True)
-        (out / "navigate.json").write_text(json.dumps(result.record, indent=2) + "\n")
+        record = relative_paths(result.record, out)
+        (out / "navigate.json").write_text(json.dumps(record, indent=2) + "\n")
         poses = np.concatenate(result.walk.poses)
         plot_path(out / "path.png", poses, np.asarray(result.record["waypoints"]),
                   np.asarray(result.record["waypoint_errors"]))  # fmt: skip

@@ -267,7 +267,7 @@ def replay_run(run: Path, backend: str = "recorded") -> ReplayResult:
     difference = np.abs(controls.astype(np.float64) - stored.astype(np.float64))
     return ReplayResult(
         run=run,
-        backend=backend,
+        backend=backend if impl == "jax" else f"{backend} ({impl})",
         fitness=score.fitness,
         recorded=recorded,
         distance=score.distance,

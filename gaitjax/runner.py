@@ -160,12 +160,12 @@ def planned_settings(args) -> dict[str, dict]:
             raise cfg.ConfigError(
                 f"--set {key}= is the grid's to choose: give --seeds, --algos or --scale"
             )
-    return {
-        algo: json.loads(
-            json.dumps(cfg.as_dict(cfg.override(cfg.default_config(algo, args.scale), overrides)))
-        )
-        for algo in args.algos
-    }
+    from gaitjax.sim import check_simulation
+
+    configs = {a: cfg.override(cfg.default_config(a, args.scale), overrides) for a in args.algos}
+    for config in configs.values():  # before any run: an impossible backend, say
+        check_simulation(config.simulation)
+    return {algo: json.loads(json.dumps(cfg.as_dict(c))) for algo, c in configs.items()}
 
 
 def mixed_settings(folder: Path, settings: dict[str, dict]) -> str | None:

@@ -235,6 +235,16 @@ def test_the_grid_chooses_seeds_and_algorithms_itself(tmp_path, capsys):
     assert not any(tmp_path.iterdir())
 
 
+def test_the_grid_refuses_a_backend_that_cannot_run_before_any_run(tmp_path, capsys):
+    argv = ["grid", "--results", str(tmp_path), "--scale", "smoke", "--seeds", "1"]
+    with pytest.raises(SystemExit) as done:
+        gaitjax_main([*argv, "--algos", "sine", "--set", "simulation.mjx_impl=warp"])
+    assert done.value.code == 2
+    error = capsys.readouterr().err
+    assert error.count("\n") == 1 and "an implementation of the mjx backend" in error
+    assert not any(tmp_path.iterdir())
+
+
 def test_readable_gaits_that_are_not_of_the_algorithm_are_refused():
     gp_config = cfg.default_config("gp_composite", "smoke")
     coordination = {"direction": [0, 1, 0, 1], "phase": [0, 0.5, 0.5, 0]}

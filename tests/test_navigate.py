@@ -85,7 +85,7 @@ def test_bearings_and_choices():
     assert choose(at_rest, np.array([0.5, -10.0]), every - {"backward"}, 30) == "turn_right"
 
 
-@pytest.mark.parametrize("text", ["", "1", "1,2;3", "a,b", "1,nan", ";;"])
+@pytest.mark.parametrize("text", ["", "1", "1,2;3", "a,b", "1,nan", ";;", "1e308,0", "0,-5000"])
 def test_bad_waypoints_are_refused(text):
     with pytest.raises(Exception, match="--waypoints"):
         parse_waypoints(text)
@@ -98,6 +98,9 @@ def test_bad_waypoints_are_refused(text):
         (["--waypoints", "0,10", "--seconds", "nan"], "--seconds"),
         (["--waypoints", "0,10", "--turn-within", "200"], "--turn-within"),
         (["--waypoints", "x"], "--waypoints"),
+        # Sizes no walk needs, which would allocate terabytes or never end.
+        (["--waypoints", "0,10", "--segment", "1e300"], "--segment at most --seconds"),
+        (["--waypoints", "0,10", "--seconds", "1e308"], "--seconds must be at most 3600"),
     ],
 )
 def test_bad_arguments_are_one_line_and_status_2(tmp_path, args, message, capsys):

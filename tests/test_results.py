@@ -107,11 +107,9 @@ def test_a_committed_navigation_replays(record):
 
     recorded = json.loads(record.read_text())
     assert recorded["code"]["commit"] and recorded["code"]["dirty"] is False
-    arguments = replay_arguments(recorded)
-    root = RESULTS.parent.parent  # the record's paths are relative to the repository
-    arguments["run"] = root / arguments["run"]
-    arguments["primitives"] = root / arguments["primitives"]
-    again = follow_waypoints(**arguments).record
+    # Its paths are relative to its folder: no machine's folders.
+    assert not Path(recorded["run"]).is_absolute()
+    again = follow_waypoints(**replay_arguments(recorded, record.parent)).record
     assert again["choices"] == recorded["choices"]
     assert again["waypoint_errors"] == recorded["waypoint_errors"]
 
@@ -128,3 +126,22 @@ def test_the_readme_holds_the_beyond_the_paper_tables_the_committed_runs_give():
         "the README's tables are not the committed runs': run python experiments/beyond.py"
     )
     assert (RESULTS / "beyond.md").read_text() == beyond.document("quick", made)
+
+
+def test_beyond_on_damaged_input_is_one_line_and_status_2(tmp_path):
+    import subprocess
+    import sys
+
+    readme = tmp_path / "README.md"
+    readme.write_text("no markers\n")
+    script = RESULTS.parent / "beyond.py"
+    base = [sys.executable, str(script), "--no-simulate", "--readme", str(readme)]
+    for results in (tmp_path / "none", tmp_path):  # missing; no terrain/transfer.csv
+        done = subprocess.run(
+            [*base, "--results", str(results), "--out", str(tmp_path / "b.md")],
+            capture_output=True,
+            text=True,
+        )
+        assert done.returncode == 2 and done.stderr.count("\n") == 1, done.stderr
+        assert "Traceback" not in done.stderr
+    assert readme.read_text() == "no markers\n" and not (tmp_path / "b.md").exists()

@@ -143,7 +143,8 @@ def load_run(path: Path) -> Run:
         raise ValueError(f"{path}: result.json and config.json must each hold an object")
     for name, kind in RESULT_FIELDS.items():
         if not isinstance(result.get(name), kind) or isinstance(result.get(name), bool):
-            raise ValueError(f"{path}/result.json: {name!r} is missing or not a {kind}")
+            kinds = " or ".join(k.__name__ for k in (kind if isinstance(kind, tuple) else (kind,)))
+            raise ValueError(f"{path}/result.json: {name!r} is missing or not a {kinds}")
     xy = result["final_xy"]
     if len(xy) != 2 or not all(v is None or isinstance(v, (int, float)) for v in xy):
         raise ValueError(f"{path}/result.json: final_xy is not two numbers (or nulls)")

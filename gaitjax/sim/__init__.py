@@ -6,16 +6,19 @@
 
 from __future__ import annotations
 
+import importlib.util
+
 import jax
 
 from gaitjax.robot import Robot
-from gaitjax.sim.common import BACKENDS, Rollout, SimulationConfig, Simulator
+from gaitjax.sim.common import BACKENDS, WARP_MISSING, Rollout, SimulationConfig, Simulator
 
 __all__ = [
     "BACKENDS",
     "Rollout",
     "SimulationConfig",
     "Simulator",
+    "check_simulation",
     "make_simulator",
     "resolve_backend",
 ]
@@ -30,12 +33,13 @@ def resolve_backend(backend: str) -> str:
     return backend
 
 
-def make_simulator(robot: Robot, config: SimulationConfig) -> Simulator:
-    """Builds the simulator that ``config.backend`` names (``auto`` resolved).
+def check_simulation(config: SimulationConfig) -> str:
+    """Checks that ``config`` can simulate here, without building anything; returns the
+    backend it resolves to (``resolve_backend``).
 
     Raises:
-        ConfigError: the backend cannot run here (no Ray, no cluster, no warp-lang for
-            ``simulation.mjx_impl=warp``), or ``mjx_impl=warp`` on another backend.
+        ConfigError: ``mjx_impl=warp`` on another backend than mjx, or without
+            warp-lang.
     """
     from gaitjax.config import ConfigError
 
@@ -45,14 +49,23 @@ def make_simulator(robot: Robot, config: SimulationConfig) -> Simulator:
             f"simulation.mjx_impl={config.mjx_impl} is an implementation of the mjx "
             f"backend, and this run simulates on {backend}; add --backend mjx"
         )
+    if config.mjx_impl == "warp" and importlib.util.find_spec("warp") is None:
+        raise ConfigError(WARP_MISSING)
+    return backend
+
+
+def make_simulator(robot: Robot, config: SimulationConfig) -> Simulator:
+    """Builds the simulator that ``config.backend`` names (``auto`` resolved).
+
+    Raises:
+        ConfigError: the backend cannot run here (no Ray, no cluster, no warp-lang for
+            ``simulation.mjx_impl=warp``), or ``mjx_impl=warp`` on another backend.
+    """
+    backend = check_simulation(config)
     # Each backend is imported only when used: importing MJX alone takes seconds.
     if backend == "mjx":
-        from gaitjax.sim.mjx import MjxSimulator, check_impl
+        from gaitjax.sim.mjx import MjxSimulator
 
-        try:
-            check_impl(config.mjx_impl)
-        except RuntimeError as error:
-            raise ConfigError(str(error)) from None
         return MjxSimulator(
             robot, max_speed=config.max_speed, chunk=config.chunk, impl=config.mjx_impl
         )

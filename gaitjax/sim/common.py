@@ -81,6 +81,10 @@ class SimulationConfig:
         at_least(self, nthread=0, chunk=0, ray_actors=1)
 
 
+#: Why ``simulation.mjx_impl=warp`` cannot run where warp-lang is missing.
+WARP_MISSING = "simulation.mjx_impl=warp needs warp-lang: pip install 'gaitjax[warp]'"
+
+
 class Rollout(NamedTuple):
     """Result of simulating a batch.
 

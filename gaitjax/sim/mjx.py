@@ -16,7 +16,7 @@ from jax.sharding import Mesh
 
 from gaitjax.robot import Robot
 from gaitjax.sharding import batch_mesh, over_batch
-from gaitjax.sim.common import Rollout, sensor_decoder
+from gaitjax.sim.common import WARP_MISSING, Rollout, sensor_decoder
 
 # mujoco.mjx prints a notice when its optional Warp backend is missing, and importing
 # gaitjax must print nothing.
@@ -63,9 +63,7 @@ def check_impl(impl: str) -> None:
         try:
             import warp
         except ImportError:
-            raise RuntimeError(
-                "simulation.mjx_impl=warp needs warp-lang: pip install 'gaitjax[warp]'"
-            ) from None
+            raise RuntimeError(WARP_MISSING) from None
         # Warp reports every kernel it loads on stdout; its warnings (overflows) stay.
         warp.config.log_level = warp.LOG_WARNING
 
