@@ -411,7 +411,7 @@ def evaluate_fitness(
         diverged = diverged | ~jnp.all(jnp.isfinite(yaw), axis=1)
         yaw = jnp.where(diverged[:, None], 0.0, yaw)
     if ground is not None:  # heights above the ground beneath, on a terrain
-        position = position.at[..., 2].add(-ground)
+        position = jnp.asarray(position).at[..., 2].add(-ground)
     # NaN must not reach the terms (NaN < h is False, and norms of NaN are NaN).
     position = jnp.where(diverged[:, None, None], 0.0, position)
     terms = {
