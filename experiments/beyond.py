@@ -361,8 +361,12 @@ def into_readme(text: str, made: dict[str, str]) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--results", type=Path, default=RESULTS, help="folder of runs")
-    parser.add_argument("--out", type=Path, default=RESULTS / "beyond.md")
-    parser.add_argument("--readme", type=Path, default=ROOT / "README.md")
+    parser.add_argument(
+        "--out", type=Path, default=RESULTS / "beyond.md", help="all the tables (beyond.md)"
+    )
+    parser.add_argument(
+        "--readme", type=Path, default=ROOT / "README.md", help="README to put them in"
+    )
     parser.add_argument(
         "--no-simulate",
         dest="simulate",

@@ -309,7 +309,11 @@ def follow_waypoints(
     folder = Path(primitives) if primitives is not None else default_out(run)
     found, config = load_primitives(run, folder)
     if not {"turn_left", "turn_right"} & set(found):
-        raise UsageError(f"{folder}: no turn_left or turn_right primitive to steer with")
+        why = "" if folder.is_dir() else " (no such folder)"
+        raise UsageError(
+            f"{folder}: no turn_left or turn_right primitive to steer with{why}; make them "
+            f"with `gaitjax primitives {run} --tasks turn_left,turn_right`, or give --primitives"
+        )
     hz = config.fitness.control_hz
     steps = max(1, round(segment * hz))
     robot = cfg.robot_of(config)
