@@ -28,7 +28,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import math
 import re
 import statistics
 import sys
@@ -43,7 +42,8 @@ from gaitjax import config as cfg  # noqa: E402
 from gaitjax.grid import PAPER_NAMES  # noqa: E402
 from gaitjax.report.groups import is_default  # noqa: E402
 from gaitjax.report.runs import Run, find_runs, load_run  # noqa: E402
-from gaitjax.report.stats import holm, rank_test  # noqa: E402
+from gaitjax.report.stats import rank_test, with_holm  # noqa: E402
+from gaitjax.report.tables import number  # noqa: E402
 
 RESULTS = ROOT / "experiments" / "results"
 #: The scale of the README's tables (and of Table 1's runs the transfer simulates).
@@ -130,17 +130,6 @@ def cell(values: list[float]) -> str:
     return f"{statistics.median(values):.2f} ({statistics.mean(values):.2f}{spread})"
 
 
-def number(value: float, spec: str = ".3f") -> str:
-    return "n/a" if value is None or math.isnan(value) else format(value, spec)
-
-
-def tested(rows: list[dict]) -> list[dict]:
-    """Holm's adjustment of the rows' ``p`` over the table."""
-    for row, adjusted in zip(rows, holm([r["p"] for r in rows]), strict=True):
-        row["p_holm"] = adjusted
-    return rows
-
-
 def compare(values: list[float], reference: list[float]) -> dict:
     test = rank_test(values, reference)
     return {"p": test["p"], "rank_biserial": test["rank_biserial"]}
@@ -166,11 +155,11 @@ def primitives_table(runs: Sorted) -> str:
         "| median (mean ± sd) | simulations a run | p | p (Holm) | rank-biserial |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
-    for r in tested(rows):
+    for r in with_holm(rows):
         lines.append(
             f"| {r['task']} | {len(r['frozen'])} | {cell(r['frozen'])} | {len(r['full'])} "
-            f"| {cell(r['full'])} | {r['budget']} | {number(r['p'])} | {number(r['p_holm'])} "
-            f"| {number(r['rank_biserial'], '+.2f')} |"
+            f"| {cell(r['full'])} | {r['budget']} | {number(r['p'], '.3f')} "
+            f"| {number(r['p_holm'], '.3f')} | {number(r['rank_biserial'], '+.2f')} |"
         )
     return "\n".join(lines)
 
@@ -260,11 +249,11 @@ def terrain_table(runs: Sorted, transfer: list[dict]) -> str:
         "| rank-biserial |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for r in tested(rows):
+    for r in with_holm(rows):
         lines.append(
             f"| {r['terrain']} | {PAPER_NAMES[r['algo']]} | {len(r['evolved'])} "
             f"| {cell(r['evolved'])} | {r['walks']}/{len(r['evolved'])} | {len(r['moved'])} "
-            f"| {cell(r['moved'])} | {number(r['p'])} | {number(r['p_holm'])} "
+            f"| {cell(r['moved'])} | {number(r['p'], '.3f')} | {number(r['p_holm'], '.3f')} "
             f"| {number(r['rank_biserial'], '+.2f')} |"
         )
     return "\n".join(lines)
@@ -296,11 +285,11 @@ def staging_table(runs: Sorted) -> str:
         "| median (mean ± sd) | simulated whole | physics saved | p | p (Holm) | rank-biserial |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for r in tested(rows):
+    for r in with_holm(rows):
         lines.append(
             f"| {PAPER_NAMES[r['algo']]} | {len(r['staged'])} | {cell(r['staged'])} "
             f"| {len(r['plain'])} | {cell(r['plain'])} | {r['whole']:.0%} | {r['saved']:+.0%} "
-            f"| {number(r['p'])} | {number(r['p_holm'])} "
+            f"| {number(r['p'], '.3f')} | {number(r['p_holm'], '.3f')} "
             f"| {number(r['rank_biserial'], '+.2f')} |"
         )
     return "\n".join(lines)

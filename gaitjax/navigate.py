@@ -191,7 +191,7 @@ def parse_waypoints(text: str) -> np.ndarray:
         points = [tuple(float(v) for v in p.split(",")) for p in text.split(";") if p.strip()]
     except ValueError:
         points = []
-    if not points or any(len(p) != 2 or not all(map(math.isfinite, p)) for p in points):
+    if not points or any(len(p) != 2 for p in points):
         raise UsageError(f"--waypoints must be x,y pairs separated by ';', got {text!r}")
     return checked_waypoints(points)
 

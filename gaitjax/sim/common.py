@@ -74,12 +74,16 @@ class SimulationConfig:
 
     def __post_init__(self):
         one_of(self, "backend", BACKENDS)
-        one_of(self, "mjx_impl", ("jax", "warp"))
+        one_of(self, "mjx_impl", MJX_IMPLS)
         # One spelling per terrain; raises ValueError on a bad one.
         object.__setattr__(self, "terrain", canonical_terrain(self.terrain))
         greater_than(self, max_speed=0)
         at_least(self, nthread=0, chunk=0, ray_actors=1)
 
+
+#: MJX's implementations (``SimulationConfig.mjx_impl``): its own JAX one, and MuJoCo
+#: Warp (``pip install 'gaitjax[warp]'``: warp-lang; NVIDIA GPUs, and CPUs).
+MJX_IMPLS = ("jax", "warp")
 
 #: Why ``simulation.mjx_impl=warp`` cannot run where warp-lang is missing.
 WARP_MISSING = "simulation.mjx_impl=warp needs warp-lang: pip install 'gaitjax[warp]'"

@@ -16,23 +16,21 @@ from jax.sharding import Mesh
 
 from gaitjax.robot import Robot
 from gaitjax.sharding import batch_mesh, over_batch
-from gaitjax.sim.common import WARP_MISSING, Rollout, sensor_decoder
+from gaitjax.sim.common import MJX_IMPLS, WARP_MISSING, Rollout, sensor_decoder
 
 # mujoco.mjx prints a notice when its optional Warp backend is missing, and importing
 # gaitjax must print nothing.
 with contextlib.redirect_stdout(io.StringIO()):
     from mujoco import mjx
 
-#: MJX's implementations (``simulation.mjx_impl``): its own JAX one, and MuJoCo Warp
-#: (``pip install 'gaitjax[warp]'``: warp-lang; NVIDIA GPUs, and CPUs).
-IMPLS = ("jax", "warp")
-
 #: Warp holds every contact and constraint row in buffers of a size fixed before the
 #: run; a contact beyond them is dropped (Warp prints an "overflow" warning) and the
 #: physics goes wrong.  Each world gets this many times what MJX's JAX implementation
 #: allocates for the model (its contacts and constraint rows for every colliding pair
 #: at once), because MuJoCo's box-box collider, which Warp follows, can give a pair
-#: more contacts than JAX's; measured on the robot: 2 leaves no overflow on any terrain.
+#: more contacts than JAX's.  Measured on the robot: 2 overflows on none of 12
+#: committed gaits on the flat, nor on a GP_co-evolution smoke run on stairs:-0.5;
+#: Warp's own defaults overflowed at once.
 WARP_HEADROOM = 2
 
 
@@ -79,7 +77,7 @@ class MjxSimulator:
             devices share the chunks, and a simulation's arithmetic depends on the chunk
             size alone, so any number of devices gives the same results.  0: the
             whole batch in one chunk.
-        impl: MJX's implementation, ``IMPLS``: ``jax`` or ``warp`` (MuJoCo Warp, which
+        impl: MJX's implementation, ``MJX_IMPLS``: ``jax`` or ``warp`` (MuJoCo Warp, which
             follows the C engine's colliders and solver: it agrees with the native
             backend far more closely than ``jax``, see the README).
 
@@ -99,8 +97,8 @@ class MjxSimulator:
         chunk: int = 0,
         impl: str = "jax",
     ):
-        if impl not in IMPLS:
-            raise ValueError(f"unknown MJX implementation {impl!r}; choose one of {IMPLS}")
+        if impl not in MJX_IMPLS:
+            raise ValueError(f"unknown MJX implementation {impl!r}; choose one of {MJX_IMPLS}")
         check_impl(impl)
         self.robot = robot
         self.impl = impl
