@@ -19,6 +19,7 @@ import os
 import sys
 from collections.abc import Sequence
 
+from gaitjax.cli import reader_gone
 from gaitjax.display import gl_setting_error
 
 #: Subcommand -> (module whose ``main(argv, prog)`` runs it, one-line description).
@@ -71,6 +72,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:  # before the command took charge (importing JAX: seconds)
         sys.stderr.write(f"gaitjax {name}: interrupted\n")
         return 130
+    except BrokenPipeError:  # its reader went away: ``gaitjax report runs | head``
+        return reader_gone()
 
 
 if __name__ == "__main__":

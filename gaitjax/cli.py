@@ -9,6 +9,8 @@ arguments and chooses its GL backend (``gaitjax.display``) before MuJoCo is impo
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -17,10 +19,39 @@ from gaitjax.errors import UsageError
 
 
 class OneLineParser(argparse.ArgumentParser):
-    """``argparse.ArgumentParser`` that reports an error in one line, exit status 2."""
+    """``argparse.ArgumentParser`` that reports an error in one line, exit status 2.
+
+    A description or epilog taken from docstrings loses its reStructuredText literal
+    marks, which ``--help`` would otherwise print as they stand.
+    """
+
+    def __init__(
+        self, *args: Any, description: str | None = None, epilog: str | None = None, **kwargs: Any
+    ):
+        plain = [None if text is None else text.replace("``", "") for text in (description, epilog)]
+        super().__init__(*args, description=plain[0], epilog=plain[1], **kwargs)
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+#: The exit status of a command whose reader went away, as of one killed by SIGPIPE.
+PIPE_CLOSED = 128 + 13
+
+
+def reader_gone() -> int:
+    """Ends quietly after a write to a closed pipe (``gaitjax run --print-config | head``).
+
+    What was asked for was read as far as the reader wanted; an error line would be
+    noise.  Standard output is pointed at the null device so that Python's own flush
+    at exit does not fail again.
+
+    Returns:
+        ``PIPE_CLOSED``, the status Unix tools end with there.
+    """
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    return PIPE_CLOSED
 
 
 def os_error_line(error: OSError) -> str:

@@ -24,7 +24,7 @@ import jax
 from gaitjax import config as cfg
 from gaitjax import jit_cache, rundir
 from gaitjax.checkpoint import CheckpointError
-from gaitjax.cli import OneLineParser, os_error_line
+from gaitjax.cli import OneLineParser, os_error_line, reader_gone
 from gaitjax.errors import UsageError
 from gaitjax.grid import ALGORITHMS
 from gaitjax.loop import Progress, Start, run_experiment
@@ -191,10 +191,9 @@ def _progress_bar(config: cfg.Config) -> tuple[Callable[[Progress], None], Calla
     def update(p: Progress) -> None:
         nonlocal bar
         if bar is None:
-            # A resumed run's generations so far are not this run's rate.
-            bar = tqdm(
-                desc=config.algo, unit="gen", dynamic_ncols=True, initial=max(p.generation - 1, 0)
-            )
+            # The rate counts from here: a resumed run's generations so far are not
+            # this run's, and the first step's came in the instant the bar appeared.
+            bar = tqdm(desc=config.algo, unit="gen", dynamic_ncols=True, initial=p.generation)
         bar.total = p.total_generations
         bar.n = p.generation
         bar.set_postfix_str(
@@ -287,6 +286,8 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
         except (UsageError, cfg.ConfigError, CheckpointError) as error:
             print(f"{parser.prog}: error: {error}", file=sys.stderr)
             return 2
+        except BrokenPipeError:
+            return reader_gone()
         except OSError as error:
             # Whatever the system refused (a full disk, a vanished folder): one line.
             print(f"{parser.prog}: error: {os_error_line(error)}", file=sys.stderr)
@@ -298,7 +299,8 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
     result = run.result
     saved = (
         f" ({run.cache.hits} of this call's {run.cache.simulations} from the cache)"
-        if run.cache is not None and run.cache.hits
+        # None: the cache is off or the backend has none; no simulations: already done.
+        if run.cache is not None and run.cache.simulations
         else ""
     )
     task = config.fitness.task

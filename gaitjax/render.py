@@ -178,10 +178,15 @@ def overlay(frame: np.ndarray, lines: list[str]) -> np.ndarray:
     image = Image.fromarray(frame).convert("RGBA")
     layer = Image.new("RGBA", image.size, (0, 0, 0, 0))
     draw = ImageDraw.Draw(layer)
-    font = ImageFont.load_default(size=max(9, image.height // 30))
     pad = max(3, image.height // 80)
     text = "\n".join(lines)
-    left, top, right, bottom = draw.multiline_textbbox((pad, pad), text, font=font)
+    # A thirtieth of the height reads well; in a narrow frame (--size 160x120) the
+    # size shrinks until the longest line fits, down to a legible 6 pixels.
+    for size in range(max(9, image.height // 30), 5, -1):
+        font = ImageFont.load_default(size=size)
+        left, top, right, bottom = draw.multiline_textbbox((pad, pad), text, font=font)
+        if right + pad <= image.width:
+            break
     draw.rectangle((0, 0, right + pad, bottom + pad), fill=(0, 0, 0, 150))
     draw.multiline_text((pad, pad), text, font=font, fill=(255, 255, 255, 255))
     return np.asarray(Image.alpha_composite(image, layer).convert("RGB"))

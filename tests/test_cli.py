@@ -41,6 +41,7 @@ def test_help_lists_every_settable_key_with_its_meaning(capsys):
             assert f"  {h.key} ({h.kind}, " in text
     assert "the main population: single-leg patterns" in text  # a docstring's words
     assert "{smoke,quick,medium,paper}" in text  # sizes in order
+    assert "``" not in text  # docstrings' literal marks are not printed
 
 
 def test_print_config_shows_the_resolved_config_and_runs_nothing(capsys, tmp_path):
@@ -50,6 +51,17 @@ def test_print_config_shows_the_resolved_config_and_runs_nothing(capsys, tmp_pat
     expected = cfg.override(cfg.default_config("sine", "smoke"), {"sine.eta": 7.0})
     assert shown == json.loads(json.dumps(cfg.as_dict(expected)))
     assert not (tmp_path / "r").exists()
+
+
+def test_a_reader_that_goes_away_ends_the_command_quietly():
+    # ``gaitjax run --print-config | head``: the pipe is closed before the command
+    # writes, so the write fails every time, not only when the output outgrows the pipe.
+    command = [sys.executable, "-m", "gaitjax", "run", "--algo", "gp", "--print-config"]
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == 141, err
+    assert "rror" not in err, err
 
 
 def test_the_gaitjax_command_lists_and_dispatches_its_subcommands(capsys):

@@ -202,3 +202,15 @@ def test_files_of_the_wrong_kind_are_one_line_each(smoke_run, tmp_path, capsys):
     result = json.loads((run / "result.json").read_text())
     (run / "result.json").write_text(json.dumps({**result, "fitness": 10**400}))
     one_line_error([str(run)], capsys, "holds no fitness")
+
+
+def test_the_caption_fits_a_narrow_frame():
+    from gaitjax.render import overlay
+
+    frame = np.zeros((120, 160, 3), np.uint8)
+    lines = ["t = 12.00 s  walking", "distance to target: 138.44 block edges"]
+    band = overlay(frame, lines).any(axis=2)  # the dark band is not black: alpha 150
+    columns = np.flatnonzero(band.any(axis=0))
+    assert columns.max() < frame.shape[1] - 1  # the band, and so the text, ends inside
+    wide = overlay(np.zeros((480, 640, 3), np.uint8), lines).any(axis=2)
+    assert np.flatnonzero(wide.any(axis=0)).max() < 400  # large frames keep their size
