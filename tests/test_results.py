@@ -145,3 +145,30 @@ def test_beyond_on_damaged_input_is_one_line_and_status_2(tmp_path):
         assert done.returncode == 2 and done.stderr.count("\n") == 1, done.stderr
         assert "Traceback" not in done.stderr
     assert readme.read_text() == "no markers\n" and not (tmp_path / "b.md").exists()
+
+
+def test_the_committed_table_1_tests_are_what_the_committed_runs_give():
+    # The report's statistics, regenerated from the runs as the README's report command
+    # makes them; the reality gaps (a minute of simulation) stay with the full report.
+    from gaitjax.report.groups import load_experiment
+    from gaitjax.report.stats import (
+        MANN_WHITNEY_COLUMNS,
+        equal_budget,
+        mann_whitney,
+        population,
+        variants,
+    )
+    from gaitjax.report.tables import csv_text
+
+    folder = RESULTS / "quick"
+    runs = load_experiment(folder).runs
+    readings = ("raw_time", "link_unconditionally")
+    others = {name: load_experiment(RESULTS / name / "quick").runs for name in readings}
+    made = {
+        "mannwhitney.csv": csv_text(mann_whitney(runs), MANN_WHITNEY_COLUMNS),
+        "equal_budget.csv": csv_text(equal_budget(runs)),
+        "population.csv": csv_text(population(runs)),
+        "variants.csv": csv_text(variants(runs, others)),
+    }
+    for name, text in made.items():
+        assert (folder / name).read_text() == text, f"{name}: rerun the README's report command"
