@@ -101,7 +101,10 @@ class FitnessConfig:
         canonical = ", ".join(f"{n}={w!r}" for n, w in parse_extra_terms(self.extra_terms))
         object.__setattr__(self, "extra_terms", canonical)
         one_of(self, "task", TASKS)
-        at_most(self, yaw_scale=1e6)
+        # Bounds of sanity, not physics, checked first: beyond them the step counts
+        # below overflow.  An hour is 300 times the paper's 12 s (section 5.1).
+        at_most(self, yaw_scale=1e6, startup_seconds=3600, walking_seconds=3600)
+        at_most(self, control_hz=100_000)
         greater_than(
             self, min_height=0, walking_seconds=0, block_edge=0, distance_cap=0, yaw_scale=0
         )

@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import json
+import math
 import time
 import warnings
 from collections.abc import Callable
@@ -171,6 +172,11 @@ def _check_directory(out: Path, resume: bool) -> None:
         raise UsageError(f"{out} is not a folder")
     if not resume and rundir.holds_run(out):
         raise UsageError(f"{out} already holds a run; use --resume {out} to continue it")
+    if not resume and (foreign := rundir.foreign_entries(out)):
+        shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
+        raise UsageError(
+            f"{out.absolute()} holds other files ({shown}); a new run needs a new or empty folder"
+        )
     inside = next((p for p in out.absolute().parents if rundir.is_run_directory(p)), None)
     if inside is not None:
         raise UsageError(f"{out} lies inside the run directory {inside}; choose another")
@@ -225,7 +231,14 @@ def _finished_result(out: Path) -> dict | None:
         result = json.loads((out / "result.json").read_text())
     except (OSError, ValueError):
         return None
-    return result if isinstance(result, dict) and "fitness" in result else None
+    if not isinstance(result, dict) or not isinstance(result.get("paper_name"), str):
+        return None
+    numbers = [result.get(k) for k in ("fitness", "distance", "penalty", "wall_seconds")]
+    if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in numbers):
+        return None  # edited or damaged: the final checkpoint writes it again
+    if not isinstance(result.get("simulations"), int):
+        return None
+    return result
 
 
 def _write(write: Callable, path: Path, value: Any) -> None:

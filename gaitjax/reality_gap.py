@@ -379,7 +379,9 @@ def _check_replays_to_result(run: Path, result: Replay) -> None:
     except (OSError, ValueError, KeyError, TypeError) as error:
         raise RunError(f"{run / 'result.json'}: no readable final_xy ({error})") from None
     replayed = result.position[0, -1, :2] / BLOCK_EDGE
-    if result.diverged[0] or not np.allclose(replayed, recorded, atol=REPLAY_TOLERANCE):
+    # A best gait that diverged (a run where every gait did) replays to the same end:
+    # its worst fitness is the run's finding, not a disagreement of its files.
+    if not np.allclose(replayed, recorded, atol=REPLAY_TOLERANCE, equal_nan=True):
         raise RunError(
             f"{run}: best_controls.npy does not replay to result.json's final position "
             f"({replayed.round(3).tolist()} against {recorded.round(3).tolist()} block edges); "

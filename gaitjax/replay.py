@@ -291,8 +291,8 @@ def _batch_of_best(run: Path, algorithm) -> int | None:
         rows = read_history(run / "history.csv")
         row = next(r for r in rows if r["best"] == rows[-1]["best"])
         return algorithm.phases[row["phase"]].batch
-    except (OSError, UnicodeDecodeError, IndexError, KeyError, StopIteration, TypeError):
-        return None
+    except (OSError, ValueError, IndexError, KeyError, StopIteration, TypeError):
+        return None  # UnicodeDecodeError is a ValueError
 
 
 def build_parser(prog: str) -> OneLineParser:

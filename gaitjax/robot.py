@@ -143,7 +143,8 @@ def load_robot(
     try:
         model = _compile(path, orientation, terrain)
     except ValueError as error:  # MuJoCo's XML errors arrive as ValueError
-        raise ValueError(f"cannot load model {path}: {error}") from None
+        said = " ".join(str(error).split())
+        raise ValueError(f"cannot load model {path}: {said}") from None  # one line
     _check_model(model, path)
     ratio = 1.0 / (control_hz * model.opt.timestep)
     substeps = round(ratio)

@@ -113,6 +113,8 @@ class History:
         self.path = Path(path)
         kept: list[list[str]] = []
         if upto is not None:
+            if self.path.exists() and not self.path.is_file():  # a link to /dev/zero
+                raise ValueError(f"{self.path} is not a regular file")
             with open(self.path, newline="") as file:
                 header, *rows = list(csv.reader(file)) or [[]]
             if tuple(header) == tuple(c for c in HISTORY_COLUMNS if c not in ADDED_HISTORY_COLUMNS):
@@ -243,6 +245,10 @@ def _step(row: list[str]) -> int:
 
 
 def read_history(path: Path) -> list[dict[str, str]]:
+    """``history.csv``'s rows; a device or a fifo in its place (a link to /dev/zero)
+    is refused rather than read without end (ValueError)."""
+    if Path(path).exists() and not Path(path).is_file():
+        raise ValueError(f"{path} is not a regular file")
     with open(path, newline="") as file:
         return list(csv.DictReader(file))
 
@@ -346,6 +352,24 @@ def read_record(path: Path) -> dict:
     if not isinstance(record, dict) or not isinstance(record.get("config"), dict):
         raise UsageError(f"{path}: not a run's config.json (unreadable)")
     return record
+
+
+def foreign_entries(directory: Path) -> list[str]:
+    """What a folder holds that no run of gaitjax wrote there, sorted by name.
+
+    A new run starts only in a new or empty folder, or in one that a start cut short
+    left (its run files, lock, temporaries and set-aside ``orphaned-*`` folders):
+    ``--out .`` or ``--out /`` must not scatter a run among other files.
+    """
+    directory = Path(directory)
+    if not directory.is_dir():
+        return []
+    ours = {CONFIG, LOCK, *RUN_FILES}
+    return sorted(
+        p.name
+        for p in directory.iterdir()
+        if p.name not in ours and not p.name.startswith("orphaned") and not _is_temporary(p)
+    )
 
 
 def set_aside_orphans(directory: Path) -> Path | None:

@@ -253,6 +253,30 @@ def test_resuming_a_finished_run_changes_nothing(stopped_run, tmp_path, capsys):
     assert listing(run) == before
 
 
+@pytest.mark.parametrize("fitness", ['"abc"', "null", "NaN"])
+def test_a_finished_runs_damaged_result_is_written_again_on_resume(
+    stopped_run, tmp_path, capsys, fitness
+):
+    run = copy_of(stopped_run, tmp_path)
+    assert main(["--resume", str(run), "--quiet"]) == 0
+    good = json.loads((run / "result.json").read_text())
+    capsys.readouterr()
+    text = (run / "result.json").read_text()
+    damaged = text.replace(f'"fitness": {good["fitness"]}', f'"fitness": {fitness}')
+    assert damaged != text
+    (run / "result.json").write_text(damaged)
+    assert main(["--resume", str(run), "--quiet"]) == 0
+    assert f"best fitness {good['fitness']:.3f}" in capsys.readouterr().out
+    assert json.loads((run / "result.json").read_text())["fitness"] == good["fitness"]
+
+
+def test_a_history_that_is_a_device_is_refused_not_read_without_end(stopped_run, tmp_path, capsys):
+    run = copy_of(stopped_run, tmp_path)
+    (run / "history.csv").unlink()
+    (run / "history.csv").symlink_to("/dev/zero")
+    fails_cleanly(["--resume", str(run), "--quiet"], capsys, "history.csv is not a regular file")
+
+
 def test_a_half_deleted_checkpoint_is_set_aside(stopped_run, tmp_path, capsys):
     run = copy_of(stopped_run, tmp_path)
     (latest,) = [p for p in (run / "checkpoints").iterdir() if p.name == "2"]
@@ -273,6 +297,14 @@ def test_a_half_deleted_checkpoint_is_set_aside(stopped_run, tmp_path, capsys):
 
 def test_a_run_inside_another_runs_directory_is_refused(stopped_run, capsys):
     fails_cleanly([*SINE, "--out", str(stopped_run / "checkpoints" / "x")], capsys, "lies inside")
+
+
+def test_a_new_run_is_refused_in_a_folder_of_other_files(tmp_path, capsys, monkeypatch):
+    (tmp_path / "thesis.tex").write_text("mine")
+    monkeypatch.chdir(tmp_path)
+    for out in ("", ".", str(tmp_path)):  # --out '' is the working folder
+        fails_cleanly([*SINE, "--out", out], capsys, "holds other files (thesis.tex)")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["thesis.tex"]  # nothing written
 
 
 # -- the operating system says no ---------------------------------------------------------
@@ -306,7 +338,10 @@ def test_os_refusals_are_one_line(stopped_run, tmp_path, capsys):
         (["--set", "fitness.block_edge=1e-45"], "must be 0 or at least 1.18e-38"),
         (["--set", "fitness.walking_seconds=0.001"], "at least one control step"),
         (["--set", "evolution.population=50000000"], "GiB of memory"),
-        (["--set", "fitness.penalty=0", "--set", "fitness.walking_seconds=1e6"], "GiB of memory"),
+        (["--set", "fitness.penalty=0", "--set", "fitness.walking_seconds=3600"], "GiB of memory"),
+        (["--set", "fitness.walking_seconds=1e308"], "walking_seconds must be at most 3600"),
+        (["--set", f"fitness.control_hz={10**400}"], "control_hz must be at most"),
+        (["--set", f"simulation.model_file={__file__}"], "cannot load model"),
         (["--set", "evolution.tournament_size=3000000000"], "at most 2147483647"),
         (["--seed", "4294967296"], "seed must be a whole number from 0 to 4294967295"),
         (["--seed", str(2**64)], "seed must be"),

@@ -191,3 +191,20 @@ def test_controls_that_are_not_the_runs_are_refused(tmp_path, capsys):
     run = make_run(tmp_path / "run", GOOD[:100], recorded_controls=GOOD)
     assert gap.main([str(run)]) == 2
     assert "does not replay to result.json's final position" in capsys.readouterr().err
+
+
+def test_a_run_whose_best_gait_diverged_is_checked_not_refused(tmp_path, capsys):
+    # A model under which every gait diverges: its run's best is a worst fitness, and
+    # replaying it diverges the same way, which is no disagreement of the run's files.
+    text = model_path(DEFAULT_MODEL).read_text()
+    assert text.count('integrator="implicitfast"') == 1
+    model = tmp_path / "falls_apart.xml"
+    model.write_text(
+        text.replace('integrator="implicitfast"', 'integrator="Euler" gravity="0 0 -1e7"')
+    )
+    nominal = gap.replay(str(model), GOOD.astype(np.float64), 2, 125)
+    assert nominal.diverged[0]
+    run = make_run(tmp_path / "run", GOOD, model_file=str(model), model_sha256=model_sha256(model))
+    final_xy = (nominal.position[0, -1, :2] / BLOCK_EDGE).tolist()
+    (run / "result.json").write_text(json.dumps({"final_xy": final_xy}))
+    assert gap.main([str(run)]) == 0, capsys.readouterr().err

@@ -222,6 +222,22 @@ def _edit_history(column, value):
     return edit
 
 
+def _write_file(name, content):
+    def edit(run):
+        (run / name).unlink()
+        if content is not None:
+            (run / name).write_bytes(content)
+
+    return edit
+
+
+def _save_array(name, array):
+    def edit(run):
+        np.save(run / name, array)
+
+    return edit
+
+
 def _drop_history_column(column):
     def edit(run):
         with open(run / "history.csv", newline="") as f:
@@ -251,11 +267,15 @@ def _drop_history_column(column):
         (_edit_history("walkers", "5_0"), "is not a history row"),
         (_edit_history("median", "-1"), "below 0"),
         (_drop_history_column("walkers_mean"), "but not all"),
+        (_write_file("best_trajectory.npy", b"garbage"), "best_trajectory.npy: unreadable"),
+        (_write_file("best_trajectory.npy", None), "best_trajectory.npy: unreadable"),
+        (_save_array("best_trajectory.npy", np.zeros((5, 2))), "shaped (steps, 3)"),
     ],
 )
 def test_report_refuses_damaged_or_mixed_runs_in_one_line(results, tmp_path, damage, needle):
     copy = tmp_path / "smoke"
     subprocess.run(["cp", "-r", str(results), str(copy)], check=True)
+    (copy / "table1.md").write_text("an earlier report\n")  # kept whole by a refusal
     # A stray copy of a run directory is no run of the report's.
     subprocess.run(["cp", "-r", str(copy / "gp" / "seed0"), str(copy / "gp" / "seed0.bak")])
     damage(copy / "sine" / "seed1")
@@ -267,6 +287,19 @@ def test_report_refuses_damaged_or_mixed_runs_in_one_line(results, tmp_path, dam
     )
     assert done.returncode == 2, done.stderr
     assert needle in done.stderr and done.stderr.count("\n") == 1, done.stderr
+    assert (copy / "table1.md").read_text() == "an earlier report\n"
+    assert not (copy / "table1.csv").exists()
+
+
+def test_a_best_gait_whose_physics_diverged_is_drawn_as_far_as_it_went(results, tmp_path):
+    copy = tmp_path / "smoke"
+    subprocess.run(["cp", "-r", str(results), str(copy)], check=True)
+    trajectory = np.load(copy / "sine" / "seed1" / "best_trajectory.npy")
+    trajectory[len(trajectory) // 2 :] = np.nan
+    np.save(copy / "sine" / "seed1" / "best_trajectory.npy", trajectory)
+    done = report_cli(copy)
+    assert done.returncode == 0, done.stderr
+    assert (copy / "figure4_trajectories.png").stat().st_size > 0
 
 
 def test_report_compares_a_variant_with_the_default(results, tmp_path):

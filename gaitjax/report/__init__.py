@@ -88,6 +88,7 @@ _EXPORTS = {
     "convergence": "figures",
     "convergence_figure": "figures",
     "figure4": "figures",
+    "png_bytes": "figures",
     "save_png": "figures",
     "trajectories_figure": "figures",
     "figure3": "render",

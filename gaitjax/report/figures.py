@@ -23,11 +23,17 @@ from gaitjax.rundir import write_atomic
 DPI = 110
 
 
-def save_png(fig: Figure, path: Path) -> None:
-    """Writes ``fig`` to ``path`` as PNG at ``DPI``, without a timestamp or software tag."""
+def png_bytes(fig: Figure) -> bytes:
+    """``fig`` as PNG at ``DPI``, without a timestamp or software tag: the same bytes
+    for the same figure."""
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=DPI, metadata={"Software": None})
-    write_atomic(path, buffer.getvalue())
+    return buffer.getvalue()
+
+
+def save_png(fig: Figure, path: Path) -> None:
+    """Writes ``png_bytes(fig)`` to ``path``."""
+    write_atomic(path, png_bytes(fig))
 
 
 def trajectories_figure(runs: dict[str, list[Run]], target: tuple[float, float]) -> Figure:
@@ -49,6 +55,9 @@ def trajectories_figure(runs: dict[str, list[Run]], target: tuple[float, float])
     }
     target = np.asarray(target)
     paths = np.concatenate([t for ts in trajectories.values() for t in ts])
+    # Diverged physics can leave NaN positions: drawn as gaps, left out of the frame.
+    paths = paths[np.isfinite(paths).all(axis=1)]
+    paths = paths if len(paths) else np.zeros((1, 2))
     # A target far beyond every path (e.g. one set out of reach) would shrink the paths
     # to nothing: then the panels frame the paths and name the target instead.
     target_shown = np.linalg.norm(target) <= 2 * np.linalg.norm(paths, axis=1).max()

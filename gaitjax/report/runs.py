@@ -63,8 +63,25 @@ class Run:
 
     @property
     def trajectory(self) -> np.ndarray:
-        """The best gait's trajectory (``best_trajectory.npy``), in metres."""
-        return np.load(self.path / "best_trajectory.npy")
+        """The best gait's trajectory (``best_trajectory.npy``), (steps, 3) in metres.
+
+        Raises:
+            ValueError: the file is missing, unreadable, or not (steps, 3) floats; the
+                message names it.  Positions of diverged physics may be NaN.
+        """
+        path = self.path / "best_trajectory.npy"
+        try:
+            trajectory = np.load(path, allow_pickle=False)
+        except (OSError, ValueError, EOFError) as error:
+            reason = getattr(error, "strerror", None) or error
+            raise ValueError(f"{path}: unreadable ({reason})") from None
+        shaped = trajectory.dtype.kind == "f" and trajectory.ndim == 2
+        if not (shaped and trajectory.shape[0] >= 1 and trajectory.shape[1] == 3):
+            raise ValueError(
+                f"{path}: expected floats shaped (steps, 3), got "
+                f"{trajectory.dtype}{list(trajectory.shape)}"
+            )
+        return trajectory
 
     @property
     def controls(self) -> np.ndarray:

@@ -6,7 +6,7 @@ import warnings
 from pathlib import Path
 
 from gaitjax.report.caveats import ReportWarning, caveats_of
-from gaitjax.report.figures import convergence, figure4
+from gaitjax.report.figures import convergence_figure, png_bytes, trajectories_figure
 from gaitjax.report.groups import load_experiment
 from gaitjax.report.render import figure3
 from gaitjax.report.stats import (
@@ -81,27 +81,29 @@ def report(
     notes = caveats_of(experiment, tests)
     for note in notes:
         warnings.warn(note, ReportWarning, stacklevel=2)
-    write_atomic(directory / "reality_gap.csv", csv_text(gaps).encode())
-    write_atomic(directory / "table1.csv", csv_text(table).encode())
-    write_atomic(directory / "mannwhitney.csv", csv_text(tests, MANN_WHITNEY_COLUMNS).encode())
-    write_atomic(directory / "equal_budget.csv", csv_text(budget).encode())
+    # Everything is made before anything is written, so that a run that fails a figure
+    # leaves the folder's earlier report whole rather than half replaced.
     target = tuple(first.settings["fitness"]["target"])
     counts = [len(r) for r in runs.values()]
-    markdown = tables_markdown(table, tests, budget, scale, counts, notes)
     batches = population(runs)
-    write_atomic(directory / "population.csv", csv_text(batches).encode())
-    markdown += population_markdown(batches)
     compared = variants(runs, others)
-    if others:
-        write_atomic(directory / "variants.csv", csv_text(compared).encode())
-        markdown += variants_markdown(compared)
-    write_atomic(directory / "table1.md", markdown.encode())
-    figure4(runs, target, directory / "figure4_trajectories.png")
-    convergence(runs, directory / "convergence.png")
-    written = ["table1.md", "table1.csv", "mannwhitney.csv", "equal_budget.csv", "reality_gap.csv"]
-    written += ["population.csv"]
-    written += ["variants.csv"] if others else []
-    written += ["figure4_trajectories.png", "convergence.png"]
+    markdown = tables_markdown(table, tests, budget, scale, counts, notes)
+    markdown += population_markdown(batches)
+    markdown += variants_markdown(compared) if others else ""
+    files = {
+        "table1.md": markdown.encode(),
+        "table1.csv": csv_text(table).encode(),
+        "mannwhitney.csv": csv_text(tests, MANN_WHITNEY_COLUMNS).encode(),
+        "equal_budget.csv": csv_text(budget).encode(),
+        "reality_gap.csv": csv_text(gaps).encode(),
+        "population.csv": csv_text(batches).encode(),
+        **({"variants.csv": csv_text(compared).encode()} if others else {}),
+        "figure4_trajectories.png": png_bytes(trajectories_figure(runs, target)),
+        "convergence.png": png_bytes(convergence_figure(runs)),
+    }
+    for name, content in files.items():
+        write_atomic(directory / name, content)
+    written = list(files)
     if render:
         reference = runs.get(REFERENCE) or next(iter(runs.values()))
         best = min(reference, key=lambda r: r.result["fitness"])
