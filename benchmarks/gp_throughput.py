@@ -20,7 +20,6 @@ after one compiling call.
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import platform
@@ -31,6 +30,7 @@ import numpy as np
 from timing import best_time
 
 import gaitjax.gp as gp
+from gaitjax.cli import OneLineParser, positive_int
 from gaitjax.robot import CONTROL_HZ
 
 TARGET = 500e6
@@ -98,10 +98,10 @@ def workload(name, shape, samples, repeats, plain_repeats, seed):
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--samples", type=int, default=1500)
-    parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--plain-repeats", type=int, default=1)
+    parser = OneLineParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--samples", type=positive_int, default=1500)
+    parser.add_argument("--repeats", type=positive_int, default=5)
+    parser.add_argument("--plain-repeats", type=positive_int, default=1)
     parser.add_argument("--tiny", action="store_true", help="tiny sizes, for the tests")
     args = parser.parse_args()
     if args.tiny:

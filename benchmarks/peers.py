@@ -21,7 +21,6 @@ it the DEAP figure is left out and said so.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import os
@@ -37,6 +36,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from timing import best_time  # noqa: E402
 
 from gaitjax import gp  # noqa: E402
+from gaitjax.cli import OneLineParser, positive_int
 from gaitjax.gp import program as prog  # noqa: E402
 from gaitjax.robot import initial_state, load_robot  # noqa: E402
 from gaitjax.sim.native import NativeSimulator  # noqa: E402
@@ -218,11 +218,13 @@ def simulation(sims: int, steps: int, repeats: int) -> dict:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--trees", type=int, default=1500, help="GP trees (default 1,500)")
-    parser.add_argument("--sims", type=int, default=32, help="simulations (default 32)")
-    parser.add_argument("--steps", type=int, default=500, help="control steps (default 500)")
-    parser.add_argument("--repeats", type=int, default=3)
+    parser = OneLineParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--trees", type=positive_int, default=1500, help="GP trees (default 1,500)")
+    parser.add_argument("--sims", type=positive_int, default=32, help="simulations (default 32)")
+    parser.add_argument(
+        "--steps", type=positive_int, default=500, help="control steps (default 500)"
+    )
+    parser.add_argument("--repeats", type=positive_int, default=3)
     parser.add_argument("--tiny", action="store_true", help="20 trees, 2 simulations of 20 steps")
     args = parser.parse_args()
     if args.tiny:

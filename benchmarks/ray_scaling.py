@@ -13,7 +13,6 @@ comes from this one run.
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import sys
@@ -25,16 +24,17 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from timing import best_time  # noqa: E402
 
+from gaitjax.cli import OneLineParser, positive_int
 from gaitjax.robot import load_robot  # noqa: E402
 from gaitjax.sim.native import NativeSimulator  # noqa: E402
 from gaitjax.sim.ray_actors import RaySimulator  # noqa: E402
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--batch", type=int, default=64)
-    parser.add_argument("--steps", type=int, default=1500)
-    parser.add_argument("--repeats", type=int, default=3)
+    parser = OneLineParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--batch", type=positive_int, default=64)
+    parser.add_argument("--steps", type=positive_int, default=1500)
+    parser.add_argument("--repeats", type=positive_int, default=3)
     parser.add_argument("--tiny", action="store_true", help="2 simulations of 20 steps")
     args = parser.parse_args()
     if args.tiny:

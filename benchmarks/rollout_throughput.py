@@ -10,7 +10,6 @@ measured in this one run, so ratios between them hold on a noisy machine.
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import platform
@@ -20,6 +19,7 @@ import jax
 import numpy as np
 from timing import best_time
 
+from gaitjax.cli import OneLineParser, positive_int
 from gaitjax.robot import CONTROL_HZ, load_robot
 from gaitjax.sim.common import SimulationConfig
 from gaitjax.sim.mjx import MjxSimulator
@@ -39,13 +39,15 @@ def random_gaits(batch: int, steps: int, seed: int = 0) -> np.ndarray:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=250, help="control steps per rollout")
-    parser.add_argument("--native-batch", type=int, default=256)
+    parser = OneLineParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=positive_int, default=250, help="control steps per rollout")
+    parser.add_argument("--native-batch", type=positive_int, default=256)
     # MJX's throughput does not depend on the episode length, only its run time does.
-    parser.add_argument("--mjx-steps", type=int, default=50, help="control steps per MJX rollout")
-    parser.add_argument("--mjx-batches", type=int, nargs="+", default=[64, 256, 1024])
-    parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument(
+        "--mjx-steps", type=positive_int, default=50, help="control steps per MJX rollout"
+    )
+    parser.add_argument("--mjx-batches", type=positive_int, nargs="+", default=[64, 256, 1024])
+    parser.add_argument("--repeats", type=positive_int, default=2)
     parser.add_argument("--tiny", action="store_true", help="tiny sizes, for the tests")
     args = parser.parse_args()
     if args.tiny:

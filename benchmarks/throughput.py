@@ -22,7 +22,6 @@ depend on the length).  Every ratio compares figures of this one run.
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import importlib.util
 import io
@@ -40,6 +39,7 @@ import numpy as np
 from timing import best_time
 
 from gaitjax import config as cfg
+from gaitjax.cli import OneLineParser, output_file, positive_int
 from gaitjax.engine import Engine
 from gaitjax.fitness import evaluate_fitness
 from gaitjax.robot import load_robot
@@ -559,9 +559,9 @@ def scaling_markdown(scaling: dict) -> list[str]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--mjx-steps", type=int, default=50)
-    parser.add_argument("--repeats", type=int, default=1)
+    parser = OneLineParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--mjx-steps", type=positive_int, default=50)
+    parser.add_argument("--repeats", type=positive_int, default=1)
     parser.add_argument("--quick", action="store_true", help="skip the 4,096 memory point")
     parser.add_argument(
         "--tiny",
@@ -570,7 +570,7 @@ def main() -> None:
     )
     parser.add_argument(
         "--markdown",
-        type=Path,
+        type=output_file,
         default=None,
         help="where the markdown table goes (default benchmarks/results/throughput.md; "
         "with --tiny, none unless given: a tiny run's figures mean nothing)",
@@ -653,7 +653,6 @@ def main() -> None:
     if args.markdown is None and not args.tiny:
         args.markdown = HERE / "results" / "throughput.md"
     if args.markdown is not None:
-        args.markdown.parent.mkdir(parents=True, exist_ok=True)
         args.markdown.write_text(markdown(result))
 
 

@@ -16,7 +16,6 @@ on all cores, measured in this one run.
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import time
@@ -26,6 +25,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
+from gaitjax.cli import OneLineParser, positive_float, positive_int
 from gaitjax.fitness import FitnessConfig
 from gaitjax.robot import CONTROL_HZ, DEFAULT_MODEL_FILE, SENSORS, initial_state
 from gaitjax.sanity import sanity_gait
@@ -61,10 +61,10 @@ def ensemble(pool, controls: np.ndarray, noise: np.ndarray, timestep: float):
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = OneLineParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", nargs="*", type=Path, help="run directories (default: seed0 runs)")
-    parser.add_argument("--copies", type=int, default=8)
-    parser.add_argument("--reference-ms", type=float, default=0.5)
+    parser.add_argument("--copies", type=positive_int, default=8)
+    parser.add_argument("--reference-ms", type=positive_float, default=0.5)
     parser.add_argument(
         "--tiny", action="store_true", help="one run, 2 copies, 50 steps, for the tests"
     )
@@ -75,7 +75,13 @@ def main() -> None:
         runs, steps, args.copies, args.reference_ms = runs[:1], 50, 2, 2.0
     gaits = {"sanity": sanity_gait(np.arange(steps) / CONTROL_HZ)}
     for run in runs:
-        gaits[f"{run.parent.name}/{run.name}"] = np.load(run / "best_controls.npy")[:steps]
+        try:
+            controls = np.load(run / "best_controls.npy", allow_pickle=False)
+        except (OSError, ValueError, EOFError) as error:
+            parser.error(f"{run}: no readable best_controls.npy ({error})")
+        if controls.ndim != 2 or controls.shape[1] != 12 or controls.dtype.kind != "f":
+            parser.error(f"{run / 'best_controls.npy'}: expected floats shaped (steps, 12)")
+        gaits[f"{run.parent.name}/{run.name}"] = controls[:steps]
     noise = np.random.default_rng(0).normal(0.0, 1e-6, (args.copies, steps, 12))
     rows, out = [], {}
     with rollout.Rollout(nthread=os.cpu_count() or 1) as pool:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import importlib
 import os
+import signal
 import sys
 from collections.abc import Sequence
 
@@ -66,10 +67,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     # a fitness term of one's own (fitness.extra_terms="myterms:f=1") is found.
     if "" not in sys.path and os.getcwd() not in sys.path:
         sys.path.insert(0, "")
+    # A Ctrl-C while the command imports (JAX: seconds) is held until the import is
+    # done: raised there it could land in a callback of JAX's that swallows it, and the
+    # run would go on as if nothing had been pressed.
+    pressed: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: pressed.append(signum))
     try:
         module = importlib.import_module(COMMANDS[name][0])
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    try:
+        if pressed:
+            raise KeyboardInterrupt
         return module.main(rest, prog=f"gaitjax {name}") or 0
-    except KeyboardInterrupt:  # before the command took charge (importing JAX: seconds)
+    except KeyboardInterrupt:  # before the command took charge of its interrupts
         sys.stderr.write(f"gaitjax {name}: interrupted\n")
         return 130
     except BrokenPipeError:  # its reader went away: ``gaitjax report runs | head``

@@ -9,6 +9,7 @@ arguments and chooses its GL backend (``gaitjax.display``) before MuJoCo is impo
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 from pathlib import Path
@@ -60,6 +61,43 @@ def os_error_line(error: OSError) -> str:
     return f"{error.strerror or error}{where}"
 
 
+def positive_int(text: str) -> int:
+    """A count argument (``--repeats``, ``--batch``): a whole number of at least 1."""
+    if not (text.isascii() and text.isdigit()) or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number of at least 1")
+    return int(text)
+
+
+def positive_float(text: str) -> float:
+    """A size argument (milliseconds, seconds): a finite number above 0."""
+    try:
+        value = float(text) if text.isascii() else math.nan
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number above 0")
+    return value
+
+
+def given_path(text: str) -> Path:
+    """A path argument: any path but the empty one, which ``Path`` would read as ``.``,
+    the working folder (``--out ''`` is a slip, not a choice)."""
+    if not text:
+        raise argparse.ArgumentTypeError("an empty path; give a folder or file name")
+    return Path(text)
+
+
+def output_file(text: str) -> Path:
+    """A file argument to write at the end (``--markdown``): checked at the start, so
+    that a long measurement is not lost to a missing folder."""
+    path = given_path(text)
+    if not path.parent.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r}: no folder {str(path.parent)!r} to write in")
+    if path.exists() and not path.is_file():
+        raise argparse.ArgumentTypeError(f"{text!r} is a folder or a device, not a file to write")
+    return path
+
+
 #: Video formats by file suffix, which ``--video`` and ``gaitjax.render`` accept.
 VIDEO_SUFFIXES = (".mp4", ".gif")
 
@@ -71,9 +109,7 @@ def video_path(text: str) -> Path:
         raise argparse.ArgumentTypeError(
             f"{text!r} must end in {' or '.join(VIDEO_SUFFIXES)} (the suffix picks the format)"
         )
-    if not path.parent.is_dir():
-        raise argparse.ArgumentTypeError(f"{text!r}: no folder {str(path.parent)!r} to write in")
-    return path
+    return output_file(text)
 
 
 def frame_size(text: str) -> tuple[int, int]:

@@ -426,6 +426,8 @@ def _short_type(kind: Any) -> str:
 def parse_value(text: str, kind: Any, key: str) -> Any:
     """Converts override text to a field's type (int, float, bool, str or a tuple of floats)."""
     try:
+        if kind is not str and not text.isascii():
+            raise ValueError  # int("٣") is 3: numbers are written in ASCII digits here
         if kind is bool:
             lowered = text.strip().lower()
             if lowered not in ("true", "false", "1", "0", "yes", "no"):

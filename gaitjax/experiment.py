@@ -24,7 +24,7 @@ import jax
 from gaitjax import config as cfg
 from gaitjax import jit_cache, rundir
 from gaitjax.checkpoint import CheckpointError
-from gaitjax.cli import OneLineParser, os_error_line, reader_gone
+from gaitjax.cli import OneLineParser, given_path, os_error_line, reader_gone
 from gaitjax.errors import UsageError
 from gaitjax.grid import ALGORITHMS
 from gaitjax.loop import Progress, Start, run_experiment
@@ -77,9 +77,11 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
         "(GPU/TPU) and native MuJoCo (mujoco.rollout, faster on a CPU) otherwise",
     )
     parser.add_argument(
-        "--out", type=Path, help="run directory (default: runs/<algo>-<scale>-seed<seed>-<time>)"
+        "--out",
+        type=given_path,
+        help="run directory (default: runs/<algo>-<scale>-seed<seed>-<time>)",
     )
-    parser.add_argument("--resume", type=Path, metavar="DIR", help="continue the run in DIR")
+    parser.add_argument("--resume", type=given_path, metavar="DIR", help="continue the run in DIR")
     parser.add_argument(
         "--set",
         action="append",
@@ -116,6 +118,8 @@ def join_processes(args: argparse.Namespace) -> None:
         return
     if any(value is None for value in given):
         raise UsageError("--coordinator, --num-processes and --process-id go together")
+    if args.num_processes < 1:
+        raise UsageError(f"--num-processes must be at least 1, got {args.num_processes}")
     if not 0 <= args.process_id < args.num_processes:
         raise UsageError(f"--process-id must lie in 0..{args.num_processes - 1}")
     if jax.config.jax_platforms in (None, "", "cpu") or jax.config.jax_platforms.startswith("cpu"):
@@ -272,11 +276,13 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
                     show(progress)
                 return stop.signum is not None
 
+            started: list[Start] = []  # on_start comes only where steps remain to run
+
             def announce(start: Start) -> None:
+                started.append(start)
                 if not args.quiet:
                     print(_start_line(parser.prog, config, start), file=sys.stderr, flush=True)
 
-            already = resume and (out / "result.json").is_file()
             try:
                 run = run_experiment(
                     config, out, resume=resume, callback=callback, on_start=announce
@@ -305,7 +311,7 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
     )
     task = config.fitness.task
     print(
-        f"{'already finished: ' if already else ''}{result['paper_name']}: best fitness "
+        f"{'' if started else 'already finished: '}{result['paper_name']}: best fitness "
         f"{result['fitness']:.3f} ({'distance' if task == 'reach' else task} "
         f"{result['distance']:.3f}, penalty {result['penalty']:.0f}"
         f"{f', extra {extra:.3f}' if (extra := result.get('extra', 0.0)) else ''}) after "

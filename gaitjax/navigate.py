@@ -41,7 +41,7 @@ from typing import Protocol
 
 import numpy as np
 
-from gaitjax.cli import OneLineParser, os_error_line
+from gaitjax.cli import OneLineParser, given_path, os_error_line
 from gaitjax.display import choose_gl
 from gaitjax.errors import UsageError
 
@@ -239,16 +239,18 @@ def load_primitives(run: Path, folder: Path) -> tuple[dict[str, Primitive], obje
 
 def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     parser = OneLineParser(prog=prog, description=__doc__.split("\n\n")[0])
-    parser.add_argument("run", type=Path, help="a finished co-evolution run (its gait: forward)")
+    parser.add_argument(
+        "run", type=given_path, help="a finished co-evolution run (its gait: forward)"
+    )
     parser.add_argument("--waypoints", required=True, help="x,y;x,y;... block edges")
-    parser.add_argument("--primitives", type=Path, help="primitive runs (RUN-primitives)")
+    parser.add_argument("--primitives", type=given_path, help="primitive runs (RUN-primitives)")
     parser.add_argument("--segment", type=float, default=2.0, help="seconds per decision (2)")
     parser.add_argument("--seconds", type=float, default=120.0, help="time limit (120)")
     parser.add_argument("--radius", type=float, default=3.0, help="reached within (3)")
     parser.add_argument("--turn-within", type=float, default=30.0,
                         help="walk forward within this bearing, degrees (30)")  # fmt: skip
-    parser.add_argument("--out", type=Path, help="folder of the results (RUN-navigate)")
-    parser.add_argument("--video", type=Path, help="also film the walk (.mp4 or .gif)")
+    parser.add_argument("--out", type=given_path, help="folder of the results (RUN-navigate)")
+    parser.add_argument("--video", type=given_path, help="also film the walk (.mp4 or .gif)")
     return parser
 
 

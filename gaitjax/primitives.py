@@ -25,7 +25,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from gaitjax import config as cfg
-from gaitjax.cli import OneLineParser
+from gaitjax.cli import OneLineParser, given_path
 from gaitjax.errors import UsageError
 from gaitjax.tasks import TASKS
 
@@ -36,7 +36,7 @@ HOW_TO_RUN = ("run.", "simulation.nthread")
 
 def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     parser = OneLineParser(prog=prog, description=__doc__.split("\n\n")[0])
-    parser.add_argument("run", type=Path, help="a finished co-evolution run directory")
+    parser.add_argument("run", type=given_path, help="a finished co-evolution run directory")
     parser.add_argument(
         "--tasks",
         required=True,
@@ -45,7 +45,7 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     parser.add_argument(
         "--legs", type=int, default=1, metavar="K", help="freeze the K best legs (default 1)"
     )
-    parser.add_argument("--out", type=Path, help="folder of the primitives (RUN-primitives)")
+    parser.add_argument("--out", type=given_path, help="folder of the primitives (RUN-primitives)")
     parser.add_argument("--seed", type=int, help="seed of the GA (default: the run's)")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
     return parser

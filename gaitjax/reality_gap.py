@@ -44,7 +44,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
-from gaitjax.cli import OneLineParser
+from gaitjax.cli import OneLineParser, given_path
 from gaitjax.robot import BLOCK_EDGE, SENSORS, TRACKED_SITE, initial_state, model_path, model_sha256
 from gaitjax.rundir import write_json
 
@@ -413,8 +413,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         description="Replay run directories' best gaits under perturbed physics and report "
         "the northward progress each keeps.",
     )
-    parser.add_argument("runs", nargs="+", type=Path, help="finished run directories")
-    parser.add_argument("--json", type=Path, metavar="FILE", help="also write the figures here")
+    parser.add_argument("runs", nargs="+", type=given_path, help="finished run directories")
+    parser.add_argument(
+        "--json", type=given_path, metavar="FILE", help="also write the figures here"
+    )
     args = parser.parse_args(argv)
     prog = parser.prog
     if args.json is not None:

@@ -26,7 +26,14 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from gaitjax.cli import OneLineParser, add_video_arguments, check_viewer, os_error_line, present
+from gaitjax.cli import (
+    OneLineParser,
+    add_video_arguments,
+    check_viewer,
+    given_path,
+    os_error_line,
+    present,
+)
 from gaitjax.display import choose_gl
 from gaitjax.errors import UsageError
 
@@ -305,7 +312,7 @@ def build_parser(prog: str) -> OneLineParser:
     )
     parser.add_argument(
         "runs",
-        type=Path,
+        type=given_path,
         nargs="+",
         metavar="RUN",
         help="a finished run's directory (several: each is checked, one line each; "

@@ -38,7 +38,7 @@ from typing import NamedTuple
 
 import gaitjax
 from gaitjax import config as cfg
-from gaitjax.cli import OneLineParser, os_error_line
+from gaitjax.cli import OneLineParser, given_path, os_error_line
 from gaitjax.grid import ALGORITHMS
 from gaitjax.provenance import code_version
 
@@ -227,7 +227,7 @@ def _main(argv: list[str] | None, prog: str, default_results: Path) -> int:
     )
     parser.add_argument(
         "--results",
-        type=Path,
+        type=given_path,
         default=default_results,
         help=f"results folder (default: {default_results})",
     )
@@ -243,6 +243,7 @@ def _main(argv: list[str] | None, prog: str, default_results: Path) -> int:
         "be a folder every node sees, at the same path (needs gaitjax[cluster])",
     )
     args = parser.parse_args(argv)
+    args.algos = list(dict.fromkeys(args.algos))  # --algos sine sine: one of each run
     if not 1 <= args.seeds <= MAX_SEEDS or args.jobs < 1:
         parser.error(f"--seeds must be from 1 to {MAX_SEEDS:,} and --jobs at least 1")
     try:

@@ -42,3 +42,24 @@ def test_benchmark_runs_in_tiny_mode(name, tmp_path):
         assert all(s["points"][0]["cost_per_unit_relative"] == 1 for s in sweeps.values())
         assert figures["ray"] is None or figures["ray"]["speedup_2_vs_1_actor"] > 0
         assert (tmp_path / "out.md").read_text().startswith("# Throughput")
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["gp_throughput.py", "--samples", "0"],
+        ["peers.py", "--trees", "-3"],
+        ["ray_scaling.py", "--batch", "x"],
+        ["timestep_convergence.py", "--reference-ms", "nan"],
+        ["timestep_convergence.py", "/nonexistent", "--tiny"],
+        ["throughput.py", "--tiny", "--markdown", "/nonexistent/x.md"],
+    ],
+)
+def test_a_benchmark_refuses_bad_arguments_in_one_line(args):
+    name, *rest = args
+    done = subprocess.run(
+        [sys.executable, f"benchmarks/{name}", *rest], cwd=ROOT, capture_output=True, text=True
+    )
+    assert done.returncode == 2, done.stderr[-2000:]
+    assert done.stderr.count("\n") == 1 and "error:" in done.stderr, done.stderr
+    assert not Path("/nonexistent").exists()

@@ -290,3 +290,21 @@ def test_the_grid_on_ray_without_ray_is_one_line(monkeypatch, tmp_path, capsys):
     err = capsys.readouterr().err
     assert "pip install 'gaitjax[cluster]'" in err and "Traceback" not in err
     assert err.count("\n") == 1
+
+
+def test_a_ctrl_c_during_the_commands_import_is_held_then_ends_it(monkeypatch, capsys):
+    import importlib
+    import signal
+
+    import gaitjax.__main__ as entry
+
+    real = importlib.import_module
+
+    def import_pressed(name):  # the key pressed while JAX is being imported
+        os.kill(os.getpid(), signal.SIGINT)
+        return real(name)
+
+    monkeypatch.setattr(entry.importlib, "import_module", import_pressed)
+    assert entry.main(["run", "--algo", "gp", "--print-config"]) == 130
+    assert capsys.readouterr().err == "gaitjax run: interrupted\n"
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler

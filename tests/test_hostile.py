@@ -302,8 +302,9 @@ def test_a_run_inside_another_runs_directory_is_refused(stopped_run, capsys):
 def test_a_new_run_is_refused_in_a_folder_of_other_files(tmp_path, capsys, monkeypatch):
     (tmp_path / "thesis.tex").write_text("mine")
     monkeypatch.chdir(tmp_path)
-    for out in ("", ".", str(tmp_path)):  # --out '' is the working folder
+    for out in (".", str(tmp_path)):
         fails_cleanly([*SINE, "--out", out], capsys, "holds other files (thesis.tex)")
+    fails_cleanly([*SINE, "--out", ""], capsys, "an empty path")  # Path("") is "."
     assert sorted(p.name for p in tmp_path.iterdir()) == ["thesis.tex"]  # nothing written
 
 
@@ -340,6 +341,7 @@ def test_os_refusals_are_one_line(stopped_run, tmp_path, capsys):
         (["--set", "evolution.population=50000000"], "GiB of memory"),
         (["--set", "fitness.penalty=0", "--set", "fitness.walking_seconds=3600"], "GiB of memory"),
         (["--set", "fitness.walking_seconds=1e308"], "walking_seconds must be at most 3600"),
+        (["--set", "evolution.population=\u0663"], "cannot read"),  # an Arabic-Indic 3
         (["--set", f"fitness.control_hz={10**400}"], "control_hz must be at most"),
         (["--set", f"simulation.model_file={__file__}"], "cannot load model"),
         (["--set", "evolution.tournament_size=3000000000"], "at most 2147483647"),

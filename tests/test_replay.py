@@ -105,6 +105,8 @@ def test_damaged_runs_and_bad_arguments_give_one_line_and_status_2(smoke_run, tm
     one_line_error([str(tmp_path)], capsys, "holds no finished run's result.json")
     one_line_error([str(smoke_run), "--video", str(tmp_path / "x.avi")], capsys, ".mp4 or .gif")
     one_line_error([str(smoke_run), "--size", "641x480"], capsys, "even")
+    (tmp_path / "a.mp4").mkdir()
+    one_line_error([str(smoke_run), "--video", str(tmp_path / "a.mp4")], capsys, "is a folder")
     one_line_error([str(smoke_run), "--backend", "gpu"], capsys, "invalid choice")
     run = copy_of(smoke_run, tmp_path)
     (run / GENOME_FILE).write_bytes(b"not a zip file")

@@ -7,7 +7,7 @@ import warnings
 from pathlib import Path
 
 import gaitjax.report
-from gaitjax.cli import OneLineParser, os_error_line
+from gaitjax.cli import OneLineParser, given_path, os_error_line
 from gaitjax.display import choose_gl
 
 
@@ -26,7 +26,7 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.report") 
     parser = OneLineParser(prog=prog, description=gaitjax.report.__doc__.split("\n")[0])
     parser.add_argument(
         "directory",
-        type=Path,
+        type=given_path,
         help="folder of run directories, at any depth (runs/ of gaitjax.experiment, "
         "<algo>/seed<k>/ of experiments/run.py)",
     )
