@@ -70,8 +70,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     # A Ctrl-C while the command imports (JAX: seconds) is held until the import is
     # done: raised there it could land in a callback of JAX's that swallows it, and the
     # run would go on as if nothing had been pressed.
+    # (A process started with Ctrl-C ignored, as ``nohup`` and ``&`` do, keeps ignoring it.)
     pressed: list[int] = []
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: pressed.append(signum))
+    previous = signal.getsignal(signal.SIGINT)
+    if previous is not signal.SIG_IGN:
+        signal.signal(signal.SIGINT, lambda signum, frame: pressed.append(signum))
     try:
         module = importlib.import_module(COMMANDS[name][0])
     finally:

@@ -134,7 +134,7 @@ def update_best(best: Best, gaits: Any, fitness: Fitness, targets, position) -> 
 
 @dataclasses.dataclass
 class StagingStats:
-    """What staged evaluation simulated in this call (``gaitjax.staging``).
+    """What staged evaluation simulated in the run, over all its calls (``gaitjax.staging``).
 
     Attributes:
         candidates: candidates simulated short.

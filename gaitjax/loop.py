@@ -25,7 +25,7 @@ import numpy as np
 from gaitjax import config as cfg
 from gaitjax import rundir
 from gaitjax.checkpoint import Checkpointer, CheckpointError, finished_steps
-from gaitjax.engine import Engine, RunState, StepStats
+from gaitjax.engine import Engine, RunState, StagingStats, StepStats
 from gaitjax.errors import UsageError
 from gaitjax.genome import GENOME_FILE, save_genome
 from gaitjax.grid import PAPER_NAMES
@@ -140,8 +140,20 @@ def result_record(config: cfg.Config, engine: Engine, state: RunState, wall_s: f
     } | ({"staging": staging_record(engine.staging)} if engine.staging is not None else {})
 
 
+def _restored_staging(tallies: dict) -> StagingStats:
+    """Staged evaluation's counts as a checkpoint saved them; zero where it has none
+    (one of an older gaitjax, whose resumed runs count from the resume)."""
+    saved = tallies.get("staging")
+    fields = [f.name for f in dataclasses.fields(StagingStats)]
+    if not isinstance(saved, dict) or sorted(saved) != sorted(fields):
+        return StagingStats()
+    if not all(isinstance(saved[f], int) and saved[f] >= 0 for f in fields):
+        return StagingStats()
+    return StagingStats(**saved)
+
+
 def staging_record(stats) -> dict:
-    """``result.json``'s account of staged evaluation in the run's last call."""
+    """``result.json``'s account of staged evaluation over the whole run."""
     return {
         "candidates": stats.candidates,
         "simulated_whole": stats.whole,
@@ -367,6 +379,8 @@ def _run(
                 check=lambda saved: _refuse_other_settings(config, saved, out, "checkpoint"),
             )
             state = engine.place(state)
+            if engine.staging is not None:  # counted since the start, not since the resume
+                engine.staging = _restored_staging(checkpointer.tallies(done))
             finished = _finished_result(out) if done == engine.total_steps else None
             if finished is not None:  # its files stand as they are
                 return RunResult(out, finished=True, steps=done, result=finished)
@@ -416,7 +430,8 @@ def _run(
                 history.sync()
             # Marked first: an interrupt during the save must not save the step again.
             saved = step
-            checkpointer.save(step, state, record["config"])
+            tallies = {} if engine.staging is None else {"staging": vars(engine.staging)}
+            checkpointer.save(step, state, record["config"], tallies)
             schedule.saved()
 
         try:

@@ -41,9 +41,10 @@ from typing import Protocol
 
 import numpy as np
 
-from gaitjax.cli import OneLineParser, given_path, os_error_line
+from gaitjax.cli import OneLineParser, given_path, os_error_line, video_path
 from gaitjax.display import choose_gl
 from gaitjax.errors import UsageError
+from gaitjax.rundir import is_run_directory
 
 PROG = "python -m gaitjax.navigate"
 #: Beyond this bearing (degrees) the follower backs up, where it can.
@@ -250,7 +251,7 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     parser.add_argument("--turn-within", type=float, default=30.0,
                         help="walk forward within this bearing, degrees (30)")  # fmt: skip
     parser.add_argument("--out", type=given_path, help="folder of the results (RUN-navigate)")
-    parser.add_argument("--video", type=given_path, help="also film the walk (.mp4 or .gif)")
+    parser.add_argument("--video", type=video_path, help="also film the walk (.mp4 or .gif)")
     return parser
 
 
@@ -374,7 +375,15 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
     choose_gl()  # offscreen rendering for --video, before MuJoCo's first import
     parser = build_parser(prog)
     args = parser.parse_args(argv)
+    run = args.run.resolve()
+    out = args.out if args.out is not None else run.with_name(f"{run.name}-navigate")
     try:
+        # Checked before the walk, so that no simulation is lost to a bad folder.
+        if out.exists() and not out.is_dir():
+            raise UsageError(f"--out {out} is not a folder")
+        inside = next((p for p in [out, *out.resolve().parents] if is_run_directory(p)), None)
+        if inside is not None:
+            raise UsageError(f"--out {out} lies in the run directory {inside}; choose another")
         result = follow_waypoints(
             args.run,
             parse_waypoints(args.waypoints),
@@ -384,8 +393,6 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
             radius=args.radius,
             turn_within=args.turn_within,
         )
-        run = args.run.resolve()
-        out = args.out if args.out is not None else run.with_name(f"{run.name}-navigate")
         out.mkdir(parents=True, exist_ok=True)
         record = relative_paths(result.record, out)
         (out / "navigate.json").write_text(json.dumps(record, indent=2) + "\n")

@@ -305,6 +305,11 @@ def test_a_ctrl_c_during_the_commands_import_is_held_then_ends_it(monkeypatch, c
         return real(name)
 
     monkeypatch.setattr(entry.importlib, "import_module", import_pressed)
-    assert entry.main(["run", "--algo", "gp", "--print-config"]) == 130
-    assert capsys.readouterr().err == "gaitjax run: interrupted\n"
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    # As at a terminal, whatever the process that runs the tests was started with.
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        assert entry.main(["run", "--algo", "gp", "--print-config"]) == 130
+        assert capsys.readouterr().err == "gaitjax run: interrupted\n"
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # put back
+    finally:
+        signal.signal(signal.SIGINT, before)

@@ -109,6 +109,26 @@ def test_bad_arguments_are_one_line_and_status_2(tmp_path, args, message, capsys
     assert message in err and len(err.splitlines()) == 1
 
 
+def test_a_bad_out_or_video_is_refused_before_the_walk(tmp_path, capsys):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.json").write_text("{}")
+    (run / "history.csv").write_text("")
+    (tmp_path / "a_file").write_text("x")
+    for args, message in [
+        (["--out", str(run)], "lies in the run directory"),
+        (["--out", str(run / "sub")], "lies in the run directory"),
+        (["--out", str(tmp_path / "a_file")], "is not a folder"),
+    ]:
+        assert main([str(run), "--waypoints", "0,10", *args]) == 2
+        err = capsys.readouterr().err.strip()
+        assert message in err and len(err.splitlines()) == 1, err
+    with pytest.raises(SystemExit) as refused:  # argparse: before anything runs
+        main([str(run), "--waypoints", "0,10", "--video", str(tmp_path / "x.avi")])
+    assert refused.value.code == 2
+    assert not (tmp_path / "run-navigate").exists()
+
+
 def test_a_missing_run_is_one_line_and_status_2(tmp_path, capsys):
     assert main([str(tmp_path / "no-run"), "--waypoints", "0,10"]) == 2
     err = capsys.readouterr().err.strip()

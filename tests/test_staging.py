@@ -90,3 +90,18 @@ def test_a_staged_run_saves_physics_records_it_and_replays(tmp_path, capsys):
     assert main(refused) == 2
     err = capsys.readouterr().err.strip()
     assert "staged" in err and len(err.splitlines()) == 1
+
+
+def test_a_resumed_staged_run_counts_its_staging_from_the_start(tmp_path, stop_after):
+    from gaitjax import config as cfg
+    from gaitjax.loop import run_experiment
+
+    config = cfg.override(
+        cfg.default_config("sine_composite", "smoke"),
+        {"fitness.staged_seconds": 0.2, "run.checkpoint_every": 1, "simulation.backend": "native"},
+    )
+    whole = run_experiment(config, tmp_path / "whole")
+    assert not run_experiment(config, tmp_path / "cut", callback=stop_after(2)).finished
+    resumed = run_experiment(config, tmp_path / "cut", resume=True)
+    assert resumed.result["staging"] == whole.result["staging"]
+    assert resumed.result["fitness"] == whole.result["fitness"]
