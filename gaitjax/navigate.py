@@ -86,13 +86,23 @@ class MujocoExecutor:
         return np.array([xy[0], xy[1], math.atan2(rotation[1, 0], rotation[0, 0])])
 
     def play(self, name: str, controls: np.ndarray) -> np.ndarray:
+        # MuJoCo's instability guard resets the state and counts it: finite poses alone
+        # would pass a blown-up simulation off as a walk that went nowhere.
+        guard = self.data.warning[self._mujoco.mjtWarning.mjWARN_BADQACC]
+        resets = int(guard.number)
         poses = np.empty((len(controls), 3))
-        for i, row in enumerate(controls):
-            self.data.ctrl[:] = row
-            for _ in range(self.robot.substeps):
-                self._mujoco.mj_step(self.robot.model, self.data)
-            poses[i] = self.pose()
-        if not np.all(np.isfinite(poses)):
+        # Said once below, not printed by MuJoCo (nor logged to MUJOCO_LOG.TXT here).
+        previous = self._mujoco.get_mju_user_warning()
+        self._mujoco.set_mju_user_warning(lambda message: None)
+        try:
+            for i, row in enumerate(controls):
+                self.data.ctrl[:] = row
+                for _ in range(self.robot.substeps):
+                    self._mujoco.mj_step(self.robot.model, self.data)
+                poses[i] = self.pose()
+        finally:
+            self._mujoco.set_mju_user_warning(previous)
+        if not np.all(np.isfinite(poses)) or int(guard.number) != resets:
             raise UsageError(f"the simulation diverged while playing {name}")
         return poses
 
@@ -214,14 +224,16 @@ def checked_waypoints(points) -> np.ndarray:
 def load_primitives(run: Path, folder: Path) -> tuple[dict[str, Primitive], object]:
     """``forward`` from the run, and every finished primitive run in ``folder``."""
     from gaitjax import config as cfg
-    from gaitjax.primitives import source_config
+    from gaitjax.primitives import best_legs, source_config
 
     _, config = source_config(run)
     startup = config.fitness.startup_steps
-    found = {"forward": run}
+    leg = best_legs(run, config, 1)[0]
+    found = {"forward": run}  # the run's own gait: a folder named forward does not count
     if folder.is_dir():
         for sub in sorted(folder.iterdir()):
-            if (sub / "result.json").is_file() and (sub / "best_controls.npy").is_file():
+            done = (sub / "result.json").is_file() and (sub / "best_controls.npy").is_file()
+            if done and sub.name != "forward":
                 found[sub.name] = sub
     primitives = {}
     for name, where in found.items():
@@ -232,6 +244,22 @@ def load_primitives(run: Path, folder: Path) -> tuple[dict[str, Primitive], obje
             raise UsageError(f"{where}: not a finished run ({error})") from None
         if name != "forward" and other.fitness.task != name:
             raise UsageError(f"{where}: a run of task {other.fitness.task}, not {name}")
+        if name != "forward":
+            try:
+                frozen = json.loads(other.primitive.legs or "[]")
+            except ValueError:
+                frozen = []
+            # Another run's primitives walk with other legs, and maybe on another robot.
+            if not frozen or frozen[0] != leg:
+                raise UsageError(
+                    f"{where}: its frozen legs are not {run}'s best leg; make this run's "
+                    f"primitives with: gaitjax primitives {run}"
+                )
+            if (other.fitness.control_hz, other.simulation.model_file) != (
+                config.fitness.control_hz,
+                config.simulation.model_file,
+            ):
+                raise UsageError(f"{where}: another control rate or model than {run}'s")
         if controls.ndim != 2 or controls.shape[1] != 12 or len(controls) <= startup:
             raise UsageError(f"{where}/best_controls.npy: not (steps, 12) joint targets")
         primitives[name] = Primitive(controls[:startup], controls[startup:])

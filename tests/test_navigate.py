@@ -133,3 +133,22 @@ def test_a_missing_run_is_one_line_and_status_2(tmp_path, capsys):
     assert main([str(tmp_path / "no-run"), "--waypoints", "0,10"]) == 2
     err = capsys.readouterr().err.strip()
     assert "no config.json" in err and len(err.splitlines()) == 1
+
+
+def test_a_simulation_that_blows_up_is_said_to_have_diverged(tmp_path):
+    # Stiff servos without damping or a torque limit: MuJoCo's guard resets the blown-up
+    # state, so every pose stays finite; the guard's count tells.
+    from gaitjax.errors import UsageError
+    from gaitjax.navigate import MujocoExecutor
+    from gaitjax.robot import DEFAULT_MODEL, load_robot, model_path
+
+    text = model_path(DEFAULT_MODEL).read_text()
+    for old, new in [('forcerange="-6 6"', 'forcerange="-1e9 1e9"'), ('kp="29.3"', 'kp="2e5"'),
+                     ('damping="0.909" armature="0.012"', 'damping="0" armature="0"')]:  # fmt: skip
+        assert old in text
+        text = text.replace(old, new)
+    (tmp_path / "unstable.xml").write_text(text)
+    executor = MujocoExecutor(load_robot(tmp_path / "unstable.xml"), 0.1)
+    controls = np.sin(np.arange(250)[:, None] * 0.05 + np.arange(12)) * 1.5
+    with pytest.raises(UsageError, match="diverged while playing forward"):
+        executor.play("forward", controls)

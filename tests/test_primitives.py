@@ -139,6 +139,10 @@ def test_primitives_run_replay_skip_when_done_and_resume_when_cut_short(
     assert (nav / "path.png").stat().st_size > 0
     again = follow_waypoints(source, "0,5;5,5", out, seconds=8)  # from Python: the same walk
     assert again.record["waypoint_errors"] == record["waypoint_errors"]
+    # Primitives of another run's legs (here: their frozen legs edited) are refused.
+    shutil.copytree(edited, out / "backward", dirs_exist_ok=True)
+    with pytest.raises(UsageError, match="frozen legs are not"):
+        follow_waypoints(source, "0,5;5,5", out, seconds=8)
 
 
 def test_the_python_api_makes_a_primitives_config(source):
