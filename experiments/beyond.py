@@ -25,9 +25,9 @@ within each table.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
+import math
 import re
 import statistics
 import sys
@@ -39,6 +39,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from gaitjax import config as cfg  # noqa: E402
+from gaitjax.cli import OneLineParser, given_path  # noqa: E402
 from gaitjax.grid import PAPER_NAMES  # noqa: E402
 from gaitjax.report.groups import is_default  # noqa: E402
 from gaitjax.report.runs import Run, find_runs, load_run  # noqa: E402
@@ -186,7 +187,10 @@ def navigation_table(results: Path, scale: str) -> str:
         "|---|---|---|---|---|---|---|",
     ]
     means, worsts = [], []
-    for _, r in found:
+    for where, r in found:
+        numbers = [r["mean_error"], r["worst_error"], r["seconds"], *r["waypoint_errors"]]
+        if not all(isinstance(v, (int, float)) and math.isfinite(v) and v >= 0 for v in numbers):
+            raise ValueError(f"{where}: errors and seconds must be finite numbers of at least 0")
         waypoints = ";".join(f"{x:g},{y:g}" for x, y in r["waypoints"])
         errors = ", ".join(f"{e:.2f}" for e in r["waypoint_errors"])
         means.append(r["mean_error"])
@@ -267,6 +271,12 @@ def staging_table(runs: Sorted) -> str:
         seeds = {r.seed for r in staged}
         plain = [r for r in runs.table1.get(algo, []) if r.seed in seeds]
         stats = [r.result["staging"] for r in staged]
+        for run, s in zip(staged, stats, strict=True):
+            counts = [s[k] for k in ("candidates", "simulated_whole", "control_steps",
+                                     "unstaged_control_steps")]  # fmt: skip
+            whole_ok = all(isinstance(c, int) and c >= 0 for c in counts)
+            if not whole_ok or not 0 < s["simulated_whole"] <= s["candidates"]:
+                raise ValueError(f"{run.path}: result.json's staging counts do not add up")
         whole = sum(s["simulated_whole"] for s in stats) / sum(s["candidates"] for s in stats)
         steps = sum(s["control_steps"] for s in stats)
         saved = 1 - steps / sum(s["unstaged_control_steps"] for s in stats)
@@ -348,13 +358,13 @@ def into_readme(text: str, made: dict[str, str]) -> str:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--results", type=Path, default=RESULTS, help="folder of runs")
+    parser = OneLineParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--results", type=given_path, default=RESULTS, help="folder of runs")
     parser.add_argument(
-        "--out", type=Path, default=RESULTS / "beyond.md", help="all the tables (beyond.md)"
+        "--out", type=given_path, default=RESULTS / "beyond.md", help="all the tables (beyond.md)"
     )
     parser.add_argument(
-        "--readme", type=Path, default=ROOT / "README.md", help="README to put them in"
+        "--readme", type=given_path, default=ROOT / "README.md", help="README to put them in"
     )
     parser.add_argument(
         "--no-simulate",

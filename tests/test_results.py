@@ -147,6 +147,26 @@ def test_beyond_on_damaged_input_is_one_line_and_status_2(tmp_path):
     assert readme.read_text() == "no markers\n" and not (tmp_path / "b.md").exists()
 
 
+def test_beyond_refuses_a_navigation_whose_errors_are_not_numbers(tmp_path):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("beyond", RESULTS.parent / "beyond.py")
+    beyond = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(beyond)
+    (tmp_path / "run").mkdir()
+    config = {"config": {"scale": "quick", "seed": 0, "algo": "gp_coevolution"}}
+    (tmp_path / "run" / "config.json").write_text(json.dumps(config))
+    record = {"run": "../run", "waypoints": [[0, 20]], "waypoint_errors": [1.0]}
+    record |= {"choices": ["forward"], "seconds": 10, "mean_error": 1.0, "worst_error": 1.0}
+    (tmp_path / "nav").mkdir()
+    (tmp_path / "nav" / "navigate.json").write_text(json.dumps(record))
+    assert "| 1.00 | 1.00 |" in beyond.navigation_table(tmp_path, "quick")
+    for key, value in [("mean_error", float("nan")), ("worst_error", float("inf"))]:
+        (tmp_path / "nav" / "navigate.json").write_text(json.dumps(record | {key: value}))
+        with pytest.raises(ValueError, match="finite numbers"):
+            beyond.navigation_table(tmp_path, "quick")
+
+
 def test_the_committed_table_1_tests_are_what_the_committed_runs_give():
     # The report's statistics, regenerated from the runs as the README's report command
     # makes them; the reality gaps (a minute of simulation) stay with the full report.
