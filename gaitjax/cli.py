@@ -61,6 +61,28 @@ def os_error_line(error: OSError) -> str:
     return f"{error.strerror or error}{where}"
 
 
+def ascii_int(text: str) -> int:
+    """A whole number written in ASCII (``int`` also reads "٣" as 3); ranges are checked
+    where the value is used."""
+    try:
+        if not text.isascii():
+            raise ValueError
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+
+
+def ascii_float(text: str) -> float:
+    """A number written in ASCII (``float`` also reads "٣"); ranges are checked where
+    the value is used."""
+    try:
+        if not text.isascii():
+            raise ValueError
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+
+
 def positive_int(text: str) -> int:
     """A count argument (``--repeats``, ``--batch``): a whole number of at least 1."""
     if not (text.isascii() and text.isdigit()) or int(text) < 1:

@@ -207,6 +207,12 @@ class Config:
                 f"simulation.terrain={self.simulation.terrain} lies to the north, on the way "
                 f"of the paper's task (reach); task {self.fitness.task} walks elsewhere"
             )
+        target = self.fitness.target
+        if self.simulation.terrain != "flat" and (target[0] != 0 or target[1] <= 0):
+            raise ValueError(
+                f"simulation.terrain={self.simulation.terrain} lies to the north, on the way "
+                f"to a target (0, y > 0); fitness.target={list(target)} is elsewhere"
+            )
         if self.primitive.legs and self.decomposition != "coevolution":
             raise ValueError(
                 f"primitive.legs: a primitive freezes the legs of a co-evolution run, and "

@@ -24,7 +24,7 @@ import jax
 from gaitjax import config as cfg
 from gaitjax import jit_cache, rundir
 from gaitjax.checkpoint import CheckpointError
-from gaitjax.cli import OneLineParser, given_path, os_error_line, reader_gone
+from gaitjax.cli import OneLineParser, ascii_int, given_path, os_error_line, reader_gone
 from gaitjax.errors import UsageError
 from gaitjax.grid import ALGORITHMS
 from gaitjax.loop import Progress, Start, run_experiment
@@ -62,7 +62,7 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     parser.add_argument(
         "--algo", choices=list(ALGORITHMS), help="algorithm (default: gp_coevolution)"
     )
-    parser.add_argument("--seed", type=int, help="random seed (default 0)")
+    parser.add_argument("--seed", type=ascii_int, help="random seed (default 0)")
     parser.add_argument(
         "--scale",
         choices=list(cfg.SCALES),

@@ -41,7 +41,7 @@ from typing import Protocol
 
 import numpy as np
 
-from gaitjax.cli import OneLineParser, given_path, os_error_line, video_path
+from gaitjax.cli import OneLineParser, ascii_float, given_path, os_error_line, video_path
 from gaitjax.display import choose_gl
 from gaitjax.errors import UsageError
 from gaitjax.rundir import is_run_directory
@@ -199,6 +199,8 @@ def parse_waypoints(text: str) -> np.ndarray:
         UsageError: not pairs of finite numbers separated by ``;``.
     """
     try:
+        if not text.isascii():  # float() also reads "٣" and "１"
+            raise ValueError
         points = [tuple(float(v) for v in p.split(",")) for p in text.split(";") if p.strip()]
     except ValueError:
         points = []
@@ -273,10 +275,10 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     )
     parser.add_argument("--waypoints", required=True, help="x,y;x,y;... block edges")
     parser.add_argument("--primitives", type=given_path, help="primitive runs (RUN-primitives)")
-    parser.add_argument("--segment", type=float, default=2.0, help="seconds per decision (2)")
-    parser.add_argument("--seconds", type=float, default=120.0, help="time limit (120)")
-    parser.add_argument("--radius", type=float, default=3.0, help="reached within (3)")
-    parser.add_argument("--turn-within", type=float, default=30.0,
+    parser.add_argument("--segment", type=ascii_float, default=2.0, help="seconds per decision (2)")
+    parser.add_argument("--seconds", type=ascii_float, default=120.0, help="time limit (120)")
+    parser.add_argument("--radius", type=ascii_float, default=3.0, help="reached within (3)")
+    parser.add_argument("--turn-within", type=ascii_float, default=30.0,
                         help="walk forward within this bearing, degrees (30)")  # fmt: skip
     parser.add_argument("--out", type=given_path, help="folder of the results (RUN-navigate)")
     parser.add_argument("--video", type=video_path, help="also film the walk (.mp4 or .gif)")

@@ -25,7 +25,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from gaitjax import config as cfg
-from gaitjax.cli import OneLineParser, given_path
+from gaitjax.cli import OneLineParser, ascii_int, given_path
 from gaitjax.errors import UsageError
 from gaitjax.tasks import TASKS
 
@@ -43,10 +43,10 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
         help=f"comma-separated tasks, of: {', '.join(TASKS)} (reach: the run's own task)",
     )
     parser.add_argument(
-        "--legs", type=int, default=1, metavar="K", help="freeze the K best legs (default 1)"
+        "--legs", type=ascii_int, default=1, metavar="K", help="freeze the K best legs (default 1)"
     )
     parser.add_argument("--out", type=given_path, help="folder of the primitives (RUN-primitives)")
-    parser.add_argument("--seed", type=int, help="seed of the GA (default: the run's)")
+    parser.add_argument("--seed", type=ascii_int, help="seed of the GA (default: the run's)")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
     return parser
 

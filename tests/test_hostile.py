@@ -342,6 +342,8 @@ def test_os_refusals_are_one_line(stopped_run, tmp_path, capsys):
         (["--set", "fitness.penalty=0", "--set", "fitness.walking_seconds=3600"], "GiB of memory"),
         (["--set", "fitness.walking_seconds=1e308"], "walking_seconds must be at most 3600"),
         (["--set", "evolution.population=\u0663"], "cannot read"),  # an Arabic-Indic 3
+        (["--seed", "\u0663"], "is not a whole number"),
+        (["--set", "simulation.terrain=slope:5", "--set", "fitness.target=40,0"], "elsewhere"),
         (["--set", f"fitness.control_hz={10**400}"], "control_hz must be at most"),
         (["--set", f"simulation.model_file={__file__}"], "cannot load model"),
         (["--set", "evolution.tournament_size=3000000000"], "at most 2147483647"),

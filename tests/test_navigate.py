@@ -98,6 +98,7 @@ def test_bad_waypoints_are_refused(text):
         (["--waypoints", "0,10", "--seconds", "nan"], "--seconds"),
         (["--waypoints", "0,10", "--turn-within", "200"], "--turn-within"),
         (["--waypoints", "x"], "--waypoints"),
+        (["--waypoints", "\u0663,\u0664"], "--waypoints"),  # Arabic-Indic digits
         # Sizes no walk needs, which would allocate terabytes or never end.
         (["--waypoints", "0,10", "--segment", "1e300"], "--segment at most --seconds"),
         (["--waypoints", "0,10", "--seconds", "1e308"], "--seconds must be at most 3600"),
