@@ -276,6 +276,7 @@ def test_report_refuses_damaged_or_mixed_runs_in_one_line(results, tmp_path, dam
     copy = tmp_path / "smoke"
     subprocess.run(["cp", "-r", str(results), str(copy)], check=True)
     (copy / "table1.md").write_text("an earlier report\n")  # kept whole by a refusal
+    before = {p.name: p.read_bytes() for p in copy.iterdir() if p.is_file()}
     # A stray copy of a run directory is no run of the report's.
     subprocess.run(["cp", "-r", str(copy / "gp" / "seed0"), str(copy / "gp" / "seed0.bak")])
     damage(copy / "sine" / "seed1")
@@ -287,8 +288,8 @@ def test_report_refuses_damaged_or_mixed_runs_in_one_line(results, tmp_path, dam
     )
     assert done.returncode == 2, done.stderr
     assert needle in done.stderr and done.stderr.count("\n") == 1, done.stderr
-    assert (copy / "table1.md").read_text() == "an earlier report\n"
-    assert not (copy / "table1.csv").exists()
+    # The folder's report files (an earlier test's report among them) are untouched.
+    assert {p.name: p.read_bytes() for p in copy.iterdir() if p.is_file()} == before
 
 
 def test_a_best_gait_whose_physics_diverged_is_drawn_as_far_as_it_went(results, tmp_path):
