@@ -61,26 +61,31 @@ def os_error_line(error: OSError) -> str:
     return f"{error.strerror or error}{where}"
 
 
-def ascii_int(text: str) -> int:
-    """A whole number written in ASCII (``int`` also reads "٣" as 3); ranges are checked
-    where the value is used."""
+def _ascii_number(convert: type, text: str) -> Any:
+    """``convert(text)`` where ``text`` is ASCII and reads; None otherwise (``int`` and
+    ``float`` also read "٣" as 3)."""
+    if not text.isascii():
+        return None
     try:
-        if not text.isascii():
-            raise ValueError
-        return int(text)
+        return convert(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+        return None
+
+
+def ascii_int(text: str) -> int:
+    """A whole number written in ASCII; ranges are checked where the value is used."""
+    value = _ascii_number(int, text)
+    if value is None:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number")
+    return value
 
 
 def ascii_float(text: str) -> float:
-    """A number written in ASCII (``float`` also reads "٣"); ranges are checked where
-    the value is used."""
-    try:
-        if not text.isascii():
-            raise ValueError
-        return float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    """A number written in ASCII; ranges are checked where the value is used."""
+    value = _ascii_number(float, text)
+    if value is None:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number")
+    return value
 
 
 def positive_int(text: str) -> int:
@@ -92,11 +97,8 @@ def positive_int(text: str) -> int:
 
 def positive_float(text: str) -> float:
     """A size argument (milliseconds, seconds): a finite number above 0."""
-    try:
-        value = float(text) if text.isascii() else math.nan
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value > 0):
+    value = _ascii_number(float, text)
+    if value is None or not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"{text!r} is not a finite number above 0")
     return value
 

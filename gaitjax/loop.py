@@ -189,7 +189,7 @@ def _check_directory(out: Path, resume: bool) -> None:
         raise UsageError(
             f"{out.absolute()} holds other files ({shown}); a new run needs a new or empty folder"
         )
-    inside = next((p for p in out.absolute().parents if rundir.is_run_directory(p)), None)
+    inside = rundir.enclosing_run(out)
     if inside is not None:
         raise UsageError(f"{out} lies inside the run directory {inside}; choose another")
     if resume and not rundir.holds_run(out):

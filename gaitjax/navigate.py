@@ -44,7 +44,7 @@ import numpy as np
 from gaitjax.cli import OneLineParser, ascii_float, given_path, os_error_line, video_path
 from gaitjax.display import choose_gl
 from gaitjax.errors import UsageError
-from gaitjax.rundir import is_run_directory
+from gaitjax.rundir import enclosing_run, is_run_directory
 
 PROG = "python -m gaitjax.navigate"
 #: Beyond this bearing (degrees) the follower backs up, where it can.
@@ -411,7 +411,7 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
         # Checked before the walk, so that no simulation is lost to a bad folder.
         if out.exists() and not out.is_dir():
             raise UsageError(f"--out {out} is not a folder")
-        inside = next((p for p in [out, *out.resolve().parents] if is_run_directory(p)), None)
+        inside = out if is_run_directory(out) else enclosing_run(out)
         if inside is not None:
             raise UsageError(f"--out {out} lies in the run directory {inside}; choose another")
         result = follow_waypoints(

@@ -113,9 +113,7 @@ class History:
         self.path = Path(path)
         kept: list[list[str]] = []
         if upto is not None:
-            if self.path.exists() and not self.path.is_file():  # a link to /dev/zero
-                raise ValueError(f"{self.path} is not a regular file")
-            with open(self.path, newline="") as file:
+            with _open_regular(self.path) as file:
                 header, *rows = list(csv.reader(file)) or [[]]
             if tuple(header) == tuple(c for c in HISTORY_COLUMNS if c not in ADDED_HISTORY_COLUMNS):
                 raise ValueError(
@@ -244,12 +242,17 @@ def _step(row: list[str]) -> int:
         return -1
 
 
-def read_history(path: Path) -> list[dict[str, str]]:
-    """``history.csv``'s rows; a device or a fifo in its place (a link to /dev/zero)
-    is refused rather than read without end (ValueError)."""
+def _open_regular(path: Path) -> io.TextIOWrapper:
+    """``path`` opened for CSV reading; a device or a fifo in its place (a link to
+    /dev/zero) is refused rather than read without end (ValueError)."""
     if Path(path).exists() and not Path(path).is_file():
         raise ValueError(f"{path} is not a regular file")
-    with open(path, newline="") as file:
+    return open(path, newline="")
+
+
+def read_history(path: Path) -> list[dict[str, str]]:
+    """``history.csv``'s rows (a device in its place: ValueError, see ``_open_regular``)."""
+    with _open_regular(path) as file:
         return list(csv.DictReader(file))
 
 
@@ -269,6 +272,11 @@ RUN_FILES = (
 def holds_run(directory: Path) -> bool:
     """Whether ``directory`` holds a run: its ``config.json``, written first and atomically."""
     return (Path(directory) / CONFIG).is_file()
+
+
+def enclosing_run(path: Path) -> Path | None:
+    """The run directory that ``path`` lies inside (links followed), or None."""
+    return next((p for p in Path(path).resolve().parents if is_run_directory(p)), None)
 
 
 def is_run_directory(directory: Path) -> bool:
