@@ -78,7 +78,7 @@ def same_result(a: Path, b: Path) -> None:
         (["--set", "fitness.walking_seconds=-1"], "walking_seconds must be greater than 0"),
         (["--set", "simulation.model_file=/no/such/model.xml"], "model file not found"),
         (["--set", "population"], "--set takes KEY=VALUE"),
-        (["--seed", "x"], "invalid int value"),
+        (["--seed", "x"], "'x' is not a whole number"),
     ],
 )
 def test_bad_input_is_one_line_exit_2_and_writes_nothing(args, message, tmp_path, capsys):
