@@ -31,6 +31,7 @@ from gaitjax.report import (
     mann_whitney,
     trajectories_figure,
 )
+from gaitjax.report.__main__ import main as report_main
 from gaitjax.report.caveats import not_the_paper
 from gaitjax.report.groups import as_json
 from gaitjax.rundir import ADDED_HISTORY_COLUMNS, HISTORY_COLUMNS, read_history
@@ -272,7 +273,13 @@ def _drop_history_column(column):
         (_save_array("best_trajectory.npy", np.zeros((5, 2))), "shaped (steps, 3)"),
     ],
 )
-def test_report_refuses_damaged_or_mixed_runs_in_one_line(results, tmp_path, damage, needle):
+def test_report_refuses_damaged_or_mixed_runs_in_one_line(
+    results, tmp_path, damage, needle, monkeypatch, capsys
+):
+    # In this process, not a subprocess: the refusals are many and the command's own
+    # exit path is tested by the subprocess tests around.  MUJOCO_GL is pinned so that
+    # the command's GL choice does not outlive the test.
+    monkeypatch.setenv("MUJOCO_GL", os.environ.get("MUJOCO_GL", "disable"))
     copy = tmp_path / "smoke"
     subprocess.run(["cp", "-r", str(results), str(copy)], check=True)
     (copy / "table1.md").write_text("an earlier report\n")  # kept whole by a refusal
@@ -280,14 +287,10 @@ def test_report_refuses_damaged_or_mixed_runs_in_one_line(results, tmp_path, dam
     # A stray copy of a run directory is no run of the report's.
     subprocess.run(["cp", "-r", str(copy / "gp" / "seed0"), str(copy / "gp" / "seed0.bak")])
     damage(copy / "sine" / "seed1")
-    done = subprocess.run(
-        [sys.executable, "-m", "gaitjax.report", str(copy), "--no-render"],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-    )
-    assert done.returncode == 2, done.stderr
-    assert needle in done.stderr and done.stderr.count("\n") == 1, done.stderr
+    capsys.readouterr()
+    assert report_main([str(copy), "--no-render"]) == 2
+    err = capsys.readouterr().err
+    assert needle in err and err.count("\n") == 1, err
     # The folder's report files (an earlier test's report among them) are untouched.
     assert {p.name: p.read_bytes() for p in copy.iterdir() if p.is_file()} == before
 
