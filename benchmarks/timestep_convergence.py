@@ -28,6 +28,7 @@ from mujoco import rollout
 from gaitjax.cli import OneLineParser, positive_float, positive_int
 from gaitjax.fitness import FitnessConfig
 from gaitjax.robot import CONTROL_HZ, DEFAULT_MODEL_FILE, SENSORS, initial_state
+from gaitjax.rundir import read_steps
 from gaitjax.sanity import sanity_gait
 
 RESULTS = Path(__file__).resolve().parent.parent / "experiments" / "results" / "quick"
@@ -76,11 +77,9 @@ def main() -> None:
     gaits = {"sanity": sanity_gait(np.arange(steps) / CONTROL_HZ)}
     for run in runs:
         try:
-            controls = np.load(run / "best_controls.npy", allow_pickle=False)
-        except (OSError, ValueError, EOFError) as error:
-            parser.error(f"{run}: no readable best_controls.npy ({error})")
-        if controls.ndim != 2 or controls.shape[1] != 12 or controls.dtype.kind != "f":
-            parser.error(f"{run / 'best_controls.npy'}: expected floats shaped (steps, 12)")
+            controls = read_steps(run / "best_controls.npy", 12)
+        except ValueError as error:
+            parser.error(str(error))
         gaits[f"{run.parent.name}/{run.name}"] = controls[:steps]
     noise = np.random.default_rng(0).normal(0.0, 1e-6, (args.copies, steps, 12))
     rows, out = [], {}

@@ -44,7 +44,7 @@ import numpy as np
 from gaitjax.cli import OneLineParser, ascii_float, given_path, os_error_line, video_path
 from gaitjax.display import choose_gl
 from gaitjax.errors import UsageError
-from gaitjax.rundir import enclosing_run, is_run_directory
+from gaitjax.rundir import enclosing_run, is_run_directory, read_steps
 
 PROG = "python -m gaitjax.navigate"
 #: Beyond this bearing (degrees) the follower backs up, where it can.
@@ -240,17 +240,14 @@ def load_primitives(run: Path, folder: Path) -> tuple[dict[str, Primitive], obje
     primitives = {}
     for name, where in found.items():
         try:
-            controls = np.load(where / "best_controls.npy")
+            controls = read_steps(where / "best_controls.npy", 12)
             other = cfg.from_dict(json.loads((where / "config.json").read_text())["config"])
         except (OSError, ValueError, KeyError) as error:
             raise UsageError(f"{where}: not a finished run ({error})") from None
         if name != "forward" and other.fitness.task != name:
             raise UsageError(f"{where}: a run of task {other.fitness.task}, not {name}")
         if name != "forward":
-            try:
-                frozen = json.loads(other.primitive.legs or "[]")
-            except ValueError:
-                frozen = []
+            frozen = other.primitive.leg_descriptions() if other.primitive.legs else []
             # Another run's primitives walk with other legs, and maybe on another robot.
             if not frozen or frozen[0] != leg:
                 raise UsageError(
@@ -262,8 +259,11 @@ def load_primitives(run: Path, folder: Path) -> tuple[dict[str, Primitive], obje
                 config.simulation.model_file,
             ):
                 raise UsageError(f"{where}: another control rate or model than {run}'s")
-        if controls.ndim != 2 or controls.shape[1] != 12 or len(controls) <= startup:
-            raise UsageError(f"{where}/best_controls.npy: not (steps, 12) joint targets")
+        if len(controls) <= startup:
+            raise UsageError(
+                f"{where}/best_controls.npy: {len(controls)} steps, none after the "
+                f"{startup} of the start-up"
+            )
         primitives[name] = Primitive(controls[:startup], controls[startup:])
     return primitives, config
 

@@ -46,7 +46,7 @@ from mujoco import rollout as mj_rollout
 
 from gaitjax.cli import OneLineParser, given_path
 from gaitjax.robot import BLOCK_EDGE, SENSORS, TRACKED_SITE, initial_state, model_path, model_sha256
-from gaitjax.rundir import write_json
+from gaitjax.rundir import read_steps, write_json
 
 #: Nominal progress (block edges) below which a gait counts as not walking north.
 MIN_PROGRESS = 1.0
@@ -338,18 +338,9 @@ def _load_run(run: Path, steps: int | None = None) -> tuple[dict[str, Any], np.n
     if recorded != model_sha256(path):
         raise RunError(f"{run}: {path} is not the model the run was made with (sha256 differs)")
     try:
-        controls = np.load(run / "best_controls.npy", allow_pickle=False)
-    except (OSError, ValueError, EOFError) as error:
-        raise RunError(f"{run / 'best_controls.npy'}: unreadable ({error})") from None
-    if (
-        controls.dtype not in (np.float32, np.float64)
-        or controls.ndim != 2
-        or controls.shape[1] != 12
-    ):
-        raise RunError(
-            f"{run / 'best_controls.npy'}: expected floats shaped (steps, 12), got "
-            f"{controls.dtype}{list(controls.shape)}"
-        )
+        controls = read_steps(run / "best_controls.npy", 12)
+    except ValueError as error:
+        raise RunError(str(error)) from None
     if controls.shape[0] < 2 or not np.all(np.isfinite(controls)):
         raise RunError(f"{run / 'best_controls.npy'}: needs at least 2 rows of finite targets")
     return facts, controls

@@ -36,6 +36,7 @@ from gaitjax.cli import (
 )
 from gaitjax.display import choose_gl
 from gaitjax.errors import UsageError
+from gaitjax.rundir import read_steps
 
 if TYPE_CHECKING:
     from gaitjax.config import Config
@@ -139,15 +140,10 @@ def _read_fitness(path: Path) -> float:
 def _read_controls(path: Path, shape: tuple[int, ...]) -> np.ndarray:
     """``best_controls.npy``, which must hold ``shape`` numbers."""
     try:
-        controls = np.load(path, allow_pickle=False)
-    except OSError as error:  # also a missing file
-        raise UsageError(f"cannot read {path}: {os_error_line(error)}") from None
+        controls = read_steps(path, shape[1])
     except ValueError as error:
-        raise UsageError(f"{path}: unreadable ({error})") from None
-    if not isinstance(controls, np.ndarray):  # an .npz archive under the .npy name
-        controls.close()
-        raise UsageError(f"{path}: not one array (an .npz archive?)")
-    if controls.shape != shape or controls.dtype.kind != "f":
+        raise UsageError(str(error)) from None
+    if controls.shape != shape:
         raise UsageError(
             f"{path}: holds {controls.dtype}{list(controls.shape)}, the run's gait has "
             f"float{list(shape)}"

@@ -250,6 +250,34 @@ def _open_regular(path: Path) -> io.TextIOWrapper:
     return open(path, newline="")
 
 
+def read_steps(path: Path, columns: int) -> np.ndarray:
+    """A run's array of one row per control step: ``best_controls.npy`` (12 columns)
+    or ``best_trajectory.npy`` (3), at least one row of float32 or float64.
+
+    Raises:
+        ValueError: the file is missing, unreadable or of another kind or shape; the
+            message is one line that names it.
+    """
+    try:
+        array = np.load(path, allow_pickle=False)
+    except (OSError, ValueError, EOFError) as error:  # EOFError: an empty file
+        reason = getattr(error, "strerror", None) or error
+        raise ValueError(f"{path}: unreadable ({reason})") from None
+    if not isinstance(array, np.ndarray):  # an .npz archive under the .npy name
+        array.close()
+        raise ValueError(f"{path}: not one array (an .npz archive?)")
+    if (
+        array.dtype not in (np.float32, np.float64)
+        or array.ndim != 2
+        or not (len(array) >= 1 and array.shape[1] == columns)
+    ):
+        raise ValueError(
+            f"{path}: expected floats shaped (steps, {columns}), got "
+            f"{array.dtype}{list(array.shape)}"
+        )
+    return array
+
+
 def read_history(path: Path) -> list[dict[str, str]]:
     """``history.csv``'s rows (a device in its place: ValueError, see ``_open_regular``)."""
     with _open_regular(path) as file:

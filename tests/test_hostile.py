@@ -464,3 +464,34 @@ def test_fuzzed_settings_give_a_clean_error_or_a_finite_run(algo, changes, tmp_p
     assert all(math.isfinite(v) for v in result["final_xy"])
     assert np.isfinite(np.load(out / "best_controls.npy")).all()
     assert os.path.getsize(out / "history.csv") > 0
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        (None, "unreadable (No such file or directory)"),
+        (b"", "unreadable"),  # an empty file: numpy raises EOFError
+        (b"garbage", "unreadable"),
+        ("npz", "not one array"),
+        (np.zeros((5, 2)), "expected floats shaped (steps, 3), got float64[5, 2]"),
+        (np.zeros((0, 3)), "got float64[0, 3]"),
+        (np.zeros((5, 3), np.float16), "got float16[5, 3]"),
+        (np.zeros((5, 3), np.int64), "got int64[5, 3]"),
+    ],
+)
+def test_a_runs_per_step_array_is_read_or_refused_in_one_line(tmp_path, content, message):
+    path = tmp_path / "best_trajectory.npy"
+    if isinstance(content, bytes):
+        path.write_bytes(content)
+    elif isinstance(content, np.ndarray):
+        np.save(path, content)
+    elif content == "npz":
+        with open(path, "wb") as file:
+            np.savez(file, a=np.zeros((5, 3)))
+    with pytest.raises(ValueError) as refused:
+        rundir.read_steps(path, 3)
+    assert message in str(refused.value) and str(path) in str(refused.value)
+    assert "\n" not in str(refused.value)
+    good = np.zeros((5, 3), np.float32)
+    np.save(path, good)
+    np.testing.assert_array_equal(rundir.read_steps(path, 3), good)

@@ -200,6 +200,8 @@ def test_files_of_the_wrong_kind_are_one_line_each(smoke_run, tmp_path, capsys):
     shutil.copy(smoke_run / GENOME_FILE, run / GENOME_FILE)
     shutil.copy(smoke_run / GENOME_FILE, run / "best_controls.npy")  # and the other way
     one_line_error([str(run)], capsys, "not one array")
+    (run / "best_controls.npy").write_bytes(b"")  # numpy says EOFError, no OSError
+    one_line_error([str(run)], capsys, "best_controls.npy: unreadable")
     shutil.copy(smoke_run / "best_controls.npy", run / "best_controls.npy")
     result = json.loads((run / "result.json").read_text())
     (run / "result.json").write_text(json.dumps({**result, "fitness": 10**400}))

@@ -24,7 +24,7 @@ import numpy as np
 
 from gaitjax import config as cfg
 from gaitjax.algorithms import ALGORITHMS
-from gaitjax.rundir import check_history, is_run_directory, read_history
+from gaitjax.rundir import check_history, is_run_directory, read_history, read_steps
 
 #: The runner's name of a run directory inside its ``<algo>/`` folder.
 SEED_NAME = re.compile(r"seed(\d+)")
@@ -69,19 +69,7 @@ class Run:
             ValueError: the file is missing, unreadable, or not (steps, 3) floats; the
                 message names it.  Positions of diverged physics may be NaN.
         """
-        path = self.path / "best_trajectory.npy"
-        try:
-            trajectory = np.load(path, allow_pickle=False)
-        except (OSError, ValueError, EOFError) as error:
-            reason = getattr(error, "strerror", None) or error
-            raise ValueError(f"{path}: unreadable ({reason})") from None
-        shaped = trajectory.dtype.kind == "f" and trajectory.ndim == 2
-        if not (shaped and trajectory.shape[0] >= 1 and trajectory.shape[1] == 3):
-            raise ValueError(
-                f"{path}: expected floats shaped (steps, 3), got "
-                f"{trajectory.dtype}{list(trajectory.shape)}"
-            )
-        return trajectory
+        return read_steps(self.path / "best_trajectory.npy", 3)
 
     @property
     def controls(self) -> np.ndarray:
