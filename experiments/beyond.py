@@ -8,7 +8,7 @@ the scale of the README's tables, and sorts it by its ``config.json``, whatever 
 it lies in:
 
 - **Table 1**: the paper's task on the flat arena, unstaged, at its algorithm's default
-  settings (``gaitjax.report``'s Table 1 groups);
+  settings but for the target, the paper's (0, 40) (``NEAR_TARGET``);
 - **primitives**: runs with frozen legs (``gaitjax primitives``), by task;
 - **full co-evolution on a task**: ordinary runs of another task than ``reach``;
 - **evolved on a terrain**: ordinary runs of the paper's task on another terrain;
@@ -47,6 +47,9 @@ from gaitjax.report.stats import rank_test, with_holm  # noqa: E402
 from gaitjax.report.tables import number  # noqa: E402
 
 RESULTS = ROOT / "experiments" / "results"
+#: Every experiment here was made at the paper's target (0, 40), before the default
+#: moved out of reach (issue 27): its Table 1 is the reading ``fitness.target=0,40``.
+NEAR_TARGET = {"fitness.target": (0.0, 40.0)}
 #: The scale of the README's tables (and of Table 1's runs the transfer simulates).
 SCALE = "quick"
 #: The sections, in the README's order.
@@ -85,7 +88,7 @@ def kind_of(run: Run) -> str:
         return "task" if terrain == "flat" else ""
     if terrain != "flat":
         return "terrain"
-    return "table1" if is_default(run) else ""
+    return "table1" if is_default(run, NEAR_TARGET) else ""
 
 
 def sort_runs(results: Path, scale: str) -> Sorted:
@@ -213,9 +216,9 @@ def transfer_rows(results: Path, simulate: bool) -> list[dict]:
 
     folder = results / "terrain"
     if simulate:
-        runs, _ = terrain_transfer.finished(results / "quick")
+        runs, _ = terrain_transfer.finished(results / "near_target" / "quick")
         if not runs:
-            fail(f"no Table 1 runs under {results / 'quick'} to transfer")
+            fail(f"no Table 1 runs under {results / 'near_target' / 'quick'} to transfer")
         rows = terrain_transfer.transfer(runs)
         terrain_transfer.write(rows, folder)
     with open(folder / "transfer.csv", newline="") as f:

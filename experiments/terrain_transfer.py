@@ -1,6 +1,6 @@
 """How the committed best gaits transfer to slopes and stairs (issue 17, item 4).
 
-    python experiments/terrain_transfer.py experiments/results/quick [--out DIR]
+    python experiments/terrain_transfer.py experiments/results/near_target/quick [--out DIR]
 
 Every finished run's best gait of the paper's task on the flat arena (others are
 skipped, with a note) (its exact joint targets, ``best_controls.npy``) is

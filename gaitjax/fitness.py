@@ -5,8 +5,10 @@ stand up, then walks.  Its fitness is the distance of the central torso block's
 final xy from a target straight to the north (or the term of another task,
 ``gaitjax.tasks``, set by ``FitnessConfig.task``), plus a posture penalty: a fixed
 amount for every control step of the walking period in which the central block is
-lower than a minimum height.  Distances are measured in block edges, so the target
-(0, 40) of the paper reads on its scale (Table 1: 33 to 40).
+lower than a minimum height.  Distances are measured in block edges, the paper's unit
+(its target (0, 40), Table 1's 33 to 40).  Our default target is (0, 400), out of
+reach (``FitnessConfig.target``), so that the fitness is 400 minus the progress north
+for a gait that walks straight.
 
 The fitness is a weighted sum of small named terms; ``FitnessConfig.scales`` holds
 the weights.  A diverged simulation gets ``worst_fitness``: finite, and worse than
@@ -43,7 +45,18 @@ class FitnessConfig:
     """Fitness settings; every length is in block edges.
 
     Attributes:
-        target: the target point, 40 block edges straight to the north (section 5.1).
+        target: the target point, straight to the north as in section 5.1, 400 block
+            edges away where the paper's is 40.  The paper's robots never reached
+            theirs: they were "let to walk as far as possible" (section 5.1) and got
+            4-7 block edges closer (Table 1: 33.08-37.78 best), 10-18 % of the way.
+            Ours walk 18-38.5 block edges north in the 12 s at quick scale, and the
+            paper-scale GP_co-evolution run ended 0.047 from (0, 40): at 40 the
+            fitness floors out and the optimisation becomes "arrive on time".  At 400
+            our fastest gait covers under 10 % of the way, the paper's regime again;
+            reaching it in the 12 s would take 33 block edges (3.3 m) per second,
+            10 times our fastest.  The distance stays far inside ``distance_cap`` (1000), and a
+            float32 near 400 resolves 3e-5 block edges.  ``fitness.target=0,40`` is
+            the paper's target, the reading of our earlier results.
         min_height: the central block's minimum height.  The paper gives no value
             (section 3.3.1).  Lying flat the block's centre is at 0.5; a relaxed stance
             of the model puts it at about 1.5.  1.0 means the torso's underside is at
@@ -77,11 +90,11 @@ class FitnessConfig:
             default) turns it off; it needs host-side physics (native or ray).
         yaw_scale: block edges per radian of a turning task's angle error.  40 / pi, so
             that a turn missed by half a revolution costs what standing still costs in
-            the paper's task (its target is 40 block edges away); the paper has no
-            turning task to take a value from.
+            the paper's task (its target is 40 block edges away, not our default's
+            400); the paper has no turning task to take a value from.
     """
 
-    target: tuple[float, float] = (0.0, 40.0)
+    target: tuple[float, float] = (0.0, 400.0)
     min_height: float = 1.0
     penalty: float = 100.0
     startup_seconds: float = 2.0

@@ -60,6 +60,23 @@ ORIENTATION_SENSOR = "center_quat"
 #: Joint limits of the blocks' arms (section 2).
 JOINT_LIMIT = np.pi / 2
 
+#: No-load speed of the joints' servo, rad/s: ROBOTIS Dynamixel MX-64 e-Manual
+#: (specifications), 63 rpm at 12 V.  The model's damping makes it the servo's top speed.
+SERVO_SPEED = 63 * 2 * np.pi / 60
+
+#: The fastest joint cadence the controllers may ask for, Hz: one swing over half the
+#: joint range (pi/2 rad, from -pi/4 to +pi/4, the mean amplitude of a random sine
+#: gene) and back at the servo's no-load speed, 2 x (pi/2) / SERVO_SPEED = 0.476 s, is
+#: SERVO_SPEED / pi = 2.10 Hz.  Faster, the servo covers less than half its range per
+#: swing, and the target's shape is lost to the speed limit.  The sine frequencies and
+#: the GP leg patterns' evolved cadence share it (Table 1's GP-against-sine question
+#: then compares functions, not cadences).
+MAX_CADENCE = SERVO_SPEED / np.pi
+
+#: The slowest evolved GP cadence, Hz: one cycle per 10 s walk (section 5.1); slower,
+#: a leg pattern never repeats within the walk.
+MIN_CADENCE = 0.1
+
 
 @dataclasses.dataclass(frozen=True)
 class Robot:

@@ -22,14 +22,16 @@ import jax.numpy as jnp
 import numpy as np
 
 from gaitjax.checks import at_least, probabilities
+from gaitjax.robot import MAX_CADENCE
 
 PARAMS = ("amplitude", "centre", "frequency", "phase")
 
 #: Bounds per parameter.  Amplitude and centre span the joint range (targets are
-#: clipped to +-pi/2 anyway); 2 Hz is about the fastest full swing the 4 N m servos
-#: follow on this robot; a phase covers one turn.
+#: clipped to +-pi/2 anyway); the frequency goes up to the MX-64's fastest half-range
+#: swing, ``gaitjax.robot.MAX_CADENCE`` (2.10 Hz; 0 Hz holds the joint still); a
+#: phase covers one turn.
 LOWER = np.array([0.0, -np.pi / 2, 0.0, 0.0], np.float32)
-UPPER = np.array([np.pi / 2, np.pi / 2, 2.0, 2 * np.pi], np.float32)
+UPPER = np.array([np.pi / 2, np.pi / 2, MAX_CADENCE, 2 * np.pi], np.float32)
 
 
 @dataclasses.dataclass(frozen=True)

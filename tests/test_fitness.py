@@ -10,6 +10,7 @@ from gaitjax.fitness import FitnessConfig, evaluate_fitness
 
 CONFIG = FitnessConfig()
 EDGE = CONFIG.block_edge
+NORTH = CONFIG.target[1]  # the default target, due north (section 5.1)
 
 
 def trajectory(final_xy=(0.0, 0.0), height=1.5):
@@ -29,8 +30,10 @@ def score(*trajectories, diverged=None):
 
 
 def test_distance_to_the_target_in_block_edges():
-    fit = score(trajectory((0, 0)), trajectory((0, 40)), trajectory((3, 44)), trajectory((0, -10)))
-    np.testing.assert_allclose(fit.total, [40, 0, 5, 50], atol=1e-4)
+    assert CONFIG.target[0] == 0
+    walks = [(0, 0), (0, NORTH), (3, NORTH + 4), (0, -10)]
+    fit = score(*(trajectory(w) for w in walks))
+    np.testing.assert_allclose(fit.total, [NORTH, 0, 5, NORTH + 10], atol=1e-4)
     np.testing.assert_allclose(fit.penalty, 0)
 
 
@@ -40,7 +43,7 @@ def test_each_low_walking_step_costs_the_penalty():
     low[: CONFIG.startup_steps, 2] = 0.5 * EDGE  # lying during start-up is free
     fit = score(low)
     assert fit.penalty[0] == pytest.approx(7 * CONFIG.penalty)
-    assert fit.total[0] == pytest.approx(20 + 7 * CONFIG.penalty, rel=1e-5)
+    assert fit.total[0] == pytest.approx(NORTH - 20 + 7 * CONFIG.penalty, rel=1e-5)
 
 
 def test_crawling_loses_to_any_elevated_walk():

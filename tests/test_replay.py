@@ -22,7 +22,7 @@ from gaitjax.loop import run_experiment
 from gaitjax.replay import main, replay_run
 
 ROOT = Path(__file__).resolve().parent.parent
-COMMITTED = ROOT / "experiments" / "results" / "quick" / "sine" / "seed0"
+COMMITTED = ROOT / "experiments" / "results" / "near_target" / "quick" / "sine" / "seed0"
 
 #: Offscreen rendering needs OSMesa (chosen by the commands) or a GL the user chose.
 CAN_RENDER = bool(

@@ -180,7 +180,7 @@ def test_the_committed_table_1_tests_are_what_the_committed_runs_give():
     )
     from gaitjax.report.tables import csv_text
 
-    folder = RESULTS / "quick"
+    folder = RESULTS / "near_target" / "quick"
     runs = load_experiment(folder).runs
     readings = ("raw_time", "link_unconditionally")
     others = {name: load_experiment(RESULTS / name / "quick").runs for name in readings}

@@ -45,21 +45,23 @@ def score(c, position, yaw=None):
 
 
 @pytest.mark.parametrize(
-    "task, end",
+    "task, heading",
     [
-        ("reach", (0, 40)),
-        ("backward", (0, -40)),
-        ("sideways_left", (-40, 0)),
-        ("sideways_right", (40, 0)),
+        ("reach", (0, 1)),
+        ("backward", (0, -1)),
+        ("sideways_left", (-1, 0)),
+        ("sideways_right", (1, 0)),
     ],
 )
-def test_a_heading_task_is_won_by_walking_its_way_and_lost_by_walking_north(task, end):
+def test_a_heading_task_is_won_by_walking_its_way_and_lost_by_walking_north(task, heading):
     c = config(task=task)
+    reach = c.target[1]  # the default target is due north
+    end = (heading[0] * reach, heading[1] * reach)
     assert task_target(task, c.target) == pytest.approx(end)
     assert score(c, straight_walk(c, end))[1] == pytest.approx(0, abs=1e-3)
     # Walking north, the paper's way, misses every other heading by the target's offset.
-    north = score(c, straight_walk(c, (0, 40)))[1]
-    expected = math.dist((0, 40), end)
+    north = score(c, straight_walk(c, (0, reach)))[1]
+    expected = math.dist((0, reach), end)
     assert north == pytest.approx(expected, rel=1e-5)
 
 

@@ -140,10 +140,18 @@ def same_setting(a: Run, b: Run) -> bool:
     return a.algo == b.algo and not cfg.experiment_differences(a.settings, b.settings)
 
 
-def is_default(run: Run) -> bool:
-    """Whether a run was made with the default settings of its algorithm and scale."""
-    default = as_json(cfg.default_config(run.algo, run.settings["scale"]))
-    return not cfg.experiment_differences(run.settings, default)
+def is_default(run: Run, changes: dict | None = None) -> bool:
+    """Whether a run was made with the default settings of its algorithm and scale.
+
+    Args:
+        run: a loaded run.
+        changes: dotted keys to values that the defaults take first (``{"fitness.target":
+            (0.0, 40.0)}``: the defaults of a reading).
+    """
+    default = cfg.default_config(run.algo, run.settings["scale"])
+    if changes:
+        default = cfg.override(default, changes)
+    return not cfg.experiment_differences(run.settings, as_json(default))
 
 
 def variant_label(run: Run, reference: Run) -> str:
