@@ -6,7 +6,9 @@ to evaluate them at given times, and how to select and vary them.  The second ax
 the decomposition, lives in ``gaitjax.algorithms`` and works with any family.
 
 A family's genome for ``joints`` joint functions has leading axes (n, joints):
-``gp.Programs`` (n, joints, max_len) for GP, float32 (n, joints, 4) for sine.
+``gp.Programs`` (n, joints, max_len) for GP, float32 (n, joints, 4) for sine.  GP
+with an evolved cadence (``gp.cadence``) adds one gene per leg pattern of 3 joints:
+``Cadenced`` of programs (n, joints, max_len) and cadences (n, joints // 3).
 """
 
 from __future__ import annotations
@@ -19,6 +21,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from gaitjax import gp, sine
+from gaitjax.coordination import blend_choices
+from gaitjax.robot import LEG_JOINTS, MAX_CADENCE, MIN_CADENCE
 from gaitjax.selection import tournament
 
 
@@ -53,6 +57,11 @@ class Family(Protocol):
 
     def from_description(self, joints: list) -> Any:
         """The genome (joints, ...) of ``describe``'s readable form (formulas, parameters)."""
+
+    def period(self, leg: Any) -> jax.Array | None:
+        """The gait period (batch,) in seconds of leg patterns (batch, joints, ...) that
+        carry their own, over which a coordination's phase shifts a leg; None where the
+        family has none (the gait's ``period`` then holds)."""
 
 
 class GPParams(NamedTuple):
@@ -125,6 +134,108 @@ class GPFamily:
             )
         return gp.parse(list(joints), self.config.max_len)
 
+    def period(self, leg: gp.Programs) -> None:
+        return None
+
+
+class Cadenced(NamedTuple):
+    """GP leg patterns with an evolved cadence each.
+
+    Attributes:
+        programs: ``gp.Programs`` (n, joints, max_len).
+        cadence: float32 (n, joints // 3) Hz, one per leg pattern of 3 joints, in
+            [``MIN_CADENCE``, ``MAX_CADENCE``].
+    """
+
+    programs: gp.Programs
+    cadence: jax.Array
+
+
+@dataclasses.dataclass(frozen=True)
+class CadencedGPFamily(GPFamily):
+    """GP trees whose leg pattern repeats with an evolved cadence (issue 27).
+
+    A leg pattern's three trees see time wrapped over its own period, ``tau mod (1 /
+    cadence)``, as fixed-period GP sees ``tau mod gait.period``; a coordination's phase
+    shifts a leg by a share of that period (section 3.2.1: "one period of the
+    corresponding single-leg motion").  The cadence spans the sine frequencies' range
+    (``gaitjax.robot.MAX_CADENCE``; at least ``MIN_CADENCE``, one cycle per walk), so
+    that Table 1's GP-against-sine question compares functions, not cadences.  It is
+    bred with its trees: the first child of a pair keeps the first parent's cadence,
+    the second the second's, each (with the GP crossover rate) replaced by one of the
+    blend choices of equation (2), section 3.2.2, clipped into the range; then each is
+    replaced by a fresh uniform cadence with ``cadence_mutation_rate``.
+    """
+
+    periodic: bool = True  # it wraps its own time
+
+    def init(self, key: jax.Array, shape: tuple[int, int]) -> Cadenced:
+        tree_key, cadence_key = jax.random.split(key)
+        legs = _legs(shape[1])
+        cadence = jax.random.uniform(
+            cadence_key, (shape[0], legs), minval=MIN_CADENCE, maxval=MAX_CADENCE
+        )
+        return Cadenced(super().init(tree_key, shape), cadence)
+
+    def joint_values(self, genome: Cadenced, times: jax.Array) -> jax.Array:
+        per_joint = jnp.repeat(genome.cadence, len(LEG_JOINTS), axis=-1)  # (..., joints)
+        period = 1.0 / per_joint[..., None]
+        return gp.evaluate_at(genome.programs, jnp.mod(times, period))
+
+    def select(self, key, genome, fitness, n, params, size):
+        return super().select(key, genome.programs, fitness, n, params, size)
+
+    def vary(self, key, a, b, params):
+        tree_key, do_key, pick_key, fresh_key, new_key = jax.random.split(key, 5)
+        programs_a, programs_b = super().vary(tree_key, a.programs, b.programs, params)
+        pairs = a.cadence.shape[0]
+        cross = jax.random.uniform(do_key, (2, pairs, 1)) < params.crossover_rate
+        parents = jnp.stack([a.cadence, b.cadence])
+        choice = jax.random.randint(pick_key, parents.shape + (1,), 0, 5)
+        choices = jnp.broadcast_to(blend_choices(a.cadence, b.cadence), choice.shape[:-1] + (5,))
+        blended = jnp.take_along_axis(choices, choice, axis=-1)
+        child = jnp.where(cross, blended[..., 0], parents)
+        renew = jax.random.uniform(fresh_key, child.shape) < self.config.cadence_mutation_rate
+        fresh = jax.random.uniform(new_key, child.shape, minval=MIN_CADENCE, maxval=MAX_CADENCE)
+        child = jnp.clip(jnp.where(renew, fresh, child), MIN_CADENCE, MAX_CADENCE)
+        return Cadenced(programs_a, child[0]), Cadenced(programs_b, child[1])
+
+    def describe(self, genome: Cadenced) -> list:
+        formulas = gp.to_infix(genome.programs)
+        cadence = np.repeat(np.asarray(genome.cadence), len(LEG_JOINTS))
+        return [
+            {"formula": f, "cadence_hz": exact_float(c)}
+            for f, c in zip(formulas, cadence, strict=True)
+        ]
+
+    def from_description(self, joints: list) -> Cadenced:
+        try:
+            formulas = [joint["formula"] for joint in joints]
+            cadence = np.asarray([float(j["cadence_hz"]) for j in joints], np.float64)
+        except (KeyError, TypeError, ValueError, OverflowError):
+            raise ValueError(
+                'GP joints with a cadence must each give {"formula": text, "cadence_hz": '
+                "number} (gp.cadence=true)"
+            ) from None
+        programs = super().from_description(formulas)
+        legs = cadence.astype(np.float32).reshape(_legs(len(joints)), len(LEG_JOINTS))
+        if not (legs == legs[:, :1]).all():
+            raise ValueError("the joints of one leg pattern must share one cadence_hz")
+        low, high = np.float32(MIN_CADENCE), np.float32(MAX_CADENCE)
+        if not ((legs >= low) & (legs <= high)).all():
+            raise ValueError(f"cadence_hz must lie in [{low}, {high}]")
+        return Cadenced(programs, jnp.asarray(legs[:, 0]))
+
+    def period(self, leg: Cadenced) -> jax.Array:
+        return 1.0 / leg.cadence[..., 0]
+
+
+def _legs(joints: int) -> int:
+    """Leg patterns of 3 joints in a genome of ``joints`` joint functions."""
+    if joints % len(LEG_JOINTS):
+        raise ValueError(f"a cadenced genome holds whole legs of 3 joints, got {joints} joints")
+    return joints // len(LEG_JOINTS)
+
 
 @dataclasses.dataclass(frozen=True)
 class SineFamily:
@@ -159,6 +270,9 @@ class SineFamily:
             for joint in values
         ]
 
+    def period(self, leg: jax.Array) -> None:
+        return None
+
     def from_description(self, joints: list) -> jax.Array:
         try:
             rows = np.asarray(
@@ -183,7 +297,7 @@ def exact_float(value: Any) -> float:
 def make_family(name: str, gp_config: gp.GPConfig, sine_config: sine.SineConfig) -> Family:
     """The family called ``name`` ("gp" or "sine") with its settings."""
     if name == "gp":
-        return GPFamily(gp_config)
+        return CadencedGPFamily(gp_config) if gp_config.cadence else GPFamily(gp_config)
     if name == "sine":
         return SineFamily(sine_config)
     raise ValueError(f"unknown family {name!r}")

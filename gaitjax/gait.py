@@ -13,7 +13,8 @@ to all four legs.  Leg ``l`` runs the pattern at time
 
 so the direction bit mirrors the motion (the functions get negated time) and the
 phase shifts it by up to one gait period.  The paper gives GP patterns no period: we
-use a configured gait period (``GaitConfig.period``).  Shifting and negating time
+use a configured gait period (``GaitConfig.period``), or the leg pattern's own where
+its family evolves one (``Family.period``: GP with ``gp.cadence``).  Shifting and negating time
 keeps every target as continuous in time as the joint functions themselves.  All
 targets are clipped to the joints' range of +-pi/2 (non-finite values of overflowing
 formulas become 0 or the nearer limit).
@@ -87,17 +88,19 @@ def control_times(steps: int, control_hz: int) -> jax.Array:
     return jnp.asarray((np.arange(steps) / control_hz).astype(np.float32))
 
 
-def leg_times(coordination: Coordination, times: jax.Array, period: float) -> jax.Array:
+def leg_times(coordination: Coordination, times: jax.Array, period: float | jax.Array) -> jax.Array:
     """Each leg's time under a coordination.
 
     Args:
         coordination: leading axes (...,), fields (..., 4).
         times: (T,) seconds.
-        period: gait period, seconds.
+        period: gait period, seconds: one, or one per coordination (...,).
 
     Returns:
         (..., 4, T) times ``s_l * (t + phi_l * period)``.
     """
+    if not isinstance(period, float | int):
+        period = period[..., None, None]  # each gait's own, over its legs and times
     shifted = times + coordination.phase[..., None] * period
     sign = jnp.where(coordination.direction[..., None] == 1, -1.0, 1.0)
     return sign * shifted
@@ -114,7 +117,7 @@ def _to_targets(values: jax.Array) -> jax.Array:
 
 
 def assemble_decomposed(
-    joint_values: JointValues, gaits: DecomposedGait, times: jax.Array, period: float
+    joint_values: JointValues, gaits: DecomposedGait, times: jax.Array, period: float | jax.Array
 ) -> jax.Array:
     """Joint targets of gaits made of a single-leg pattern and a coordination each.
 
@@ -122,7 +125,7 @@ def assemble_decomposed(
         joint_values: the family's joint functions.
         gaits: leading axis (batch,): leg patterns (batch, 3, ...) and coordinations.
         times: (T,) control times, seconds.
-        period: gait period, seconds.
+        period: gait period, seconds: one, or one per gait (batch,).
 
     Returns:
         (batch, T, 12) joint targets, leg-major (joint ``3 * l + k`` is joint k of leg l).
@@ -195,7 +198,9 @@ class GaitBuilder:
         """Joint targets (batch, steps, 12) of gaits with leading axis (batch,)."""
         times = control_times(self.steps, self.control_hz)
         if isinstance(gaits, DecomposedGait):
-            return assemble_decomposed(self.joint_values, gaits, times, self.period)
+            own = self.family.period(gaits.leg)
+            period = self.period if own is None else own
+            return assemble_decomposed(self.joint_values, gaits, times, period)
         return assemble_full(self.joint_values, gaits, times)
 
     def from_description(self, description: dict) -> Any:

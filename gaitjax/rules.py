@@ -22,7 +22,7 @@ from gaitjax.config import Config
 from gaitjax.families import make_family
 from gaitjax.gp.program import DIV_EPS, DIV_FALLBACK, PI_VALUE
 from gaitjax.grid import ALGORITHMS
-from gaitjax.robot import JOINT_LIMIT, LEG_JOINTS, LEGS
+from gaitjax.robot import JOINT_LIMIT, LEG_JOINTS, LEGS, MAX_CADENCE, MIN_CADENCE
 from gaitjax.sine import PARAMS
 
 
@@ -74,6 +74,15 @@ def evaluation_rules(config: Config) -> dict[str, Any]:
             + ", ".join(f"{v} = {k}" for k, v in parameters.items())
             + ")"
         )
+    cadenced = family_name == "gp" and config.gp.cadence
+    if cadenced:
+        rules["cadence"] = {
+            "range_hz": [float(np.float32(MIN_CADENCE)), float(np.float32(MAX_CADENCE))],
+            "rule": (
+                "each leg pattern's joint functions get tau mod (1 / cadence_hz) s, its own "
+                "period, after any phase shift and negation (the joints' cadence_hz)"
+            ),
+        }
     if not family.periodic:
         rules["cyclic_time"] = {
             "on": config.gait.cyclic_time,
@@ -86,13 +95,14 @@ def evaluation_rules(config: Config) -> dict[str, Any]:
             ),
         }
     if decomposition != "none":
+        shift = "the leg pattern's period 1 / cadence_hz" if cadenced else f"{period:g} s"
         rules["coordination"] = {
             "legs": list(LEGS),
-            "period_s": period,
+            "period_s": None if cadenced else period,
             "directions_evolve": family.directions,
             "rule": (
                 f"one leg pattern of {len(LEG_JOINTS)} joint functions ({', '.join(LEG_JOINTS)}) "
-                f"runs on every leg l at tau_l(t) = s_l * (t + phi_l * {period:g} s): "
+                f"runs on every leg l at tau_l(t) = s_l * (t + phi_l * {shift}): "
                 f"direction d_l = 1 (reverse) gives s_l = -1, the pattern in negated time "
                 f"(a mirrored motion), d_l = 0 gives s_l = +1; the phase phi_l in [0, 1] "
                 f"shifts the leg by phi_l gait periods"

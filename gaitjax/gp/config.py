@@ -31,6 +31,11 @@ class GPConfig:
         mutation_rate: per-child subtree mutation probability (0: none, as in the
             paper).
         mutation_depth: depth of the subtrees grown by mutation.
+        cadence: evolve each leg pattern's cadence, a real gene bred with its trees
+            (``gaitjax.families.CadencedGPFamily``), instead of the fixed period of
+            ``gait.period``.  A reading (issue 27), off by default.
+        cadence_mutation_rate: probability that a leg pattern's cadence is replaced by a
+            fresh uniform one when it is bred.
     """
 
     # Ramped half-and-half at depth 5 makes trees of at most 63 nodes (a full binary
@@ -69,9 +74,24 @@ class GPConfig:
     mutation_rate: float = 0.0
     # The depth of the subtrees of DEAP's mutUniform example.
     mutation_depth: int = 2
+    # The paper gives GP's leg patterns no period; its phase covers "one period of the
+    # single-leg motion" (section 3.2.1), and sine genes choose their own frequency
+    # (section 4.2).  Off: every pattern repeats over gait.period (2 s), as in Table 1.
+    cadence: bool = False
+    # The cadence is a real gene bred as the GA module's phases are (section 3.2.2):
+    # blend crossover, and a fresh uniform value with the GA's per-gene rate, 1/8
+    # (gaitjax.coordination.CoordinationConfig.mutation_rate).
+    cadence_mutation_rate: float = 0.125
 
     def __post_init__(self):
-        probabilities(self, "parsimony_ratio", "crossover_rate", "internal_prob", "mutation_rate")
+        probabilities(
+            self,
+            "parsimony_ratio",
+            "crossover_rate",
+            "internal_prob",
+            "mutation_rate",
+            "cadence_mutation_rate",
+        )
         at_least(self, init_min_depth=1, mutation_depth=1)
         if self.init_min_depth > self.init_max_depth:
             raise ValueError(
