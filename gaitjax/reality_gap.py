@@ -14,7 +14,20 @@ from its model, and reports the progress north it keeps:
 - a 5 Hz low-pass filter on the targets: a servo or a controller that smooths;
 - physics steps of half the size: not the robot but the simulator, so that a gait
   living on integration error (the model's 4 ms steps drift a few per cent from the
-  converged motion) shows.
+  converged motion) shows;
+- the servo at 11.1 V, a 3S pack's nominal: the MX-64 datasheet's 11.1 V row, 5.5 N m
+  stall torque and 58 rpm, where the model has the 12 V row's 6.0 N m and 63 rpm;
+- the motor that Rhoban's BAM identified on a real MX-64 (``BAM_STALL``,
+  ``BAM_DAMPING``): some 18 % weaker than the datasheet's line.
+
+Beside these one-at-a-time cases, ``DRAWS`` random robots draw friction, mass,
+torque, latency and a low-pass filter together (``draw_perturbations``; the same
+draws for every gait, so that gaits compare on the same robots), and the 10th
+percentile of the progress kept over them says what a gait keeps on most real robots
+of its kind.  The nominal replay also measures foot slip (``slip_share``): the share
+of the floor's contact force carried by contacts that slide faster than
+``SLIP_SPEED``, over the walk.  A gait that slides its feet walks on the friction
+model, not on its legs.
 
 Progress is the northward (+y) displacement of the tracked site over the whole
 simulation, in block edges; *retained* progress is perturbed over nominal.  A gait
@@ -29,6 +42,7 @@ keeps nothing: its retained fraction is 0.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import dataclasses
 import json
@@ -53,6 +67,33 @@ MIN_PROGRESS = 1.0
 
 #: A tracked speed above this (m/s) marks a diverged simulation, as in the simulators.
 MAX_SPEED = 20.0
+
+#: The MX-64 datasheet's stall torque at 12 V, the model's ``forcerange`` (N m).  The
+#: two motors below are stated against it.
+DATASHEET_STALL = 6.0
+
+#: The MX-64 datasheet's 11.1 V row (ROBOTIS e-Manual, MX-64 specifications): stall
+#: torque 5.5 N m, no-load speed 58 rpm.  Both scale with the voltage while the
+#: back-EMF constant stays: 5.5 N m over the model's damping of 0.909 N m s/rad gives
+#: 6.05 rad/s = 57.8 rpm, the row's 58 rpm, so only torque and position gain change.
+STALL_11V = 5.5
+
+#: Rhoban's BAM identification of an MX-64 (Duclusaud et al., "Extended friction
+#: models for the physics simulation of servo actuators", 2024, model M1): kt = 1.622
+#: N m/A and R = 3.949 ohm give, at 12 V, a stall torque kt V / R = 4.93 N m and a
+#: back-EMF damping kt^2 / R = 0.666 N m s/rad (the model: 6.0 and 0.909).
+BAM_STALL = 1.622 * 12.0 / 3.949
+BAM_DAMPING = 1.622**2 / 3.949
+DATASHEET_DAMPING = 6.0 / (63 * 2 * math.pi / 60)
+
+#: Random robots per gait, each drawing every perturbation together (issue 27: at
+#: least 16), and the seed of their draws, one for all gaits.
+DRAWS = 16
+DRAW_SEED = 0
+
+#: A contact whose two surfaces slide past each other faster than this (m/s) slips.
+#: 10 cm/s is a block edge per second: a planted foot of a walking gait moves far less.
+SLIP_SPEED = 0.1
 
 _log = logging.getLogger(__name__)
 
@@ -89,8 +130,25 @@ def _scale_torque(factor: float) -> Callable[[mujoco.MjModel], None]:
     return apply
 
 
+def _motor(stall: float, damping: float) -> Callable[[mujoco.MjModel], None]:
+    """Another motor line: stall torque and back-EMF damping, stated against the
+    datasheet's 12 V line that the model holds (``DATASHEET_STALL``, ``DATASHEET_DAMPING``)."""
+    torque, emf = stall / DATASHEET_STALL, damping / DATASHEET_DAMPING
+
+    def apply(model: mujoco.MjModel) -> None:
+        model.actuator_forcerange *= torque
+        model.actuator_gainprm[:, 0] *= torque  # kp: the same error gives less torque
+        model.actuator_biasprm[:, 1] *= torque  # -kp
+        hinges = model.jnt_dofadr[model.jnt_type == mujoco.mjtJoint.mjJNT_HINGE]
+        model.dof_damping[hinges] *= emf
+
+    return apply
+
+
 def _delay(steps: int) -> Callable[[np.ndarray, float], np.ndarray]:
     def apply(controls: np.ndarray, control_hz: float) -> np.ndarray:
+        if steps == 0:
+            return controls
         # Before the first target arrives the servos hold their start position, 0.
         return np.concatenate([np.zeros_like(controls[:steps]), controls[:-steps]])
 
@@ -145,7 +203,45 @@ PERTURBATIONS: tuple[Perturbation, ...] = (
     Perturbation("latency 1 step", controls=_delay(1)),
     Perturbation("low-pass 5 Hz", controls=_low_pass(5.0)),
     Perturbation("half timestep", refine=2),
+    Perturbation("servo 11.1 V", model=_motor(STALL_11V, DATASHEET_DAMPING)),
+    Perturbation("BAM motor", model=_motor(BAM_STALL, BAM_DAMPING)),
 )
+
+
+def draw_perturbations(count: int = DRAWS, seed: int = DRAW_SEED) -> tuple[Perturbation, ...]:
+    """``count`` random robots, each with every perturbation drawn at once, uniformly
+    within the one-at-a-time cases' bounds: friction x0.7-1.3, mass x1.0-1.2, torque
+    x0.8-1.0, 0 or 1 control step of latency and a low-pass filter of 5-50 Hz (log-
+    uniform: at 50 Hz a 125 Hz controller's targets pass nearly unchanged).
+
+    Args:
+        count: how many.
+        seed: the draws' seed; one seed for all gaits makes them meet the same robots.
+
+    Returns:
+        Perturbations named ``"draw k"``.
+    """
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(count):
+        friction, mass, torque = rng.uniform(0.7, 1.3), rng.uniform(1.0, 1.2), rng.uniform(0.8, 1)
+        latency, cutoff = int(rng.integers(0, 2)), float(np.exp(rng.uniform(np.log(5), np.log(50))))
+        changes = (_scale_friction(friction), _scale_mass(mass), _scale_torque(torque))
+        delay, smooth = _delay(latency), _low_pass(cutoff)
+
+        def model(m: mujoco.MjModel, changes=changes) -> None:
+            for change in changes:
+                change(m)
+
+        def controls(c: np.ndarray, hz: float, delay=delay, smooth=smooth) -> np.ndarray:
+            return delay(smooth(c, hz), hz)
+
+        out.append(Perturbation(f"draw {k}", model=model, controls=controls))
+    return tuple(out)
+
+
+#: The random robots of every check.
+DRAWN: tuple[Perturbation, ...] = draw_perturbations()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -158,6 +254,8 @@ class Replay:
         position: (n, steps, 3) tracked position after every control step, metres.
         joint_speed: (n,) peak absolute hinge speed, rad/s.
         diverged: (n,) bool, the simulation diverged.
+        slip: the nominal simulation's foot slip over the walk (``slip_share``); NaN
+            where it diverged.
     """
 
     names: tuple[str, ...]
@@ -165,6 +263,7 @@ class Replay:
     position: np.ndarray
     joint_speed: np.ndarray
     diverged: np.ndarray
+    slip: float = math.nan
 
 
 def replay(
@@ -173,6 +272,7 @@ def replay(
     substeps: int,
     control_hz: float,
     perturbations: Sequence[Perturbation] = PERTURBATIONS,
+    startup_steps: int = 0,
 ) -> Replay:
     """Simulates one gait's joint targets nominally and under each perturbation.
 
@@ -182,6 +282,7 @@ def replay(
         substeps: physics steps per control step.
         control_hz: control rate, for the filters.
         perturbations: what to vary.
+        startup_steps: control steps before the walk, left out of the foot slip.
 
     Returns:
         The ``Replay``; sensors are read as the simulators read them, at the last
@@ -198,8 +299,7 @@ def replay(
     rest = mujoco.MjData(base)
     mujoco.mj_forward(base, rest)
     origin = rest.site(TRACKED_SITE).xpos.copy()
-    # A diverging simulation is an outcome to report, not a warning to print.
-    mujoco.set_mju_user_warning(lambda message: _log.debug("MuJoCo: %s", message))
+    slip = math.nan
     datas = [mujoco.MjData(base) for _ in range(min(len(cases), os.cpu_count() or 1))]
     # One rollout call per step size (a call needs one step count for all its models).
     for refine in sorted({case.refine for case in cases}):
@@ -215,13 +315,14 @@ def replay(
             mujoco.mj_setConst(model, mujoco.MjData(model))
             models.append(model)
             inputs.append(np.repeat(cases[i].controls(controls, control_hz), sub, axis=0))
-        states, sensors = mj_rollout.rollout(
-            models,
-            datas,
-            np.stack([initial_state(m) for m in models]),
-            control=np.stack(inputs),
-            initial_warmstart=None,
-        )
+        with _quiet_mujoco():
+            states, sensors = mj_rollout.rollout(
+                models,
+                datas,
+                np.stack([initial_state(m) for m in models]),
+                control=np.stack(inputs),
+                initial_warmstart=None,
+            )
         position[chosen] = sensors[:, sub - 1 :: sub, position_adr : position_adr + 3]
         # The full-physics state is [time, qpos, qvel, ...]: hinge speeds follow the
         # free joint's 6 velocities.
@@ -234,7 +335,64 @@ def replay(
         )
         tracked = np.linalg.norm(sensors[:, :, velocity_adr : velocity_adr + 3], axis=-1)
         diverged[chosen] = ~(clock_runs & finite & np.all(tracked <= MAX_SPEED, axis=1))
-    return Replay(tuple(c.name for c in cases), origin, position, speed, diverged)
+        if refine == 1 and not diverged[0]:  # the nominal case is the first of this call
+            walk = states[0, startup_steps * sub :]
+            slip = slip_share(base, walk, inputs[0][startup_steps * sub :])
+    return Replay(tuple(c.name for c in cases), origin, position, speed, diverged, slip)
+
+
+@contextlib.contextmanager
+def _quiet_mujoco():
+    """MuJoCo's warnings to the debug log while simulating: a diverging simulation is an
+    outcome to report, not a warning to print.  The process's handler is restored."""
+    mujoco.set_mju_user_warning(lambda message: _log.debug("MuJoCo: %s", message))
+    try:
+        yield
+    finally:
+        mujoco.set_mju_user_warning(None)
+
+
+def slip_share(model: mujoco.MjModel, states: np.ndarray, controls: np.ndarray) -> float:
+    """The share of contact force carried by contacts that slide faster than
+    ``SLIP_SPEED``, over the given physics steps.
+
+    Each recorded state is loaded with its control and ``mj_forward`` finds its
+    contacts and their forces; a contact's slip is the speed at which its two surfaces
+    move past each other in the contact's tangent plane.
+
+    Args:
+        model: the model simulated.
+        states: (steps, size) full physics states (``mjSTATE_FULLPHYSICS``).
+        controls: (steps, nu) the controls applied at those steps.
+
+    Returns:
+        Normal force of sliding contacts over all normal force, summed over the steps;
+        NaN where no contact carried force.
+    """
+    data = mujoco.MjData(model)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    force = np.zeros(6)
+    jac_a, jac_b = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+    sliding = total = 0.0
+    for state, control in zip(states, controls, strict=True):
+        mujoco.mj_setState(model, data, state, spec)
+        data.ctrl[:] = control
+        mujoco.mj_forward(model, data)
+        for i in range(data.ncon):
+            contact = data.contact[i]
+            mujoco.mj_contactForce(model, data, i, force)
+            if force[0] <= 0:
+                continue
+            bodies = model.geom_bodyid[contact.geom1], model.geom_bodyid[contact.geom2]
+            mujoco.mj_jac(model, data, jac_a, None, contact.pos, bodies[0])
+            mujoco.mj_jac(model, data, jac_b, None, contact.pos, bodies[1])
+            relative = (jac_a - jac_b) @ data.qvel
+            normal = contact.frame[:3]
+            tangential = relative - np.dot(relative, normal) * normal
+            total += force[0]
+            if np.linalg.norm(tangential) > SLIP_SPEED:
+                sliding += force[0]
+    return sliding / total if total > 0 else math.nan
 
 
 def progress_north(position: np.ndarray, origin: np.ndarray) -> np.ndarray:
@@ -252,10 +410,14 @@ class GapReport:
         progress: perturbation name to progress north under it.
         retained: perturbation name to progress / nominal (NaN if the gait does not
             walk north, 0 where the perturbed simulation diverged).
-        worst: the smallest retained fraction (NaN if none).
+        worst: the smallest retained fraction of the one-at-a-time perturbations (NaN
+            if none).
         peak_joint_speed: nominal peak hinge speed, rad/s.
         diverged: names of the simulations that diverged (``"nominal"`` among them if
             the gait's own simulation did).
+        drawn: the 10th percentile of the retained fractions over the random robots
+            (``"draw k"``; NaN if none, or the gait does not walk north).
+        slip: the nominal walk's foot slip (``slip_share``).
     """
 
     nominal: float
@@ -264,6 +426,8 @@ class GapReport:
     worst: float
     peak_joint_speed: float
     diverged: tuple[str, ...] = ()
+    drawn: float = math.nan
+    slip: float = math.nan
 
     def as_dict(self) -> dict[str, Any]:
         def clean(x: float) -> float | None:
@@ -274,6 +438,8 @@ class GapReport:
             "progress": {k: clean(v) for k, v in self.progress.items()},
             "retained": {k: clean(v) for k, v in self.retained.items()},
             "worst_retained": clean(self.worst),
+            "drawn_p10_retained": clean(self.drawn),
+            "foot_slip": clean(self.slip),
             "peak_joint_speed": clean(self.peak_joint_speed),
             "diverged": list(self.diverged),
         }
@@ -290,9 +456,18 @@ def gap_report(result: Replay) -> GapReport:
         name: (0.0 if bad else p / nominal) if walks else math.nan
         for (name, p), bad in zip(by_name.items(), result.diverged[1:], strict=True)
     }
-    worst = min(retained.values()) if walks and retained else math.nan
+    single = [v for name, v in retained.items() if not is_draw(name)]
+    drawn = [v for name, v in retained.items() if is_draw(name)]
+    worst = min(single) if walks and single else math.nan
+    p10 = float(np.percentile(drawn, 10)) if walks and drawn else math.nan
     diverged = tuple(n for n, bad in zip(result.names, result.diverged, strict=True) if bad)
-    return GapReport(nominal, by_name, retained, worst, float(result.joint_speed[0]), diverged)
+    speed = float(result.joint_speed[0])
+    return GapReport(nominal, by_name, retained, worst, speed, diverged, p10, result.slip)
+
+
+def is_draw(name: str) -> bool:
+    """Whether a perturbation's name is one of the random robots' (``draw_perturbations``)."""
+    return name.startswith("draw ")
 
 
 class RunError(ValueError):
@@ -353,12 +528,33 @@ def check_run(run: Path) -> GapReport:
         RunError: the run directory cannot be read (see ``_load_run``).
     """
     facts, controls = _load_run(Path(run))
+    startup = _startup_steps(Path(run), facts["control_hz"], len(controls))
     try:
-        result = replay(facts["model_file"], controls, facts["substeps"], facts["control_hz"])
+        result = replay(
+            facts["model_file"],
+            controls,
+            facts["substeps"],
+            facts["control_hz"],
+            perturbations=PERTURBATIONS + DRAWN,
+            startup_steps=startup,
+        )
     except ValueError as error:  # MuJoCo's XML errors
         raise RunError(f"{run}: {str(error).splitlines()[0] or error}") from None
     _check_replays_to_result(Path(run), result)
     return gap_report(result)
+
+
+def _startup_steps(run: Path, control_hz: float, steps: int) -> int:
+    """The run's start-up in control steps (``fitness.startup_seconds``), which the foot
+    slip leaves out; a run that records none is measured over its whole simulation."""
+    try:
+        seconds = json.loads((run / "config.json").read_text())["config"]["fitness"]
+        seconds = seconds["startup_seconds"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return 0
+    if not isinstance(seconds, int | float) or isinstance(seconds, bool):
+        return 0
+    return min(max(0, round(seconds * control_hz)), steps - 1)
 
 
 def _check_replays_to_result(run: Path, result: Replay) -> None:
@@ -394,7 +590,11 @@ def format_report(run: Path, report: GapReport) -> str:
             shown = "diverged"
         lines.append(f"  {name:<16} {progress:>9.2f} {shown:>9}")
     worst = "— (does not walk north)" if math.isnan(report.worst) else f"{100 * report.worst:.0f} %"
-    lines.append(f"  worst case retained: {worst}")
+    lines.append(f"  worst case retained (one at a time): {worst}")
+    drawn = "—" if math.isnan(report.drawn) else f"{100 * report.drawn:.0f} %"
+    lines.append(f"  10th percentile retained over {len(DRAWN)} random robots: {drawn}")
+    slip = "—" if math.isnan(report.slip) else f"{100 * report.slip:.0f} %"
+    lines.append(f"  foot slip (contact force on feet sliding > {SLIP_SPEED:g} m/s): {slip}")
     return "\n".join(lines)
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import json
 
 import mujoco
@@ -208,3 +209,63 @@ def test_a_run_whose_best_gait_diverged_is_checked_not_refused(tmp_path, capsys)
     final_xy = (nominal.position[0, -1, :2] / BLOCK_EDGE).tolist()
     (run / "result.json").write_text(json.dumps({"final_xy": final_xy}))
     assert gap.main([str(run)]) == 0, capsys.readouterr().err
+
+
+def test_standing_does_not_slip_and_the_trot_does(reference_targets):
+    stand, sanity = (reference_targets[REFERENCE.index(n)] for n in ("standing", "sanity"))
+    shares = [
+        gap.replay(DEFAULT_MODEL, t, 2, 125, perturbations=(), startup_steps=250).slip
+        for t in (stand, sanity)
+    ]
+    assert shares[0] < 0.05  # planted feet: the force rests on contacts that stay put
+    assert shares[1] > 0.2  # the hand-written trot drags its feet through each stride
+
+
+def _motor_of(perturbation) -> tuple[float, float]:
+    """Stall torque (N m) and no-load speed (rpm) of the model's servos under it."""
+    model = mujoco.MjModel.from_xml_path(str(DEFAULT_MODEL_FILE))
+    perturbation.model(model)
+    hinges = model.jnt_dofadr[model.jnt_type == mujoco.mjtJoint.mjJNT_HINGE]
+    stall = float(model.actuator_forcerange[:, 1].max())
+    return stall, stall / float(model.dof_damping[hinges].max()) * 60 / (2 * np.pi)
+
+
+def test_the_other_motors_are_the_datasheets_and_bams():
+    by_name = {p.name: p for p in gap.PERTURBATIONS}
+    nominal = _motor_of(gap.Perturbation("nominal"))
+    assert nominal == pytest.approx((6.0, 63.0), abs=0.1)  # the datasheet's 12 V row
+    assert _motor_of(by_name["servo 11.1 V"]) == pytest.approx((5.5, 58.0), abs=0.3)
+    stall, rpm = _motor_of(by_name["BAM motor"])
+    assert stall == pytest.approx(4.93, abs=0.01)  # kt V / R, 18 % below the datasheet
+    assert stall / (rpm * 2 * np.pi / 60) == pytest.approx(0.666, abs=0.001)  # kt^2 / R
+
+
+def test_the_random_robots_are_drawn_within_bounds_and_alike_for_every_gait():
+    base = mujoco.MjModel.from_xml_path(str(DEFAULT_MODEL_FILE))
+    first, second = gap.draw_perturbations(), gap.draw_perturbations()
+    assert len(first) == gap.DRAWS >= 16
+    frictions = []
+    for a, b in zip(first, second, strict=True):
+        ma, mb = copy.deepcopy(base), copy.deepcopy(base)
+        a.model(ma)
+        b.model(mb)
+        np.testing.assert_array_equal(ma.geom_friction, mb.geom_friction)
+        np.testing.assert_array_equal(ma.body_mass, mb.body_mass)
+        ratio = ma.geom_friction[:, 0] / base.geom_friction[:, 0]
+        frictions.append(ratio[0])
+        assert 0.7 <= ratio.min() and ratio.max() <= 1.3
+        mass = ma.body_mass[1:] / base.body_mass[1:]
+        assert 1.0 <= mass.min() and mass.max() <= 1.2
+        torque = ma.actuator_forcerange[:, 1] / base.actuator_forcerange[:, 1]
+        assert 0.8 <= torque.min() and torque.max() <= 1.0
+    assert np.ptp(frictions) > 0.3  # drawn, not one value
+
+
+def test_the_random_robots_give_a_tenth_percentile_beside_the_worst_case(reference_targets):
+    sanity = reference_targets[REFERENCE.index("sanity")]
+    result = gap.replay(DEFAULT_MODEL, sanity, 2, 125, gap.PERTURBATIONS[:2] + gap.DRAWN[:10])
+    report = gap.gap_report(result)
+    drawn = [v for k, v in report.retained.items() if gap.is_draw(k)]
+    assert len(drawn) == 10
+    assert report.drawn == pytest.approx(np.percentile(drawn, 10))
+    assert report.worst == min(report.retained[p.name] for p in gap.PERTURBATIONS[:2])

@@ -193,7 +193,7 @@ def _drop_fitness(run):
 
 def _other_target(run):
     record = json.loads((run / "config.json").read_text())
-    record["config"]["fitness"]["target"] = [0.0, 400.0]
+    record["config"]["fitness"]["target"] = [0.0, 40.0]  # the paper's, not the default
     (run / "config.json").write_text(json.dumps(record))
 
 
@@ -654,7 +654,7 @@ def test_other_settings_in_a_folder_are_compared_as_variants(results, tmp_path):
     (row,) = read_csv(folder / "variants.csv")
     assert (row["variant"], row["algorithm"], row["runs"]) == ("gait.cyclic_time=false", "GP", "2")
     assert 0 < float(row["p"]) <= 1 and row["p_holm"] == row["p"]  # one test: unchanged
-    assert "| gait.cyclic_time=false | GP | 2 |" in (folder / "table1.md").read_text()
+    assert "| gait.cyclic_time=false | GP | fitness | 2 |" in (folder / "table1.md").read_text()
 
 
 def _rerun(folder: Path) -> None:
@@ -725,6 +725,11 @@ def fake_run(algo: str, seed: int, scale: str = "quick", **fitness) -> Run:
 
 def test_the_report_warns_of_few_runs_and_of_settings_not_the_papers():
     paper = as_json(cfg.default_config("gp", "paper"))
+    # Our default target lies out of reach (issue 27); the paper's is (0, 40).
+    assert not_the_paper(paper) == (
+        "fitness.target=0.0,400.0 where the paper has fitness.target=0.0,40.0"
+    )
+    paper["fitness"]["target"] = [0.0, 40.0]
     assert not_the_paper(paper) == ""
     paper["fitness"]["target"] = [0.0, 30.0]
     assert not_the_paper(paper) == (
@@ -736,12 +741,17 @@ def test_the_report_warns_of_few_runs_and_of_settings_not_the_papers():
         return caveats_of(experiment, mann_whitney(runs))
 
     # Ten runs each at the paper's settings: nothing to warn of.
-    ten = {a: [fake_run(a, k, "paper") for k in range(10)] for a in ("gp_coevolution", "sine")}
+    near = {"target": [0.0, 40.0]}
+    ten = {
+        a: [fake_run(a, k, "paper", **near) for k in range(10)] for a in ("gp_coevolution", "sine")
+    }
     assert warned(ten) == []
     few = {"gp_coevolution": ten["gp_coevolution"], "sine": ten["sine"][:4]}
     (note,) = warned(few)
     assert note.startswith("fewer than 5 runs per algorithm (Sine 4)")
-    quick = {a: [fake_run(a, k, "quick") for k in range(5)] for a in ("gp_coevolution", "sine")}
+    quick = {
+        a: [fake_run(a, k, "quick", **near) for k in range(5)] for a in ("gp_coevolution", "sine")
+    }
     (note,) = warned(quick)
     assert note.startswith("not the paper's settings (scale=quick where the paper has scale=paper)")
     far = {a: [fake_run(a, k, "paper", target=[0.0, 30.0]) for k in range(5)] for a in ten}
@@ -780,3 +790,49 @@ def test_a_swap_keeps_the_folder_s_other_files_and_a_cut_short_one_is_put_right(
     done = reproduce.recover_swaps([root])
     assert len(done) == 2 and sorted(p.name for p in run.parent.iterdir()) == ["seed0"]
     assert (run / "notes.txt").read_text() == "mine"
+
+
+def walked_run(algo: str, seed: int, north: float, target: float) -> Run:
+    """A run whose best gait ended ``north`` block edges north, toward (0, ``target``)."""
+    settings = as_json(cfg.default_config(algo, "quick", seed))
+    settings["fitness"]["target"] = [0.0, target]
+    result = {"fitness": abs(target - north), "distance": abs(target - north), "simulations": 9}
+    result["final_xy"] = [0.0, north]
+    return Run(Path(f"{algo}-{seed}"), seed, result, [], {"config": settings})
+
+
+def test_a_variant_with_another_target_is_compared_on_progress_and_ranked():
+    from gaitjax.report.stats import table1, variants
+
+    far = {
+        "gp": [walked_run("gp", k, 20.0 + k, 400.0) for k in range(5)],
+        "sine": [walked_run("sine", k, 30.0 + k, 400.0) for k in range(5)],
+    }
+    # At the near target the sine runs arrive; the GP runs walk past it.
+    near = {
+        "gp": [walked_run("gp", k, 41.5 + k / 10, 40.0) for k in range(5)],
+        "sine": [walked_run("sine", k, 37.0 + k, 40.0) for k in range(5)],
+    }
+    rows = {row["algorithm"]: row for row in variants(far, {"near": near})}
+    gp, sine = rows["GP"], rows["Sine"]
+    assert gp["measure"] == sine["measure"] == "progress"
+    assert gp["mean"] == pytest.approx(41.7) and gp["default_mean"] == pytest.approx(22.0)
+    assert gp["best"] == pytest.approx(41.9)  # the farthest
+    assert gp["rank_biserial"] == -1.0  # every near run walked farther: r < 0, not worse
+    assert (gp["rank_default"], gp["rank_variant"]) == (2, 1)  # the ranking changed
+    assert (sine["rank_default"], sine["rank_variant"]) == (1, 2)
+    # Another setting of the same fitness is compared on the fitness.
+    same = {"gp": [walked_run("gp", k, 25.0 + k, 400.0) for k in range(5)]}
+    (row,) = variants(far, {"same": same})
+    assert row["measure"] == "fitness" and row["mean"] == pytest.approx(373.0)
+    gaps = [
+        {"algorithm": PAPER_NAMES[a], "worst": 0.5, "drawn_p10": 0.4, "foot_slip": 0.3}
+        | {"peak_joint_speed": 7.0}
+        for a in near
+        for _ in range(5)
+    ]
+    by_algo = {row["algorithm"]: row for row in table1(near, gaps)}
+    assert by_algo["Sine"]["reached"] == 3  # 39, 40 and 41 end within 1 of 40
+    assert by_algo["GP"]["reached"] == 0
+    assert by_algo["GP"]["progress_best"] == pytest.approx(41.9)
+    assert by_algo["GP"]["speed_mean"] == pytest.approx(41.7 * 0.1 / 12)

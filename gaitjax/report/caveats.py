@@ -10,13 +10,17 @@ from __future__ import annotations
 from gaitjax import config as cfg
 from gaitjax.algorithms import PAPER_NAMES
 from gaitjax.report.groups import Experiment, as_json, settings_text
-from gaitjax.report.stats import REFERENCE
+from gaitjax.report.stats import PAPER_TARGET, REFERENCE
 
 #: Fewer runs of an algorithm than this draw a warning (the paper made 10).
 MIN_RUNS = 5
 
 #: The scale of the paper's experiment (section 5.2), whose Table 1 the report shows.
 PAPER_SCALE = "paper"
+
+#: Where the paper's fitness differs from our defaults: its target (section 5.1), which
+#: our default moved out of reach (``gaitjax.fitness.FitnessConfig.target``).
+PAPER_FITNESS = {"fitness.target": PAPER_TARGET}
 
 
 class ReportWarning(UserWarning):
@@ -71,7 +75,9 @@ def not_the_paper(settings: dict) -> str:
         E.g. ``scale=quick, fitness.target=0.0,30.0 where the paper has scale=paper,
         fitness.target=0.0,40.0``.
     """
-    paper = as_json(cfg.default_config(settings["algo"], PAPER_SCALE))
+    # The paper's settings: our paper scale with its target, not our default's.
+    paper = cfg.override(cfg.default_config(settings["algo"], PAPER_SCALE), PAPER_FITNESS)
+    paper = as_json(paper)
     keys = ["scale"] if settings["scale"] != PAPER_SCALE else []
     keys += cfg.differing_keys(settings["fitness"], paper["fitness"], "fitness.")
     if not keys:

@@ -90,17 +90,21 @@ def trajectories_figure(runs: dict[str, list[Run]], target: tuple[float, float])
 
 
 def convergence_figure(runs: dict[str, list[Run]]) -> Figure:
-    """Best fitness so far against simulations: mean over seeds with a min-max band.
+    """Best fitness so far against simulations: the median over seeds with the
+    interquartile band (a min-max band hides the others' bands behind one bad seed).
 
     Args:
         runs: runs by algorithm.
 
     Returns:
-        One axes, log fitness: per algorithm a line labelled with its paper name (the
-        mean over its seeds at 200 budgets) and a band from its best to its worst seed.
+        One axes: per algorithm a line labelled with its paper name (the median over its
+        seeds at 200 budgets) and a band from the 25th to the 75th percentile; fitness
+        on a log axis where it spans more than a factor of 10 (a posture penalty, say),
+        else on a linear one (distances to a far target).
     """
     fig = Figure(figsize=(8, 5))
     ax = fig.subplots()
+    low, high = np.inf, -np.inf
     for algo, algo_runs in runs.items():
         most = max(int(r.history[-1]["simulations"]) for r in algo_runs)
         grid = np.linspace(0, most, 200)
@@ -112,21 +116,17 @@ def convergence_figure(runs: dict[str, list[Run]]) -> Figure:
             curves.append(np.where(index >= 0, best[np.maximum(index, 0)], np.nan))
         curves = np.array(curves)
         valid = grid >= max(int(r.history[0]["simulations"]) for r in algo_runs)
-        mean = np.nanmean(curves[:, valid], axis=0)
-        (line,) = ax.plot(grid[valid], mean, label=PAPER_NAMES[algo])
-        ax.fill_between(
-            grid[valid],
-            np.nanmin(curves[:, valid], axis=0),
-            np.nanmax(curves[:, valid], axis=0),
-            color=line.get_color(),
-            alpha=0.15,
-        )
+        quartiles = np.nanpercentile(curves[:, valid], [25, 50, 75], axis=0)
+        (line,) = ax.plot(grid[valid], quartiles[1], label=PAPER_NAMES[algo])
+        ax.fill_between(grid[valid], quartiles[0], quartiles[2], color=line.get_color(), alpha=0.15)
+        low, high = min(low, np.nanmin(quartiles)), max(high, np.nanmax(quartiles))
     ax.set_xlabel("simulations")
     ax.set_ylabel("best fitness so far (lower is better)")
-    ax.set_yscale("log")
+    if 0 < low and high > 10 * low:
+        ax.set_yscale("log")
     ax.grid(alpha=0.3, which="both")
     ax.legend()
-    ax.set_title("Convergence: mean over seeds, band from best to worst seed")
+    ax.set_title("Convergence: median over seeds, band from the 25th to the 75th percentile")
     fig.tight_layout()
     return fig
 

@@ -14,8 +14,9 @@ import math
 import numpy as np
 from scipy import stats
 
+from gaitjax import config as cfg
 from gaitjax.algorithms import ALGORITHMS, PAPER_NAMES
-from gaitjax.reality_gap import check_run
+from gaitjax.reality_gap import check_run, is_draw
 from gaitjax.report.runs import Run
 
 #: Table 1 of Černý & Kubalík: mean best (standard deviation) and best, 10 runs each.
@@ -33,6 +34,9 @@ REFERENCE = "gp_coevolution"
 
 #: The paper's target point (section 5.1), to which its Table 1 refers.
 PAPER_TARGET = (0.0, 40.0)
+
+#: A best gait that ends this close to its target (block edges) reached it.
+REACHED = 1.0
 
 #: The fewest runs on each side of a rank test; with fewer its statistics are NaN.
 MIN_TEST_RUNS = 2
@@ -69,6 +73,23 @@ def summary(values: list[float]) -> dict:
     }
 
 
+def progress(run: Run) -> float:
+    """How far north the run's best gait ended, block edges from the start (the arena's
+    centre, where the robot lies)."""
+    return float(run.result["final_xy"][1])
+
+
+def speed(run: Run) -> float:
+    """The best gait's mean speed north over its whole simulation, m/s."""
+    f = run.settings["fitness"]
+    return progress(run) * f["block_edge"] / (f["startup_seconds"] + f["walking_seconds"])
+
+
+def reached(run: Run) -> bool:
+    """Whether the run's best gait ended within ``REACHED`` of its target."""
+    return float(run.result["distance"]) <= REACHED
+
+
 def reality_gaps(runs: dict[str, list[Run]]) -> list[dict]:
     """Every run's reality-gap check (``gaitjax.reality_gap``), one row per run.
 
@@ -77,18 +98,31 @@ def reality_gaps(runs: dict[str, list[Run]]) -> list[dict]:
 
     Returns:
         Per run: algorithm, seed, nominal progress, the fraction retained under each
-        perturbation, the worst case and the peak joint speed.
+        one-at-a-time perturbation, their worst case, the 10th percentile over the
+        random robots (``drawn_p10``), the foot slip and the peak joint speed.
     """
     rows = []
     for algo, algo_runs in runs.items():
         for run in algo_runs:
             report = check_run(run.path)
+            single = {k: v for k, v in report.retained.items() if not is_draw(k)}
             rows.append(
                 {"algorithm": PAPER_NAMES[algo], "seed": run.seed, "nominal": report.nominal}
-                | report.retained
-                | {"worst": report.worst, "peak_joint_speed": report.peak_joint_speed}
+                | single
+                | {
+                    "worst": report.worst,
+                    "drawn_p10": report.drawn,
+                    "foot_slip": report.slip,
+                    "peak_joint_speed": report.peak_joint_speed,
+                }
             )
     return rows
+
+
+def _median(values: list[float]) -> float:
+    """The median of the values that are numbers; NaN for none."""
+    values = [v for v in values if not math.isnan(v)]
+    return float(np.median(values)) if values else NAN
 
 
 def table1(runs: dict[str, list[Run]], gaps: list[dict]) -> list[dict]:
@@ -99,27 +133,42 @@ def table1(runs: dict[str, list[Run]], gaps: list[dict]) -> list[dict]:
         gaps: the rows of ``reality_gaps(runs)``.
 
     Returns:
-        Per algorithm: the summary of its best distances, mean simulations per run, the
-        median worst-case progress kept over the seeds that walk north and how many do,
-        the peak joint speed of any of its best gaits, and the paper's figures.
+        Per algorithm: the summary of its best distances; the northward progress of its
+        best gaits (mean, sample deviation and farthest, block edges; mean speed, m/s)
+        and how many reached the target; mean simulations per run; over the seeds that
+        walk north, the median worst-case progress kept, the median 10th percentile
+        over the random robots, and how many walk north; the median foot slip; the
+        peak joint speed of any of its best gaits; and the paper's figures, with the
+        progress they imply toward its target 40 block edges away (40 minus the
+        distance: at least that far north for a walk due north).
     """
     rows = []
     for algo, algo_runs in runs.items():
         paper = PAPER_TABLE1[algo]
         mine = [g for g in gaps if g["algorithm"] == PAPER_NAMES[algo]]
         worst = [g["worst"] for g in mine if not np.isnan(g["worst"])]
+        north = [progress(r) for r in algo_runs]
         rows.append(
             {"algorithm": PAPER_NAMES[algo]}
             | summary([r.result["fitness"] for r in algo_runs])
             | {
+                "progress_mean": float(np.mean(north)),
+                "progress_stdev": float(np.std(north, ddof=1)) if len(north) > 1 else NAN,
+                "progress_best": float(np.max(north)),
+                "speed_mean": float(np.mean([speed(r) for r in algo_runs])),
+                "reached": sum(reached(r) for r in algo_runs),
                 "simulations": int(np.mean([r.result["simulations"] for r in algo_runs])),
-                # Median over the seeds whose best gait walks north at all.
+                # Medians over the seeds whose best gait walks north at all.
                 "retained_median": float(np.median(worst)) if worst else NAN,
+                "drawn_p10_median": _median([g["drawn_p10"] for g in mine]),
                 "walking_north": len(worst),
+                "foot_slip_median": _median([g["foot_slip"] for g in mine]),
                 "peak_joint_speed": max(g["peak_joint_speed"] for g in mine),
                 "paper_mean": paper[0],
                 "paper_stdev": paper[1],
                 "paper_best": paper[2],
+                "paper_progress_mean": PAPER_TARGET[1] - paper[0],
+                "paper_progress_best": PAPER_TARGET[1] - paper[2],
             }
         )
     return rows
@@ -318,23 +367,63 @@ def variants(runs: dict[str, list[Run]], others: dict[str, dict[str, list[Run]]]
         others: label (e.g. ``cyclic_time``) to that variant's runs, by algorithm.
 
     Returns:
-        One row per variant and algorithm: the variant's summary and a two-tailed
-        Mann-Whitney test against the default (r > 0: the variant is worse), with
-        Holm's adjustment over all the rows; an algorithm without default runs gets
-        NaN for the test and a ``note``.
+        One row per variant and algorithm: what it is measured on (``measure``), the
+        variant's summary of it and a two-tailed Mann-Whitney test against the default
+        (r > 0: the variant is worse), with Holm's adjustment over all the rows, and
+        the algorithm's rank by that mean among the variant's algorithms, in the
+        default and in the variant (1: the best; ``rank_default``, ``rank_variant``).
+        A variant with other fitness settings (another target, another walk) scores
+        another fitness, so it is measured on the best gaits' progress north
+        (``measure`` "progress", larger is better; ``best`` is then the farthest);
+        otherwise on the fitness (``measure`` "fitness").  An algorithm without
+        default runs gets NaN for the test and a ``note``.
     """
     rows = []
     for label, variant in others.items():
+        on_progress = _other_fitness(variant, runs)
+        # Larger progress is better: tested negated, so that r > 0 still says worse.
+        value = (lambda r: -progress(r)) if on_progress else (lambda r: r.result["fitness"])
+        sign = -1.0 if on_progress else 1.0
+        means = {
+            which: {
+                algo: float(np.mean([value(r) for r in group[algo]]))
+                for algo in variant
+                if group.get(algo)
+            }
+            for which, group in (("default", runs), ("variant", variant))
+        }
         for algo, algo_runs in variant.items():
-            values = [r.result["fitness"] for r in algo_runs]
-            default = [r.result["fitness"] for r in runs.get(algo, [])]
+            values = [value(r) for r in algo_runs]
+            default = [value(r) for r in runs.get(algo, [])]
             test = rank_test(values, default)
             if not default:
                 test["note"] = f"no {PAPER_NAMES[algo]} runs with the default settings"
+            mine = summary(values)
+            if on_progress:  # back to progress: the mean's sign, and the farthest
+                mine |= {"mean": -mine["mean"], "best": -mine["best"]}
             rows.append(
                 {"variant": label, "algorithm": PAPER_NAMES[algo]}
-                | summary(values)
-                | {"default_mean": summary(default)["mean"], "n_default": len(default)}
+                | {"measure": "progress" if on_progress else "fitness"}
+                | mine
+                | {"default_mean": sign * summary(default)["mean"], "n_default": len(default)}
                 | test
+                | {
+                    "rank_default": _rank(means["default"], algo),
+                    "rank_variant": _rank(means["variant"], algo),
+                }
             )
     return with_holm(rows)
+
+
+def _other_fitness(variant: dict[str, list[Run]], runs: dict[str, list[Run]]) -> bool:
+    """Whether a variant's runs score another fitness than the default runs."""
+    mine = next(iter(variant.values()))[0].settings["fitness"]
+    theirs = [rs[0].settings["fitness"] for rs in runs.values() if rs]
+    return bool(theirs) and bool(cfg.differing_keys(mine, theirs[0]))
+
+
+def _rank(means: dict[str, float], algo: str) -> float:
+    """``algo``'s place by mean (smallest first, from 1); NaN where it has no mean."""
+    if algo not in means:
+        return NAN
+    return float(1 + sum(m < means[algo] for m in means.values()))

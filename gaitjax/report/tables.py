@@ -11,6 +11,9 @@ import io
 import math
 from collections.abc import Sequence
 
+from gaitjax.reality_gap import DRAWN, SLIP_SPEED
+from gaitjax.report.stats import REACHED
+
 #: How a statistic without a value is written.
 NA = "n/a"
 
@@ -99,6 +102,7 @@ def tables_markdown(
     scale: str,
     counts: list[int],
     caveats: Sequence[str] = (),
+    target: Sequence[float] = (0.0, 400.0),
 ) -> str:
     """``table1.md``: Table 1 with its notes, the rank tests and the equal-budget table.
 
@@ -109,18 +113,25 @@ def tables_markdown(
         scale: the runs' scale, e.g. ``quick``.
         counts: how many runs each algorithm has.
         caveats: warnings (``gaitjax.report.caveats``), set under the first line.
+        target: the runs' target point, block edges.
 
     Returns:
         The markdown, ending in a newline.
     """
+    x, y = (f"{v:g}" for v in target)
     lines = [
-        f"Table 1 at scale `{scale}`, {runs_per_algorithm(counts)} (best distance to the "
-        "target in block edges plus posture penalty; lower is better).",
+        f"Table 1 at scale `{scale}`, {runs_per_algorithm(counts)}.  Fitness: the best "
+        f"gait's distance to the target ({x}, {y}) in block edges (1 block edge = 0.1 m) "
+        "plus posture penalty; lower is better.  Progress: how far north the best gait "
+        "ended, block edges from its start; larger is better.",
         *(["", "Warnings:", "", *(f"- {caveat}." for caveat in caveats)] if caveats else []),
         "",
-        "| algorithm | ours: mean (stdev) | ours: best | paper: mean (stdev) | paper: best "
-        "| simulations per run | progress kept, worst case (median) | peak joint speed |",
-        "|---|---|---|---|---|---|---|---|",
+        "| algorithm | fitness: mean (stdev) | fitness: best | progress: mean (stdev) "
+        "| progress: farthest | speed | reached | paper: mean (stdev) | paper: best "
+        "| paper: progress, mean / best | simulations per run | progress kept, worst case "
+        "(median) | progress kept, 10th percentile of random robots (median) "
+        "| foot slip (median) | peak joint speed |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in table:
         kept = (
@@ -129,21 +140,39 @@ def tables_markdown(
             else f"{100 * row['retained_median']:.0f} % ({row['walking_north']} of {row['runs']} "
             "walk north)"
         )
+        progress = {"runs": row["runs"], "mean": row["progress_mean"]}
+        progress["stdev"] = row["progress_stdev"]
         lines.append(
             f"| {row['algorithm']} | {mean_sd(row)} | {row['best']:.2f} "
+            f"| {mean_sd(progress)} | {row['progress_best']:.2f} "
+            f"| {row['speed_mean']:.3f} m/s | {row['reached']} of {row['runs']} "
             f"| {row['paper_mean']:.2f} ({row['paper_stdev']:.2f}) | {row['paper_best']:.2f} "
-            f"| {row['simulations']:,} | {kept} | {row['peak_joint_speed']:.1f} rad/s |"
+            f"| {row['paper_progress_mean']:.2f} / {row['paper_progress_best']:.2f} "
+            f"| {row['simulations']:,} | {kept} | {percent(row['drawn_p10_median'])} "
+            f"| {percent(row['foot_slip_median'])} | {row['peak_joint_speed']:.1f} rad/s |"
         )
     lines += [
         "",
-        "Progress kept: each best gait replayed with friction x0.7 and x1.3, masses "
-        "x1.2, servo torque x0.8, one control step of latency, a 5 Hz low-pass on its "
-        "targets and physics steps of half the size (`gaitjax.reality_gap`); the "
-        "northward progress under its worst perturbation over its nominal progress, "
-        "median over the seeds whose gait walks north (at least 1 block edge).  Peak "
-        "joint speed: the fastest hinge of any best gait, nominal physics (the servo's "
-        "no-load speed is 6.6 rad/s; only a load that overhauls the motor moves a hinge "
-        "faster).",
+        "Speed: mean over seeds of the progress over the whole simulation (start-up and "
+        f"walk).  Reached: best gaits that ended within {REACHED:g} block edge of the "
+        "target.  Paper: its Table 1, distances to its target 40 block edges north; its "
+        "progress is 40 minus the distance, how much closer it got (for a walk due "
+        "north, how far north).",
+        "",
+        "Progress kept: each best gait replayed under other physics (`gaitjax."
+        "reality_gap`): one at a time, friction x0.7 and x1.3, masses x1.2, servo torque "
+        "x0.8, one control step of latency, a 5 Hz low-pass on its targets, physics steps "
+        "of half the size, the servo at 11.1 V (the MX-64 datasheet's 5.5 N·m and 58 rpm) "
+        "and the MX-64 motor that Rhoban's BAM identified (4.9 N·m stall); the worst case "
+        "is the progress under its worst perturbation over its nominal progress.  Random "
+        f"robots: {len(DRAWN)} draws of friction x0.7–1.3, mass x1.0–1.2, torque x0.8–1.0, "
+        "0–1 step of latency and a 5–50 Hz low-pass together, the same for every gait; "
+        "the 10th percentile of the progress kept over them.  Both are medians over the "
+        "seeds whose gait walks north (at least 1 block edge).  Foot slip: the share of "
+        f"contact force on contacts sliding faster than {SLIP_SPEED * 100:g} cm/s during "
+        "the walk, nominal physics.  Peak joint speed: the fastest hinge of any best "
+        "gait, nominal physics (the servo's no-load speed is 6.6 rad/s; only a load that "
+        "overhauls the motor moves a hinge faster).",
     ]
     if tests:
         lines += [
@@ -217,18 +246,23 @@ def variants_markdown(rows: list[dict]) -> str:
     lines = [
         "",
         "Variants against the default settings (two-tailed Mann-Whitney; r > 0: the "
-        "variant's results are worse):",
+        "variant's results are worse).  A variant that scores another fitness (another "
+        "target or walk) is compared on progress north, larger is better, its best the "
+        "farthest; the others on fitness.  Rank: the algorithm's place by that mean "
+        "among the variant's algorithms, with the default settings and with the "
+        "variant's:",
         "",
-        "| variant | algorithm | runs | mean (stdev) | best | default mean | U | p | p (Holm) "
-        "| r |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| variant | algorithm | measure | runs | mean (stdev) | best | default mean | U | p "
+        "| p (Holm) | r | rank: default → variant |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in rows:
+        rank = f"{number(row['rank_default'], '.0f')} → {number(row['rank_variant'], '.0f')}"
         lines.append(
-            f"| {row['variant']} | {row['algorithm']} | {row['runs']} "
+            f"| {row['variant']} | {row['algorithm']} | {row['measure']} | {row['runs']} "
             f"| {mean_sd(row)} | {row['best']:.2f} | {number(row['default_mean'], '.2f')} | "
             + " | ".join(_test_cells(row))
-            + " |"
+            + f" | {rank} |"
         )
     lines += [*_holm(rows), *_notes(rows, "variant", "algorithm")]
     return "\n".join(lines) + "\n"

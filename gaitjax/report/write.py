@@ -87,7 +87,7 @@ def report(
     counts = [len(r) for r in runs.values()]
     batches = population(runs)
     compared = variants(runs, others)
-    markdown = tables_markdown(table, tests, budget, scale, counts, notes)
+    markdown = tables_markdown(table, tests, budget, scale, counts, notes, target)
     markdown += population_markdown(batches)
     markdown += variants_markdown(compared) if others else ""
     files = {
