@@ -3,7 +3,11 @@ resume after an interruption, and replay of the best gait in plain MuJoCo."""
 
 from __future__ import annotations
 
+import importlib.util
 import json
+import shutil
+import sys
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -178,3 +182,44 @@ def test_replaying_the_best_controls_in_plain_mujoco_gives_the_fitness(uninterru
         positions[None].astype(np.float32), np.zeros(1, bool), FitnessConfig(**fitness_settings)
     )
     assert float(fitness.total[0]) == pytest.approx(load_result(run)["fitness"], abs=1e-4)
+
+
+def _campaign_module():
+    path = Path(__file__).resolve().parent.parent / "experiments" / "campaign.py"
+    spec = importlib.util.spec_from_file_location("campaign", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["campaign"] = module  # its dataclass looks its module up
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_a_run_moved_by_its_committed_checkpoint_ends_as_an_uninterrupted_one(
+    uninterrupted, tmp_path, stop_after
+):
+    """The campaign's promise (experiments/campaign.py): a run directory as git holds it
+    (config, history and ``resume.tar.gz``, no checkpoints) resumes on another machine
+    bit for bit, also when its history runs ahead of the checkpoint."""
+    campaign = _campaign_module()
+    config, whole = uninterrupted
+    here = tmp_path / "here" / "run"
+    run_experiment(config, here, callback=stop_after(3))
+    assert campaign.snapshot(here) and not campaign.snapshot(here)  # nothing newer
+    assert campaign.snapshot_step(here) == 3
+    run_experiment(config, here, resume=True, callback=stop_after(1))  # history: 4 rows
+    there = tmp_path / "there" / "run"
+    there.mkdir(parents=True)
+    for name in ("config.json", "history.csv", campaign.SNAPSHOT):
+        shutil.copy(here / name, there / name)
+    assert len(read_history(there / "history.csv")) == 4
+    assert campaign.restore(there) and not campaign.restore(there)
+    assert main(["--resume", str(there), "--quiet"]) == 0
+    a, b = load_result(whole), load_result(there)
+    for key in ("fitness", "distance", "penalty", "gait", "simulations", "final_xy"):
+        assert a[key] == b[key], key
+    np.testing.assert_array_equal(
+        np.load(whole / "best_controls.npy"), np.load(there / "best_controls.npy")
+    )
+    assert [r["best"] for r in read_history(there / "history.csv")] == [
+        r["best"] for r in read_history(whole / "history.csv")
+    ]
+    assert not campaign.snapshot(there) and not campaign.restore(there)  # finished
