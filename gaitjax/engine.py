@@ -160,6 +160,11 @@ class StagingStats:
         return 1 - self.control_steps / max(self.unstaged_control_steps, 1)
 
 
+def _host(x: jax.Array) -> np.ndarray:
+    """A replicated array on the host: this process's copy where others hold it too."""
+    return np.asarray(x if x.is_fully_addressable else x.addressable_data(0))
+
+
 class Engine:
     """Runs ``algorithm``'s schedule on ``simulator``.
 
@@ -184,7 +189,9 @@ class Engine:
         cache_simulations: int = 0,
     ):
         check_extra_terms(fitness)  # a user's term fails here, not in the first step
-        if fitness.staged_seconds and simulator.pure:
+        # Whether a simulation's bits are its own, whatever batch it is in (not MJX's).
+        batch_free = getattr(simulator, "batch_free", True)
+        if fitness.staged_seconds and (simulator.pure or not batch_free):
             raise ValueError(
                 "fitness.staged_seconds: staged evaluation needs host-side physics (the "
                 f"native or ray backend), not {simulator.name}, which simulates whole batches"
@@ -197,7 +204,7 @@ class Engine:
         #: the host-side physics, through the simulation cache where there is one.
         self.cache = (
             SimulationCache(simulator.physics, cache_simulations)
-            if cache_simulations and not simulator.pure
+            if cache_simulations and not simulator.pure and batch_free
             else None
         )
         #: staged evaluation (``gaitjax.staging``): its jitted judge of short runs and
@@ -284,7 +291,7 @@ class Engine:
         key, batch, targets = ask(state, self.params)
         physics = self.simulator.physics if self.cache is None else self.cache
         if self.staging is None:
-            return tell(state, key, batch, targets, physics(np.asarray(targets)))
+            return tell(state, key, batch, targets, physics(_host(targets)))
         return tell(state, key, batch, targets, *self._staged_physics(physics, targets))
 
     def _short_run(self, raw) -> staging.ShortRun:

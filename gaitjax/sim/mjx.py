@@ -12,10 +12,11 @@ import io
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax.sharding import Mesh
 
 from gaitjax.robot import Robot
-from gaitjax.sharding import batch_mesh, over_batch
+from gaitjax.sharding import batch_mesh, over_batch, spread_chunks
 from gaitjax.sim.common import MJX_IMPLS, WARP_MISSING, Rollout, sensor_decoder
 
 # mujoco.mjx prints a notice when its optional Warp backend is missing, and importing
@@ -86,7 +87,12 @@ class MjxSimulator:
     """
 
     name = "mjx"
+    #: Fused into the jitted step on one device; on several, host-side: one executable
+    #: per chunk handed to every device (``gaitjax.sharding.spread_chunks``).
     pure = True
+    #: A simulation's bits depend on its batch's size (the chunk program's shape), so
+    #: the simulation cache, which shrinks batches, must not serve it.
+    batch_free = False
 
     def __init__(
         self,
@@ -115,12 +121,20 @@ class MjxSimulator:
                     mjx.put_model(robot.model, device=device, impl="warp")
                 )
         self.decode = sensor_decoder(robot, max_speed)
-        self._physics = over_batch(self._simulate, self.mesh, chunk)
-        self._rollout = jax.jit(lambda targets: self.decode(self.physics(targets)))
+        if self.mesh.devices.size > 1:
+            self.pure = False
+            self._spread = spread_chunks(self._simulate, self.mesh, chunk)
+            decode = jax.jit(self.decode)
+            self._rollout = lambda targets: decode(self._spread(targets))
+        else:
+            self._physics = over_batch(self._simulate, self.mesh, chunk)
+            self._rollout = jax.jit(lambda targets: self.decode(self.physics(targets)))
 
     def physics(self, targets: jax.Array) -> jax.Array:
-        """Pure: targets (batch, steps, 12) to sensor rows (batch, steps, nsensordata),
-        split over the mesh."""
+        """Targets (batch, steps, 12) to sensor rows (batch, steps, nsensordata), split
+        over the mesh: pure on one device, host arrays in and out on several."""
+        if not self.pure:
+            return self._spread(np.asarray(targets, np.float32))
         return self._physics(jnp.asarray(targets, jnp.float32))
 
     def _simulate(self, targets: jax.Array) -> jax.Array:
@@ -151,4 +165,6 @@ class MjxSimulator:
 
     def rollout(self, targets: jax.Array) -> Rollout:
         """Simulates joint targets (batch, steps, 12); see ``Simulator``."""
+        if not self.pure:
+            return self._rollout(np.asarray(targets, np.float32))
         return self._rollout(jnp.asarray(targets, jnp.float32))
