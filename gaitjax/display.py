@@ -10,6 +10,29 @@ from __future__ import annotations
 import ctypes.util
 import os
 import platform
+import subprocess
+import sys
+
+#: MuJoCo's offscreen platforms, in the order they are tried where MUJOCO_GL names
+#: none that works: EGL (a GPU's driver, or Mesa's), then OSMesa (Mesa in software).
+OFFSCREEN = ("egl", "osmesa")
+
+#: What a machine that renders with neither needs.
+NO_GL = (
+    "cannot render offscreen: neither EGL nor OSMesa works here; install Debian's libegl1 "
+    "(EGL, with a GPU driver or Mesa) or libosmesa6 (OSMesa), or name a working platform "
+    "with MUJOCO_GL"
+)
+
+#: Renders one small frame of an empty model: whether a platform renders here.
+_PROBE = (
+    "import mujoco; m = mujoco.MjModel.from_xml_string('<mujoco/>'); "
+    "r = mujoco.Renderer(m, 16, 16); r.update_scene(mujoco.MjData(m)); r.render(); r.close()"
+)
+
+
+class NoOffscreenGLError(RuntimeError):
+    """No OpenGL platform renders here; the message (``NO_GL``) says what to install."""
 
 
 def has_display() -> bool:
@@ -17,15 +40,50 @@ def has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
-def choose_gl() -> None:
-    """Selects OSMesa as MuJoCo's GL backend where there is no display and it is installed.
+def choose_gl(render: bool = False) -> str | None:
+    """Selects MuJoCo's GL platform; must run before ``mujoco`` is first imported.
 
-    Must run before ``mujoco`` is first imported.  A ``MUJOCO_GL`` already set is left
-    alone, and so is a machine without OSMesa: asking for it there makes importing
-    mujoco fail, even for commands that render nothing.
+    Args:
+        render: the command will render offscreen (a video, the report's Figure 3).
+            Then the platform ``MUJOCO_GL`` names, EGL and OSMesa are tried in that
+            order, each by making a small context in a child process, and the first
+            that works is set; on a display with ``MUJOCO_GL`` unset MuJoCo's default
+            is kept.  Without rendering, OSMesa is set where there is no display and it
+            is installed (a ``MUJOCO_GL`` already set is left alone).
+
+    Returns:
+        The platform set for rendering, or None where none was needed.
+
+    Raises:
+        NoOffscreenGLError: ``render`` and no platform works.
     """
-    if "MUJOCO_GL" not in os.environ and not has_display() and ctypes.util.find_library("OSMesa"):
-        os.environ["MUJOCO_GL"] = "osmesa"
+    named = os.environ.get("MUJOCO_GL", "").strip().lower()
+    if not render:
+        if not named and not has_display() and ctypes.util.find_library("OSMesa"):
+            os.environ["MUJOCO_GL"] = "osmesa"
+        return None
+    if not named and has_display():
+        return None
+    for candidate in dict.fromkeys([named, *OFFSCREEN]):
+        if candidate and candidate in gl_values() and renders(candidate):
+            os.environ["MUJOCO_GL"] = candidate
+            return candidate
+    raise NoOffscreenGLError(NO_GL)
+
+
+def renders(gl: str) -> bool:
+    """Whether MuJoCo makes an OpenGL context with ``MUJOCO_GL=gl`` (in a child process:
+    a platform cannot be changed once MuJoCo has loaded one)."""
+    try:
+        done = subprocess.run(
+            [sys.executable, "-c", _PROBE],
+            env={**os.environ, "MUJOCO_GL": gl},
+            capture_output=True,
+            timeout=120,
+        )
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+    return done.returncode == 0
 
 
 def gl_values() -> tuple[str, ...]:

@@ -315,11 +315,42 @@ def write_video(path: Path, images: Iterable[np.ndarray], fps: int) -> int:
                     count += 1
         if not count:
             raise ValueError(f"{path}: no frames to write")
+        _check_video(temporary, path, count)
         os.replace(temporary, path)
     finally:
         temporary.unlink(missing_ok=True)
         folder.rmdir()
     return count
+
+
+def _check_video(encoded: Path, path: Path, count: int) -> None:
+    """Reads an encoded video back before it takes ``path``'s name: an encoder that ran
+    out of disk may stop early without an error, and a truncated video must not
+    replace a good one.
+
+    Raises:
+        OSError: the video does not read back with all ``count`` frames.
+    """
+    import imageio.v2 as iio
+    import imageio.v3 as iio3
+
+    try:
+        if encoded.suffix == ".mp4":
+            with warnings.catch_warnings():
+                warnings.filterwarnings("ignore", "os.fork", RuntimeWarning)  # as in writing
+                with iio.get_reader(encoded, format="FFMPEG") as reader:
+                    frames_read = reader.count_frames()
+        else:
+            frames_read = iio3.improps(encoded, plugin="pillow").shape[0]
+    except Exception as error:  # noqa: BLE001 - any failure to read it back is damage
+        first = (str(error).strip().splitlines() or [type(error).__name__])[0]
+        message = f"{path}: the encoded video does not read back ({first}); is the disk full?"
+        raise OSError(message) from None
+    if frames_read != count:
+        raise OSError(
+            f"{path}: the encoded video holds {frames_read} of its {count} frames; is the "
+            "disk full?"
+        )
 
 
 def overview_of(
