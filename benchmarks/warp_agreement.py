@@ -3,7 +3,7 @@
     python benchmarks/warp_agreement.py [--gaits 12]     # needs gaitjax[warp]
     python benchmarks/warp_agreement.py --tiny            # for the tests
 
-Simulates the committed best gaits of Table 1 (``experiments/results/quick``: the first
+Simulates the committed best gaits of Table 1 (``experiments/results/near_target/quick``: the first
 ``--gaits`` of them, an even share of each algorithm, whole 12 s walks) on the native
 backend, on MJX's JAX implementation and on MuJoCo Warp (``simulation.mjx_impl=warp``),
 each as one batch, and prints one JSON object: per implementation, how far each
@@ -34,7 +34,7 @@ from gaitjax.robot import load_robot  # noqa: E402
 from gaitjax.sim.common import SimulationConfig  # noqa: E402
 from gaitjax.sim.native import NativeSimulator  # noqa: E402
 
-RUNS = ROOT / "experiments" / "results" / "quick"
+RUNS = ROOT / "experiments" / "results" / "near_target" / "quick"
 
 
 def fail(message: str) -> None:
