@@ -31,7 +31,8 @@ from gaitjax.robot import CONTROL_HZ, DEFAULT_MODEL_FILE, SENSORS, initial_state
 from gaitjax.rundir import read_steps
 from gaitjax.sanity import sanity_gait
 
-RESULTS = Path(__file__).resolve().parent.parent / "experiments" / "results" / "near_target" / "quick"
+ROOT = Path(__file__).resolve().parent.parent
+RESULTS = ROOT / "experiments" / "results" / "near_target" / "quick"
 CANDIDATES_MS = (8.0, 4.0, 2.0, 1.0)
 FITNESS = FitnessConfig()
 
