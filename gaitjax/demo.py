@@ -10,7 +10,7 @@ from __future__ import annotations
 import sys
 
 from gaitjax.cli import OneLineParser, add_video_arguments, check_viewer, os_error_line, present
-from gaitjax.display import NoOffscreenGLError, choose_gl
+from gaitjax.display import choose_gl_for
 from gaitjax.errors import UsageError
 
 
@@ -27,13 +27,8 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.demo") ->
     argv = sys.argv[1:] if argv is None else list(argv)
     # Before MuJoCo's first import (the parser's choices import it): a video renders.
     video = any(a == "--video" or a.startswith("--video=") for a in argv)
-    try:
-        gl = choose_gl(render=video and "-h" not in argv and "--help" not in argv)
-    except NoOffscreenGLError as error:
-        print(f"{prog}: error: {error}", file=sys.stderr)
+    if not choose_gl_for(prog, render=video and "-h" not in argv and "--help" not in argv):
         return 2
-    if gl:
-        print(f"rendering offscreen with MUJOCO_GL={gl}", flush=True)
     import numpy as np
 
     from gaitjax.fitness import FitnessConfig, score_rollout

@@ -71,6 +71,19 @@ def choose_gl(render: bool = False) -> str | None:
     raise NoOffscreenGLError(NO_GL)
 
 
+def choose_gl_for(prog: str, render: bool) -> bool:
+    """``choose_gl(render)`` for a command: prints the platform it renders with; where
+    none works, prints one error line on stderr and returns False (exit status 2)."""
+    try:
+        gl = choose_gl(render=render)
+    except NoOffscreenGLError as error:
+        print(f"{prog}: error: {error}", file=sys.stderr)
+        return False
+    if gl:
+        print(f"rendering offscreen with MUJOCO_GL={gl}", flush=True)
+    return True
+
+
 def renders(gl: str) -> bool:
     """Whether MuJoCo makes an OpenGL context with ``MUJOCO_GL=gl`` (in a child process:
     a platform cannot be changed once MuJoCo has loaded one)."""

@@ -42,7 +42,7 @@ from typing import Protocol
 import numpy as np
 
 from gaitjax.cli import OneLineParser, ascii_float, given_path, os_error_line, video_path
-from gaitjax.display import NoOffscreenGLError, choose_gl
+from gaitjax.display import choose_gl_for
 from gaitjax.errors import UsageError
 from gaitjax.rundir import enclosing_run, is_run_directory, read_steps
 
@@ -404,13 +404,9 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
     """Runs the command; returns its exit status (2 for bad input)."""
     parser = build_parser(prog)
     args = parser.parse_args(argv)
-    try:  # offscreen rendering for --video, before MuJoCo's first import
-        gl = choose_gl(render=args.video is not None)
-    except NoOffscreenGLError as error:
-        print(f"{prog}: error: {error}", file=sys.stderr)
+    # Offscreen rendering for --video, before MuJoCo's first import.
+    if not choose_gl_for(prog, render=args.video is not None):
         return 2
-    if gl:
-        print(f"rendering offscreen with MUJOCO_GL={gl}", flush=True)
     run = args.run.resolve()
     out = args.out if args.out is not None else run.with_name(f"{run.name}-navigate")
     try:

@@ -34,7 +34,7 @@ from gaitjax.cli import (
     os_error_line,
     present,
 )
-from gaitjax.display import NoOffscreenGLError, choose_gl
+from gaitjax.display import choose_gl_for
 from gaitjax.errors import UsageError
 from gaitjax.rundir import read_steps
 
@@ -348,13 +348,8 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.replay") 
     if len(args.runs) > 1 and (args.video is not None or args.viewer):
         parser.error("--video and --viewer show one run; give one RUN")
     check_viewer(parser, args)
-    try:
-        gl = choose_gl(render=args.video is not None)
-    except NoOffscreenGLError as error:
-        print(f"{prog}: error: {error}", file=sys.stderr)
+    if not choose_gl_for(prog, render=args.video is not None):
         return 2
-    if gl:
-        print(f"rendering offscreen with MUJOCO_GL={gl}", flush=True)
     failed = errors = 0
     for run in args.runs:  # a bad run is one line, and the others are still checked
         try:
