@@ -229,7 +229,9 @@ def commit_report(name: str, campaign: Campaign) -> None:
     a report that fails says why in one line and leaves the campaign going."""
     if campaign.report is None or not any(finished(r) for r in run_dirs(campaign)):
         return
-    cmd = [sys.executable, "-m", "gaitjax.report", str(campaign.folder), *campaign.report]
+    # Relative to the checkout, where the report runs: its warnings name no machine's folders.
+    folder = str(campaign.folder.relative_to(ROOT))
+    cmd = [sys.executable, "-m", "gaitjax.report", folder, *campaign.report]
     done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
     if done.returncode:
         last = (done.stderr.strip().splitlines() or ["no message"])[-1]
