@@ -41,7 +41,7 @@ def trajectories_figure(runs: dict[str, list[Run]], target: tuple[float, float])
 
     Args:
         runs: runs by algorithm; the panels follow the registry's order, and an
-            algorithm without runs gets an empty panel.
+            algorithm without runs gets an empty panel that says so ("no runs here").
         target: the runs' target point, in block edges, drawn as a star where it is
             not far beyond every path.
 
@@ -72,6 +72,8 @@ def trajectories_figure(runs: dict[str, list[Run]], target: tuple[float, float])
         for run, t in zip(runs.get(algo, []), trajectories.get(algo, []), strict=True):
             ax.plot(t[:, 0], t[:, 1], lw=1, label=f"seed {run.seed}")
         ax.plot(0, 0, "ko", ms=4, label="start")
+        if algo not in runs:  # an empty panel says why
+            ax.text(0.5, 0.6, "no runs here", transform=ax.transAxes, ha="center", color="0.4")
         if target_shown:
             ax.plot(*target, "r*", ms=10, label="target")
         ax.set_title(PAPER_NAMES[algo])
