@@ -325,15 +325,24 @@ def run_campaign(
         "--results", str(ROOT / campaign.results), "--algos", *campaign.algos,
         *(f"--set={item}" for item in campaign.set),
     ]  # fmt: skip
-    process = subprocess.Popen(grid, start_new_session=True)
-    stop = []
+    stop: list[int] = []
+    grid_process: list[subprocess.Popen] = []
 
     def interrupt(signum, frame):
         stop.append(signum)
-        os.killpg(process.pid, signal.SIGINT)  # the runs checkpoint and stop
+        if grid_process:
+            os.killpg(grid_process[0].pid, signal.SIGINT)  # the runs checkpoint and stop
 
+    # Handlers first: a campaign started in the background (nohup ... &) has SIGINT
+    # ignored, and a grid started with it ignored would go on to its next runs.
     signal.signal(signal.SIGINT, interrupt)
     signal.signal(signal.SIGTERM, interrupt)
+    process = subprocess.Popen(
+        grid,
+        start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    grid_process.append(process)
     snapped = reported = time.monotonic()
     unreported = False
     while process.poll() is None:
