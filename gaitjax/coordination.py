@@ -121,7 +121,9 @@ def blend_choices(a: jax.Array, b: jax.Array) -> jax.Array:
     return jnp.stack([a, b, 0.5 * (a + b), low - half_range, high + half_range], axis=-1)
 
 
-def blend_crossover(key: jax.Array, a: jax.Array, b: jax.Array) -> jax.Array:
+def blend_crossover(
+    key: jax.Array, a: jax.Array, b: jax.Array, low: float = 0.0, high: float = 1.0
+) -> jax.Array:
     """Blend crossover of phases (equation 2): each child phase is one of the five choices
     picked uniformly, then clipped into [0, 1] ("adjusted to fall into the interval of
     admissible values").
@@ -129,13 +131,15 @@ def blend_crossover(key: jax.Array, a: jax.Array, b: jax.Array) -> jax.Array:
     Args:
         key: PRNG key.
         a, b: (n, L) parent phases in [0, 1].
+        low, high: the admissible interval, [0, 1] for phases (another real gene bred
+            the same way, such as a cadence, gives its own).
 
     Returns:
-        (n, L) child phases in [0, 1].
+        (n, L) child phases in [low, high].
     """
     choice = jax.random.randint(key, a.shape + (1,), 0, 5)
     picked = jnp.take_along_axis(blend_choices(a, b), choice, axis=-1)[..., 0]
-    return jnp.clip(picked, 0.0, 1.0)
+    return jnp.clip(picked, low, high)
 
 
 def crossover(

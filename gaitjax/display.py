@@ -71,13 +71,14 @@ def choose_gl(render: bool = False) -> str | None:
     raise NoOffscreenGLError(NO_GL)
 
 
-def choose_gl_for(prog: str, render: bool) -> bool:
+def choose_gl_for(prog: str, render: bool, hint: str = "") -> bool:
     """``choose_gl(render)`` for a command: prints the platform it renders with; where
-    none works, prints one error line on stderr and returns False (exit status 2)."""
+    none works, prints one error line on stderr (ending in ``hint``, if any) and
+    returns False (exit status 2)."""
     try:
         gl = choose_gl(render=render)
     except NoOffscreenGLError as error:
-        print(f"{prog}: error: {error}", file=sys.stderr)
+        print(f"{prog}: error: {error}{'; ' + hint if hint else ''}", file=sys.stderr)
         return False
     if gl:
         print(f"rendering offscreen with MUJOCO_GL={gl}", flush=True)

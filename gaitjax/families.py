@@ -21,7 +21,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from gaitjax import gp, sine
-from gaitjax.coordination import blend_choices
+from gaitjax.coordination import blend_crossover
 from gaitjax.robot import LEG_JOINTS, MAX_CADENCE, MIN_CADENCE
 from gaitjax.selection import tournament
 
@@ -191,13 +191,16 @@ class CadencedGPFamily(GPFamily):
         pairs = a.cadence.shape[0]
         cross = jax.random.uniform(do_key, (2, pairs, 1)) < params.crossover_rate
         parents = jnp.stack([a.cadence, b.cadence])
-        choice = jax.random.randint(pick_key, parents.shape + (1,), 0, 5)
-        choices = jnp.broadcast_to(blend_choices(a.cadence, b.cadence), choice.shape[:-1] + (5,))
-        blended = jnp.take_along_axis(choices, choice, axis=-1)
-        child = jnp.where(cross, blended[..., 0], parents)
+        # Both children choose among the blend choices of (a, b), each its own pick.
+        pair = (
+            jnp.broadcast_to(a.cadence, parents.shape),
+            jnp.broadcast_to(b.cadence, parents.shape),
+        )
+        blended = blend_crossover(pick_key, *pair, MIN_CADENCE, MAX_CADENCE)
+        child = jnp.where(cross, blended, parents)
         renew = jax.random.uniform(fresh_key, child.shape) < self.config.cadence_mutation_rate
         fresh = jax.random.uniform(new_key, child.shape, minval=MIN_CADENCE, maxval=MAX_CADENCE)
-        child = jnp.clip(jnp.where(renew, fresh, child), MIN_CADENCE, MAX_CADENCE)
+        child = jnp.where(renew, fresh, child)  # all three within the range
         return Cadenced(programs_a, child[0]), Cadenced(programs_b, child[1])
 
     def describe(self, genome: Cadenced) -> list:

@@ -59,7 +59,15 @@ import numpy as np
 from mujoco import rollout as mj_rollout
 
 from gaitjax.cli import OneLineParser, given_path
-from gaitjax.robot import BLOCK_EDGE, SENSORS, TRACKED_SITE, initial_state, model_path, model_sha256
+from gaitjax.robot import (
+    BLOCK_EDGE,
+    SENSORS,
+    SERVO_SPEED,
+    TRACKED_SITE,
+    initial_state,
+    model_path,
+    model_sha256,
+)
 from gaitjax.rundir import read_steps, write_json
 
 #: Nominal progress (block edges) below which a gait counts as not walking north.
@@ -84,7 +92,7 @@ STALL_11V = 5.5
 #: back-EMF damping kt^2 / R = 0.666 N m s/rad (the model: 6.0 and 0.909).
 BAM_STALL = 1.622 * 12.0 / 3.949
 BAM_DAMPING = 1.622**2 / 3.949
-DATASHEET_DAMPING = 6.0 / (63 * 2 * math.pi / 60)
+DATASHEET_DAMPING = DATASHEET_STALL / SERVO_SPEED  # the datasheet's line, 0.909
 
 #: Random robots per gait, each drawing every perturbation together (issue 27: at
 #: least 16), and the seed of their draws, one for all gaits.
@@ -119,30 +127,30 @@ def _scale_mass(factor: float) -> Callable[[mujoco.MjModel], None]:
     return apply
 
 
-def _scale_torque(factor: float) -> Callable[[mujoco.MjModel], None]:
+def _motor_line(torque: float, emf: float) -> Callable[[mujoco.MjModel], None]:
+    """Scales the servos' torque-speed line: stall torque and position (and velocity)
+    gain by ``torque``, the back-EMF damping by ``emf``."""
+
     def apply(model: mujoco.MjModel) -> None:
-        model.actuator_forcerange *= factor
-        model.actuator_gainprm[:, 0] *= factor  # kp
-        model.actuator_biasprm[:, 1:3] *= factor  # -kp, -kv
+        model.actuator_forcerange *= torque
+        model.actuator_gainprm[:, 0] *= torque  # kp: the same error gives less torque
+        model.actuator_biasprm[:, 1:3] *= torque  # -kp, -kv
         hinges = model.jnt_dofadr[model.jnt_type == mujoco.mjtJoint.mjJNT_HINGE]
-        model.dof_damping[hinges] *= factor  # back-EMF: the line keeps its no-load speed
+        model.dof_damping[hinges] *= emf
 
     return apply
+
+
+def _scale_torque(factor: float) -> Callable[[mujoco.MjModel], None]:
+    """A weaker or stronger servo whose line keeps its no-load speed (back-EMF scaled
+    with the torque)."""
+    return _motor_line(factor, factor)
 
 
 def _motor(stall: float, damping: float) -> Callable[[mujoco.MjModel], None]:
     """Another motor line: stall torque and back-EMF damping, stated against the
     datasheet's 12 V line that the model holds (``DATASHEET_STALL``, ``DATASHEET_DAMPING``)."""
-    torque, emf = stall / DATASHEET_STALL, damping / DATASHEET_DAMPING
-
-    def apply(model: mujoco.MjModel) -> None:
-        model.actuator_forcerange *= torque
-        model.actuator_gainprm[:, 0] *= torque  # kp: the same error gives less torque
-        model.actuator_biasprm[:, 1] *= torque  # -kp
-        hinges = model.jnt_dofadr[model.jnt_type == mujoco.mjtJoint.mjJNT_HINGE]
-        model.dof_damping[hinges] *= emf
-
-    return apply
+    return _motor_line(stall / DATASHEET_STALL, damping / DATASHEET_DAMPING)
 
 
 def _delay(steps: int) -> Callable[[np.ndarray, float], np.ndarray]:
@@ -474,8 +482,8 @@ class RunError(ValueError):
     """A run directory the check cannot read; the message is one line for the user."""
 
 
-def _load_run(run: Path, steps: int | None = None) -> tuple[dict[str, Any], np.ndarray]:
-    """A run's replay facts and best controls, checked.
+def _load_run(run: Path, steps: int | None = None) -> tuple[dict[str, Any], np.ndarray, int]:
+    """A run's replay facts, best controls and start-up in control steps, checked.
 
     Raises:
         RunError: a missing or unreadable file, a fact of the wrong type, controls that
@@ -518,7 +526,7 @@ def _load_run(run: Path, steps: int | None = None) -> tuple[dict[str, Any], np.n
         raise RunError(str(error)) from None
     if controls.shape[0] < 2 or not np.all(np.isfinite(controls)):
         raise RunError(f"{run / 'best_controls.npy'}: needs at least 2 rows of finite targets")
-    return facts, controls
+    return facts, controls, _startup_steps(record, control_hz, len(controls))
 
 
 def check_run(run: Path) -> GapReport:
@@ -527,8 +535,7 @@ def check_run(run: Path) -> GapReport:
     Raises:
         RunError: the run directory cannot be read (see ``_load_run``).
     """
-    facts, controls = _load_run(Path(run))
-    startup = _startup_steps(Path(run), facts["control_hz"], len(controls))
+    facts, controls, startup = _load_run(Path(run))
     try:
         result = replay(
             facts["model_file"],
@@ -544,13 +551,13 @@ def check_run(run: Path) -> GapReport:
     return gap_report(result)
 
 
-def _startup_steps(run: Path, control_hz: float, steps: int) -> int:
-    """The run's start-up in control steps (``fitness.startup_seconds``), which the foot
-    slip leaves out; a run that records none is measured over its whole simulation."""
+def _startup_steps(record: dict, control_hz: float, steps: int) -> int:
+    """The start-up in control steps (``fitness.startup_seconds``) of a run's
+    ``config.json``, which the foot slip leaves out; a run that records none is
+    measured over its whole simulation."""
     try:
-        seconds = json.loads((run / "config.json").read_text())["config"]["fitness"]
-        seconds = seconds["startup_seconds"]
-    except (OSError, ValueError, KeyError, TypeError):
+        seconds = record["config"]["fitness"]["startup_seconds"]
+    except (KeyError, TypeError):
         return 0
     if not isinstance(seconds, int | float) or isinstance(seconds, bool):
         return 0

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import gaitjax.report
 from gaitjax.cli import OneLineParser, given_path, os_error_line
-from gaitjax.display import NoOffscreenGLError, choose_gl
+from gaitjax.display import choose_gl_for
 
 
 def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.report") -> int:
@@ -48,12 +48,9 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.report") 
         if "|" in label or label in variant_dirs:
             parser.error(f"--variant label {label!r} is repeated or holds '|'")
         variant_dirs[label] = Path(folder)
-    try:
-        gl = choose_gl(render=not args.no_render)
-    except NoOffscreenGLError as error:
-        parser.error(f"{error}; or give --no-render for everything but Figure 3")
-    if gl:
-        print(f"rendering offscreen with MUJOCO_GL={gl}", flush=True)
+    hint = "or give --no-render for everything but Figure 3"
+    if not choose_gl_for(parser.prog, render=not args.no_render, hint=hint):
+        return 2
     from gaitjax.report.write import report  # imports mujoco: after choose_gl
 
     try:

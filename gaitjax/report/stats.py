@@ -147,14 +147,14 @@ def table1(runs: dict[str, list[Run]], gaps: list[dict]) -> list[dict]:
         paper = PAPER_TABLE1[algo]
         mine = [g for g in gaps if g["algorithm"] == PAPER_NAMES[algo]]
         worst = [g["worst"] for g in mine if not np.isnan(g["worst"])]
-        north = [progress(r) for r in algo_runs]
+        north = summary([progress(r) for r in algo_runs])
         rows.append(
             {"algorithm": PAPER_NAMES[algo]}
             | summary([r.result["fitness"] for r in algo_runs])
             | {
-                "progress_mean": float(np.mean(north)),
-                "progress_stdev": float(np.std(north, ddof=1)) if len(north) > 1 else NAN,
-                "progress_best": float(np.max(north)),
+                "progress_mean": north["mean"],
+                "progress_stdev": north["stdev"],
+                "progress_best": max(progress(r) for r in algo_runs),
                 "speed_mean": float(np.mean([speed(r) for r in algo_runs])),
                 "reached": sum(reached(r) for r in algo_runs),
                 "simulations": int(np.mean([r.result["simulations"] for r in algo_runs])),

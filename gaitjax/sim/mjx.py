@@ -125,7 +125,7 @@ class MjxSimulator:
             self.pure = False
             self._spread = spread_chunks(self._simulate, self.mesh, chunk)
             decode = jax.jit(self.decode)
-            self._rollout = lambda targets: decode(self._spread(targets))
+            self._rollout = lambda targets: decode(self.physics(targets))
         else:
             self._physics = over_batch(self._simulate, self.mesh, chunk)
             self._rollout = jax.jit(lambda targets: self.decode(self.physics(targets)))
@@ -165,6 +165,4 @@ class MjxSimulator:
 
     def rollout(self, targets: jax.Array) -> Rollout:
         """Simulates joint targets (batch, steps, 12); see ``Simulator``."""
-        if not self.pure:
-            return self._rollout(np.asarray(targets, np.float32))
-        return self._rollout(jnp.asarray(targets, jnp.float32))
+        return self._rollout(targets if not self.pure else jnp.asarray(targets, jnp.float32))
