@@ -20,7 +20,7 @@ import signal
 import sys
 from collections.abc import Sequence
 
-from gaitjax.cli import reader_gone
+from gaitjax.cli import quiet_xla_logs, reader_gone
 from gaitjax.display import gl_setting_error
 
 #: Subcommand -> (module whose ``main(argv, prog)`` runs it, one-line description).
@@ -53,12 +53,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"gaitjax: error: unknown command {name!r} (choose from {', '.join(COMMANDS)})\n"
         )
         return 2
-    # XLA logs two lines of "Target machine feature +prefer-no-gather is not supported"
-    # at error level for every program loaded from the compilation cache: those are
-    # LLVM tuning hints, not CPU features (openxla/xla#44565), and the programs run.
-    # Its error logs are read only when XLA starts, so this goes before jax's import;
-    # a level the user set stands.  Errors still reach Python as exceptions.
-    os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
+    quiet_xla_logs()  # before jax's import
     problem = gl_setting_error()
     if problem is not None:
         sys.stderr.write(f"gaitjax: error: {problem}\n")

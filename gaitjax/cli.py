@@ -240,3 +240,16 @@ def present(
             render.show(robot.model, controls, robot.substeps, fitness, trajectory)
         except (mujoco.FatalError, RuntimeError) as error:  # e.g. a display that refuses
             raise UsageError(f"cannot open MuJoCo's viewer ({error})") from None
+
+
+def quiet_xla_logs() -> None:
+    """Keeps XLA's C++ warnings about cached programs off a command's stderr.
+
+    XLA logs a line or two for every program loaded from the compilation cache
+    ("Assume version compatibility", and "Target machine feature +prefer-no-gather is
+    not supported", an LLVM tuning hint rather than a CPU feature: openxla/xla#44565),
+    and the programs run.  Its log level is read when jaxlib loads, so a command calls
+    this before jax's import; a level the user set stands, and errors
+    still reach Python as exceptions.
+    """
+    os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")

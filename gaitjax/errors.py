@@ -1,5 +1,31 @@
-"""Errors that reach the user as one line and exit status 2."""
+"""Errors that reach the user as one line and exit status 2.
+
+Every error gaitjax raises for bad input derives from ``GaitjaxError``.  Its message
+speaks Python (``resume=True``), as the library is called from Python; a message that
+would name an argument also carries the command line's words for it (``--resume
+DIR``), which the commands print instead (``cli_line``).
+"""
+
+from __future__ import annotations
 
 
-class UsageError(Exception):
-    """Bad input from the user: reported in one line, exit status 2, nothing lost."""
+class GaitjaxError(Exception):
+    """Bad input or a refused request: reported in one line, exit status 2, nothing lost.
+
+    Args:
+        message: the problem, in the words of the Python API.
+        cli: the same problem in the words of the command line, where they differ.
+    """
+
+    def __init__(self, message: str, *, cli: str | None = None):
+        super().__init__(message)
+        self.cli = cli
+
+
+class UsageError(GaitjaxError):
+    """Bad input from the user: an argument, a path or a run directory that cannot serve."""
+
+
+def cli_line(error: BaseException) -> str:
+    """What a command prints for ``error``: its command-line wording where it has one."""
+    return getattr(error, "cli", None) or str(error)

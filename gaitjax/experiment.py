@@ -8,6 +8,12 @@ itself is the library function ``gaitjax.loop.run_experiment``.
 
 from __future__ import annotations
 
+from gaitjax.cli import quiet_xla_logs
+
+# This module is a command (``python -m gaitjax.experiment``), and XLA reads its log
+# level when jax is imported.
+quiet_xla_logs()
+
 import argparse
 import datetime
 import json
@@ -16,6 +22,7 @@ import os
 import signal
 import sys
 import textwrap
+import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -24,8 +31,14 @@ import jax
 from gaitjax import config as cfg
 from gaitjax import jit_cache, rundir
 from gaitjax.checkpoint import CheckpointError
-from gaitjax.cli import OneLineParser, ascii_int, given_path, os_error_line, reader_gone
-from gaitjax.errors import UsageError
+from gaitjax.cli import (
+    OneLineParser,
+    ascii_int,
+    given_path,
+    os_error_line,
+    reader_gone,
+)
+from gaitjax.errors import UsageError, cli_line
 from gaitjax.grid import ALGORITHMS
 from gaitjax.loop import Progress, Start, run_experiment
 from gaitjax.sim.common import BACKENDS
@@ -172,6 +185,20 @@ def resolve_config(args: argparse.Namespace) -> cfg.Config:
     return cfg.override(config, overrides)
 
 
+def unread_settings(config: cfg.Config) -> list[str]:
+    """The settings ``config``'s algorithm does not read, a whole section as ``gp.*``."""
+    every = cfg.keys(config)
+    unread = [key for key in every if not cfg.reads(config.algo, key)]
+    shown = []
+    for key in unread:
+        section = key.split(".")[0]
+        whole = all(k in unread for k in every if k.startswith(section + "."))
+        name = f"{section}.*" if whole else key
+        if name not in shown:
+            shown.append(name)
+    return shown
+
+
 def _start_line(prog: str, config: cfg.Config, start: Start) -> str:
     """The line a run starts with: where it goes, how big it is, that it compiles."""
     where = (
@@ -187,30 +214,49 @@ def _start_line(prog: str, config: cfg.Config, start: Start) -> str:
     )
 
 
-def _progress_bar(config: cfg.Config) -> tuple[Callable[[Progress], None], Callable[[], None]]:
+def _progress_bar(
+    config: cfg.Config, prog: str
+) -> tuple[Callable[[Start], None], Callable[[Progress], None], Callable[[], None]]:
+    """The progress display: ``started`` when set up, ``update`` after each step, ``close``.
+
+    The first step compiles the whole generation, so its time is said on a line of its
+    own, and the bar (its rate counting from there) starts after it.
+    """
     from tqdm import tqdm
 
     bar = None  # made at the first step: a run refused before it shows no empty bar
+    clock: list[float] = []
+
+    def started(start: Start) -> None:
+        clock.append(time.perf_counter())
 
     def update(p: Progress) -> None:
         nonlocal bar
-        if bar is None:
-            # The rate counts from here: a resumed run's generations so far are not
-            # this run's, and the first step's came in the instant the bar appeared.
-            bar = tqdm(desc=config.algo, unit="gen", dynamic_ncols=True, initial=p.generation)
-        bar.total = p.total_generations
-        bar.n = p.generation
-        bar.set_postfix_str(
-            f"best {p.best:.3f} step {p.step}/{p.total_steps} sims {p.simulations:,}",
-            refresh=False,
+        state = (
+            f"best {p.best:.3f} block edges, step {p.step}/{p.total_steps}, {p.simulations:,} sims"
         )
-        bar.refresh()
+        if bar is not None:
+            bar.n = p.generation
+            bar.set_postfix_str(state, refresh=p.step < p.total_steps)  # close draws the last
+            return
+        seconds = time.perf_counter() - clock[0] if clock else float("nan")
+        print(f"{prog}: compiled and ran the first step in {seconds:.1f} s", file=sys.stderr)
+        # Drawn as it is made; a resumed run's generations so far are not this run's, so
+        # the rate counts from here.
+        bar = tqdm(
+            desc=config.algo,
+            unit="gen",
+            dynamic_ncols=True,
+            total=p.total_generations,
+            initial=p.generation,
+            postfix=state,
+        )
 
     def close() -> None:
         if bar is not None:
             bar.close()
 
-    return update, close
+    return started, update, close
 
 
 class StopRequest:
@@ -259,6 +305,13 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
             config = resolve_config(args)
             if args.print_config:  # shown without joining a multi-host run
                 print(json.dumps(cfg.as_dict(config), indent=2))
+                if unread := unread_settings(config):
+                    # On stderr: stdout stays the config.json a run would write.
+                    print(
+                        f"{parser.prog}: {config.algo} does not read {', '.join(unread)} "
+                        "(shown, but unused)",
+                        file=sys.stderr,
+                    )
                 return 0
             join_processes(args)
             cache = None if args.no_compile_cache else jit_cache.directory()
@@ -269,7 +322,9 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
                 stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
                 name = f"{config.algo}-{config.scale}-seed{config.seed}-{stamp}"
                 out, resume = args.out or Path("runs") / name, False
-            show, close = (None, lambda: None) if args.quiet else _progress_bar(config)
+            started_bar, show, close = (
+                (None, None, lambda: None) if args.quiet else _progress_bar(config, parser.prog)
+            )
 
             def callback(progress: Progress) -> bool:
                 if show is not None:
@@ -282,6 +337,7 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
                 started.append(start)
                 if not args.quiet:
                     print(_start_line(parser.prog, config, start), file=sys.stderr, flush=True)
+                    started_bar(start)
 
             try:
                 run = run_experiment(
@@ -290,7 +346,7 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
             finally:
                 close()
         except (UsageError, cfg.ConfigError, CheckpointError) as error:
-            print(f"{parser.prog}: error: {error}", file=sys.stderr)
+            print(f"{parser.prog}: error: {cli_line(error)}", file=sys.stderr)
             return 2
         except BrokenPipeError:
             return reader_gone()

@@ -17,7 +17,7 @@ import time
 import warnings
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import jax
 import numpy as np
@@ -183,7 +183,10 @@ def _check_directory(out: Path, resume: bool) -> None:
     if out.exists() and not out.is_dir():
         raise UsageError(f"{out} is not a folder")
     if not resume and rundir.holds_run(out):
-        raise UsageError(f"{out} already holds a run; use --resume {out} to continue it")
+        raise UsageError(
+            f"{out} already holds a run; pass resume=True to continue it",
+            cli=f"{out} already holds a run; use --resume {out} to continue it",
+        )
     if not resume and (foreign := rundir.foreign_entries(out)):
         shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
         raise UsageError(
@@ -281,9 +284,11 @@ def _refuse_other_settings(config: cfg.Config, saved: dict, out: Path, where: st
             f"{out / rundir.CONFIG} differs from the settings its checkpoints were made "
             f"with, in {keys}; undo the edit to resume"
         )
+    problem = f"the run was made with other settings for {keys}"
     raise UsageError(
-        f"--resume {out}: the run was made with other settings for {keys}; resume it "
-        f"without changing them"
+        f"resuming {out}: {problem}; resume it with the config it was made with "
+        f"(gaitjax.read_run(out).config)",
+        cli=f"--resume {out}: {problem}; resume it without changing them",
     )
 
 
@@ -291,7 +296,7 @@ def run_experiment(
     config: cfg.Config,
     out: Path,
     *,
-    resume: bool = False,
+    resume: bool | Literal["auto"] = False,
     callback: Callback | None = None,
     on_start: Callable[[Start], None] | None = None,
 ) -> RunResult:
@@ -300,7 +305,10 @@ def run_experiment(
     Args:
         config: the resolved config.
         out: the run directory; it must not hold a run unless ``resume``.
-        resume: continue from the latest checkpoint in ``out``.
+        resume: True continues the run in ``out`` from its latest checkpoint (a
+            finished run is returned as it stands); ``"auto"`` continues it where
+            ``out`` holds one and starts it where not, so a script runs again without
+            redoing its run.
         callback: called with a ``Progress`` after every step; a truthy return stops
             the run after that step, checkpointed.
         on_start: called with a ``Start`` once, before the first step (which compiles).
@@ -317,6 +325,10 @@ def run_experiment(
         KeyboardInterrupt: interrupted; the last finished step is checkpointed first.
     """
     out = Path(out)
+    if resume not in (True, False, "auto"):
+        raise UsageError(f"resume must be True, False or 'auto', got {resume!r}")
+    if resume == "auto":
+        resume = rundir.holds_run(out)
     # In a multi-process run every process computes the same replicated state; process
     # 0 writes the run's files, all take part in checkpoints (orbax coordinates them).
     primary = jax.process_index() == 0

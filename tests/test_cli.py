@@ -53,6 +53,28 @@ def test_print_config_shows_the_resolved_config_and_runs_nothing(capsys, tmp_pat
     assert not (tmp_path / "r").exists()
 
 
+@pytest.mark.parametrize("algo", ["sine", "gp_coevolution"])
+def test_print_config_names_the_settings_its_algorithm_does_not_read(algo, capsys):
+    assert experiment_main(["--algo", algo, "--print-config"]) == 0
+    err = capsys.readouterr().err.strip()
+    unread = err.split(" does not read ")[1].split(" (")[0].split(", ")
+    config = cfg.default_config(algo)
+    for key in cfg.keys(config):
+        named = key in unread or f"{key.split('.')[0]}.*" in unread
+        assert named == (not cfg.reads(algo, key)), key
+    assert len(err.splitlines()) == 1
+
+
+def test_the_progress_display_names_the_compile_and_draws_each_state_once(tmp_path, capsys):
+    argv = ["--algo", "sine", "--scale", "smoke", "--backend", "native", "--seed", "3"]
+    assert experiment_main([*argv, "--out", str(tmp_path / "r")]) == 0
+    err = capsys.readouterr().err
+    assert len(re.findall(r"compiled and ran the first step in \d+\.\d s", err)) == 1
+    frames = [f for f in re.split(r"[\r\n]+", err) if "gen" in f and "|" in f]
+    assert frames and all("block edges" in f for f in frames), frames  # no bare frame
+    assert sum("100%" in f for f in frames) == 1, frames
+
+
 def test_a_reader_that_goes_away_ends_the_command_quietly():
     # ``gaitjax run --print-config | head``: the pipe is closed before the command
     # writes, so the write fails every time, not only when the output outgrows the pipe.
@@ -120,15 +142,23 @@ def _readme_python_example() -> str:
     return re.search(r"```python\n(.*?)```", section, re.S).group(1)
 
 
-def test_the_readme_python_example_runs(tmp_path):
-    done = subprocess.run(
-        [sys.executable, "-c", _readme_python_example()],
-        cwd=tmp_path,
-        capture_output=True,
-        text=True,
-        env={**os.environ, "PYTHONPATH": str(ROOT)},
-    )
-    assert done.returncode == 0, done.stderr[-3000:]
+def test_the_readme_python_example_runs_and_runs_again(tmp_path):
+    runs = [
+        subprocess.run(
+            [sys.executable, "-c", _readme_python_example()],
+            cwd=tmp_path,
+            capture_output=True,
+            text=True,
+            env={**os.environ, "PYTHONPATH": str(ROOT)},
+        )
+        for _ in range(2)
+    ]
+    for done in runs:
+        assert done.returncode == 0, done.stderr[-3000:]
+    # The second finds the run done: the same printed result, no generation redone.
+    assert runs[0].stdout.splitlines()[-2:] == runs[1].stdout.splitlines()[-2:]
+    assert len(runs[1].stdout.splitlines()) == 2, runs[1].stdout
+    done = runs[0]
     run = tmp_path / "runs" / "mine"
     assert (run / "result.json").is_file()
     assert "True" in done.stdout

@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 from gaitjax import config as cfg
 from gaitjax import rundir
 from gaitjax.config import keys as config_keys
-from gaitjax.errors import UsageError
+from gaitjax.errors import UsageError, cli_line
 from gaitjax.experiment import main
 from gaitjax.loop import run_experiment
 from gaitjax.memory import check_fits, estimate_bytes
@@ -177,8 +177,23 @@ def test_an_edited_config_json_is_refused_naming_the_key(stopped_run, tmp_path, 
 def test_resume_from_python_with_other_settings_names_the_keys(stopped_run, tmp_path):
     run = copy_of(stopped_run, tmp_path)
     other = cfg.override(cfg.default_config("sine", "smoke", seed=3), {"sine.sigma": 0.2})
-    with pytest.raises(UsageError, match="other settings for .*sine.sigma"):
+    with pytest.raises(UsageError, match="other settings for .*sine.sigma") as refused:
         run_experiment(other, run, resume=True)
+    assert "--" not in str(refused.value)  # the library speaks Python, the CLI flags
+    assert "--resume" in cli_line(refused.value)
+
+
+def test_the_library_names_its_arguments_and_resumes_when_asked_to(stopped_run, tmp_path):
+    run = copy_of(stopped_run, tmp_path)
+    config = cfg.override(cfg.default_config("sine", "smoke", seed=3), {"run.checkpoint_every": 1})
+    with pytest.raises(UsageError, match="resume=True") as refused:
+        run_experiment(config, run)
+    assert "--" not in str(refused.value) and "--resume" in cli_line(refused.value)
+    with pytest.raises(UsageError, match="resume must be"):
+        run_experiment(config, run, resume="yes")
+    assert run_experiment(config, run, resume="auto").finished  # it held a run: resumed
+    fresh = tmp_path / "fresh"
+    assert not run_experiment(config, fresh, resume="auto", callback=lambda p: True).finished
 
 
 @pytest.mark.parametrize(
