@@ -195,7 +195,9 @@ def read_run(path: str | Path) -> RunFiles:
         record = rundir.read_record(path / rundir.CONFIG)
         config = cfg.from_dict(record["config"])
         history = (
-            rundir.read_history(path / "history.csv") if (path / "history.csv").is_file() else []
+            rundir.read_history(path / "history.csv", config.most_steps)
+            if (path / "history.csv").is_file()
+            else []
         )
         finished = (path / "result.json").is_file()
         result = json.loads((path / "result.json").read_text()) if finished else None

@@ -223,6 +223,13 @@ class Config:
     def decomposition(self) -> str:
         return ALGORITHMS[self.algo][1]
 
+    @property
+    def most_steps(self) -> int:
+        """At least as many steps as its algorithm's schedule lists, without building the
+        algorithm: co-evolution adds a GA phase to at most each of its generations, frozen
+        legs one initial step to theirs.  It bounds what a ``history.csv`` may hold."""
+        return 2 * self.evolution.generations + self.primitive.generations + 1
+
 
 #: The largest seed: JAX's default PRNG keys hold 32 bits of it (``jax.random.key``).
 MAX_SEED = 2**32 - 1

@@ -218,7 +218,7 @@ def _claim(out: Path, resume: bool):
         yield
 
 
-def _restart_warning(out: Path) -> None:
+def _restart_warning(out: Path, steps: int) -> None:
     """A resume without any checkpoint: refused for a finished run, else said aloud."""
     if (out / "result.json").exists():
         raise UsageError(
@@ -226,7 +226,7 @@ def _restart_warning(out: Path) -> None:
             f"resume (its result.json stands)"
         )
     try:
-        rows = len(rundir.read_history(out / "history.csv"))
+        rows = len(rundir.read_history(out / "history.csv", steps))
     except (OSError, ValueError):
         rows = 0
     if rows:
@@ -366,7 +366,7 @@ def _run(
     if folder.exists() and not folder.is_dir():
         raise UsageError(f"cannot use {out}: {folder} is not a folder")
     if resume and primary and not finished_steps(folder):
-        _restart_warning(out)
+        _restart_warning(out, config.most_steps)
     try:
         checkpointer = Checkpointer(folder, keep=config.run.keep_checkpoints)
     except CheckpointError as error:

@@ -291,7 +291,7 @@ def _batch_of_best(run: Path, algorithm) -> int | None:
     from gaitjax.rundir import read_history
 
     try:
-        rows = read_history(run / "history.csv")
+        rows = read_history(run / "history.csv", len(algorithm.schedule()))
         row = next(r for r in rows if r["best"] == rows[-1]["best"])
         return algorithm.phases[row["phase"]].batch
     except (OSError, ValueError, IndexError, KeyError, StopIteration, TypeError):

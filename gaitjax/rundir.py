@@ -20,6 +20,7 @@ import fcntl
 import io
 import json
 import os
+import stat
 import tempfile
 import time
 from pathlib import Path
@@ -45,6 +46,10 @@ HISTORY_COLUMNS = (
 )
 #: Columns that later code added: a history without them is an older gaitjax's.
 ADDED_HISTORY_COLUMNS = ("median", "walkers", "walkers_mean")
+#: The most bytes a line of ``history.csv`` takes: its 12 fields are counts, floats in
+#: Python's repr (at most 24 characters) and a phase name, about 300 bytes at most.  A
+#: file longer than this per step of its run's schedule is refused before it is read.
+HISTORY_LINE_BYTES = 512
 
 
 def write_atomic(path: Path, data: bytes) -> None:
@@ -113,8 +118,9 @@ class History:
         self.path = Path(path)
         kept: list[list[str]] = []
         if upto is not None:
-            with _open_regular(self.path) as file:
-                header, *rows = list(csv.reader(file)) or [[]]
+            # A kill can leave rows after the checkpoint's, never more than the schedule's.
+            most = len(phases) if phases is not None else None
+            header, *rows = _history_rows(self.path, most) or [[]]
             if tuple(header) == tuple(c for c in HISTORY_COLUMNS if c not in ADDED_HISTORY_COLUMNS):
                 raise ValueError(
                     f"{self.path}: written by an older gaitjax, without the columns "
@@ -242,12 +248,39 @@ def _step(row: list[str]) -> int:
         return -1
 
 
-def _open_regular(path: Path) -> io.TextIOWrapper:
-    """``path`` opened for CSV reading; a device or a fifo in its place (a link to
-    /dev/zero) is refused rather than read without end (ValueError)."""
-    if Path(path).exists() and not Path(path).is_file():
-        raise ValueError(f"{path} is not a regular file")
-    return open(path, newline="")
+def _history_rows(path: Path, steps: int | None) -> list[list[str]]:
+    """``history.csv``'s lines as CSV rows, its header first: the one reader of histories.
+
+    Args:
+        path: the file.
+        steps: the most steps the run's schedule can list: a file longer than
+            ``HISTORY_LINE_BYTES`` per line of them (and the header) is refused before
+            it is read, so a huge file costs no memory; None for no bound.
+
+    Raises:
+        OSError: it cannot be opened.
+        ValueError: it is not a regular file (a device or a fifo in its place, a link
+            to /dev/zero, is never read, nor waited on), too long, not UTF-8 or not CSV;
+            the message is one line that names it.
+    """
+    # O_NONBLOCK: a fifo opens at once instead of waiting for a writer, and is refused.
+    handle = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+    with os.fdopen(handle, "rb") as file:
+        if not stat.S_ISREG(os.fstat(handle).st_mode):
+            raise ValueError(f"{path} is not a regular file")
+        most = None if steps is None else (steps + 1) * HISTORY_LINE_BYTES
+        data = file.read() if most is None else file.read(most + 1)  # +1: tells a longer one
+    if most is not None and len(data) > most:
+        raise ValueError(
+            f"{path}: longer than the {most:,} bytes that a history of at most {steps:,} "
+            "steps (its run's schedule) can take; not a run's history"
+        )
+    try:
+        return list(csv.reader(io.StringIO(data.decode(), newline="")))
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not UTF-8 text (not a run's history)") from None
+    except csv.Error as error:  # a field over csv's 128 KiB, a NUL byte
+        raise ValueError(f"{path}: not a run's history ({error})") from None
 
 
 def read_steps(path: Path, columns: int) -> np.ndarray:
@@ -278,10 +311,24 @@ def read_steps(path: Path, columns: int) -> np.ndarray:
     return array
 
 
-def read_history(path: Path) -> list[dict[str, str]]:
-    """``history.csv``'s rows (a device in its place: ValueError, see ``_open_regular``)."""
-    with _open_regular(path) as file:
-        return list(csv.DictReader(file))
+def read_history(path: Path, steps: int | None = None) -> list[dict[str, str]]:
+    """``history.csv``'s rows as dicts by its header's columns (as ``csv.DictReader``).
+
+    Args:
+        path: the file.
+        steps: the most steps its run's schedule can list (``gaitjax.config.most_steps``):
+            a longer file is refused unread; None for no bound (a file this process wrote).
+
+    Raises:
+        OSError, ValueError: as ``_history_rows``.
+    """
+    header, *rows = _history_rows(path, steps) or [[]]
+    out = []
+    for number, row in enumerate(rows, start=2):  # line numbers: the header is line 1
+        if row and len(row) != len(header):  # blank lines are skipped, as csv.DictReader does
+            raise ValueError(f"{path}: line {number} has not its header's {len(header)} fields")
+        out += [dict(zip(header, row, strict=True))] if row else []
+    return out
 
 
 CONFIG = "config.json"
@@ -295,6 +342,24 @@ RUN_FILES = (
     "best_trajectory.npy",
     "best_genome.npz",
 )
+
+
+def not_a_file(path: Path) -> str | None:
+    """Why ``path`` is no regular file to read, in a few words, or None where it is one:
+    ``missing``, ``a folder``, ``a link to nothing``, ``a fifo``, ``a device``."""
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        return "a link to nothing" if os.path.islink(path) else "missing"
+    except OSError as error:  # a loop of links, a folder it may not look into
+        return error.strerror or str(error)
+    if stat.S_ISREG(mode):
+        return None
+    if stat.S_ISDIR(mode):
+        return "a folder"
+    if stat.S_ISFIFO(mode):
+        return "a fifo"
+    return "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "not a regular file"
 
 
 def holds_run(directory: Path) -> bool:

@@ -58,7 +58,8 @@ def caveats_of(experiment: Experiment, tests: list[dict]) -> list[str]:
             "from another experiment"
         )
     if runs and not tests:
-        out.append(f"no Mann-Whitney tests: {PAPER_NAMES[REFERENCE]} is the only algorithm here")
+        why = "is the only algorithm here" if REFERENCE in runs else "has no runs here"
+        out.append(f"no Mann-Whitney tests: {PAPER_NAMES[REFERENCE]} {why}")
     if experiment.passed:
         many = "run directory" if len(experiment.passed) == 1 else "run directories"
         out.append(f"{len(experiment.passed)} {many} left out: {'; '.join(experiment.passed)}")

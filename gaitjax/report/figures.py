@@ -40,14 +40,14 @@ def trajectories_figure(runs: dict[str, list[Run]], target: tuple[float, float])
     """Every run's best-gait trajectory, one panel per algorithm, on equal axes.
 
     Args:
-        runs: runs by algorithm; the panels follow the registry's order, and an
-            algorithm without runs gets an empty panel that says so ("no runs here").
+        runs: runs by algorithm; a panel per algorithm here, in the registry's order
+            (an algorithm without runs has none).
         target: the runs' target point, in block edges, drawn as a star where it is
             not far beyond every path.
 
     Returns:
-        A 2 x 3 grid of panels, titled with the paper's names; a run's path is the line
-        labelled ``seed <k>``, the start a black dot.
+        Rows of up to 3 panels (2 x 3 for all six), titled with the paper's names; a
+        run's path is the line labelled ``seed <k>``, the start a black dot.
     """
     trajectories = {
         algo: [r.trajectory[:, :2] / r.record["replay"]["block_edge_m"] for r in algo_runs]
@@ -66,14 +66,19 @@ def trajectories_figure(runs: dict[str, list[Run]], target: tuple[float, float])
     # Panels at least half as wide as tall, centred on the start, so paths stay legible.
     half_width = max(np.abs([low[0], high[0]]).max(), 0.25 * (high[1] - low[1]))
     low[0], high[0] = -half_width, half_width
-    fig = Figure(figsize=(11, 7.5))
-    axes = fig.subplots(2, 3, sharex=True, sharey=True)
-    for ax, algo in zip(axes.flat, ALGORITHMS, strict=True):
-        for run, t in zip(runs.get(algo, []), trajectories.get(algo, []), strict=True):
+    shown = [algo for algo in ALGORITHMS if algo in runs]
+    columns = min(3, len(shown))
+    rows = -(-len(shown) // columns)
+    # 11 x 7.5 inches for the full 2 x 3 grid; never narrower than its title.
+    fig = Figure(figsize=(max(11 * columns / 3, 6.0), 3.75 * rows))
+    grid = fig.subplots(rows, columns, sharex=True, sharey=True, squeeze=False)
+    for ax in grid.flat[len(shown) :]:  # the last row's spare cells
+        ax.remove()
+    axes = grid.flat[: len(shown)]
+    for ax, algo in zip(axes, shown, strict=True):
+        for run, t in zip(runs[algo], trajectories[algo], strict=True):
             ax.plot(t[:, 0], t[:, 1], lw=1, label=f"seed {run.seed}")
         ax.plot(0, 0, "ko", ms=4, label="start")
-        if algo not in runs:  # an empty panel says why
-            ax.text(0.5, 0.6, "no runs here", transform=ax.transAxes, ha="center", color="0.4")
         if target_shown:
             ax.plot(*target, "r*", ms=10, label="target")
         ax.set_title(PAPER_NAMES[algo])
@@ -81,10 +86,12 @@ def trajectories_figure(runs: dict[str, list[Run]], target: tuple[float, float])
         ax.set_ylim(low[1], high[1])
         ax.set_aspect("equal")
         ax.grid(alpha=0.3)
-    for ax in axes[-1]:
-        ax.set_xlabel("x (block edges)")
-    for ax in axes[:, 0]:
-        ax.set_ylabel("y, north (block edges)")
+    for i, ax in enumerate(axes):
+        if i + columns >= len(shown):  # no panel below it
+            ax.set_xlabel("x (block edges)")
+            ax.xaxis.set_tick_params(labelbottom=True)
+        if i % columns == 0:
+            ax.set_ylabel("y, north (block edges)")
     where = "target: star" if target_shown else f"target ({target[0]:g}, {target[1]:g}) beyond"
     fig.suptitle(f"Trajectories of each run's best gait (start: dot, {where})")
     fig.tight_layout()

@@ -17,6 +17,7 @@ import dataclasses
 import functools
 import json
 import math
+import os
 import re
 from pathlib import Path
 
@@ -24,8 +25,18 @@ import numpy as np
 
 from gaitjax import config as cfg
 from gaitjax.algorithms import ALGORITHMS
-from gaitjax.rundir import check_history, is_run_directory, read_history, read_steps
+from gaitjax.rundir import (
+    CONFIG,
+    RUN_FILES,
+    check_history,
+    is_run_directory,
+    not_a_file,
+    read_history,
+    read_steps,
+)
 
+#: How deep below the report's folder run directories are looked for.
+MAX_DEPTH = 32
 #: The runner's name of a run directory inside its ``<algo>/`` folder.
 SEED_NAME = re.compile(r"seed(\d+)")
 #: The experiment's default name of a run directory (``gaitjax.experiment``).
@@ -92,9 +103,9 @@ def find_runs(directory: Path) -> tuple[list[Path], list[str]]:
     """The finished run directories under ``directory``, and what was passed over.
 
     Args:
-        directory: a run directory, or a folder holding run directories at any depth.
-            Folders whose name starts with a dot are not searched, nor are run
-            directories (their ``checkpoints/``).
+        directory: a run directory, or a folder holding run directories at any depth
+            up to ``MAX_DEPTH``.  Folders whose name starts with a dot are not searched,
+            nor are run directories (their ``checkpoints/``).
 
     Returns:
         The finished run directories, in path order; and one line per run directory
@@ -103,6 +114,10 @@ def find_runs(directory: Path) -> tuple[list[Path], list[str]]:
 
     Raises:
         FileNotFoundError: ``directory`` is not a folder.
+        ValueError: a finished run (a folder with ``result.json`` and other files of a
+            run) whose ``result.json``, ``config.json`` or ``history.csv`` is missing or
+            no regular file (a folder, a link to nothing, a fifo), or folders nested
+            deeper than ``MAX_DEPTH``; the message is one line that names it.
     """
     directory = Path(directory)
     if not directory.is_dir():
@@ -110,25 +125,48 @@ def find_runs(directory: Path) -> tuple[list[Path], list[str]]:
     found: list[Path] = []
     passed: list[str] = []
     seen: set[Path] = set()
-
-    def visit(folder: Path) -> None:
+    # Depth first in path order, on a stack of its own: a tree nested a thousand deep
+    # would overflow Python's.
+    stack = [(directory, 0)]
+    while stack:
+        folder, depth = stack.pop()
         if folder.resolve() in seen:  # a link back up the tree
-            return
+            continue
         seen.add(folder.resolve())
+        _check_finished_files(folder)
         if is_run_directory(folder):
             if folder.parent.name in ALGORITHMS and not SEED_NAME.fullmatch(folder.name):
                 passed.append(f"{folder} (not named seed<k> in an <algo>/ folder)")
-            elif not (folder / "result.json").is_file():
+            elif not os.path.lexists(folder / "result.json"):
                 passed.append(f"{folder} (unfinished: no result.json)")
             else:
                 found.append(folder)
-            return
-        for child in sorted(folder.iterdir()):
-            if child.is_dir() and not child.name.startswith("."):
-                visit(child)
-
-    visit(directory)
+            continue
+        children = [c for c in sorted(folder.iterdir()) if c.is_dir() and c.name[0] != "."]
+        if children and depth == MAX_DEPTH:
+            raise ValueError(
+                f"{directory} holds folders more than {MAX_DEPTH} deep (in {folder.name}/); "
+                "no layout of runs nests so deep: report a folder of runs"
+            )
+        stack += [(child, depth + 1) for child in reversed(children)]
     return found, passed
+
+
+def _check_finished_files(folder: Path) -> None:
+    """A finished run's files must be there and be files: one is never passed over.
+
+    A folder is taken for a finished run where it holds ``result.json`` and another of
+    a run's files (``gaitjax.rundir.RUN_FILES``, ``config.json``), whatever their kind.
+    """
+    entries = (CONFIG, *RUN_FILES)
+    if not os.path.lexists(folder / "result.json") or not any(
+        os.path.lexists(folder / name) for name in entries if name != "result.json"
+    ):
+        return
+    for name in (CONFIG, "history.csv", "result.json"):
+        why = not_a_file(folder / name)
+        if why is not None:
+            raise ValueError(f"{folder}: a finished run (result.json) whose {name} is {why}")
 
 
 def load_run(path: Path) -> Run:
@@ -141,7 +179,6 @@ def load_run(path: Path) -> Run:
     try:
         result = json.loads((path / "result.json").read_text())
         record = json.loads((path / "config.json").read_text())
-        history = read_history(path / "history.csv")
     except (OSError, UnicodeDecodeError, ValueError) as error:
         raise ValueError(f"{path}: unreadable run ({error})") from None
     if not isinstance(result, dict) or not isinstance(record, dict):
@@ -167,6 +204,10 @@ def load_run(path: Path) -> Run:
         config = cfg.from_dict(record.get("config", {}))
     except (cfg.ConfigError, AttributeError) as error:
         raise ValueError(f"{path}/config.json: {error}") from None
+    try:  # after config.json: its schedule bounds what the history may hold
+        history = read_history(path / "history.csv", config.most_steps)
+    except (OSError, ValueError) as error:
+        raise ValueError(f"{path}: unreadable run ({error})") from None
     _check_name(path, config)
     _check_consistent(path, result, history, config)
     return Run(path=path, seed=config.seed, result=result, history=history, record=record)

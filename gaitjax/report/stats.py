@@ -298,19 +298,17 @@ def mann_whitney(runs: dict[str, list[Run]]) -> list[dict]:
         runs: runs by algorithm.
 
     Returns:
-        One row per algorithm other than ``REFERENCE`` (``MANN_WHITNEY_COLUMNS``), with
-        Holm's adjustment over them; without ``REFERENCE`` runs every row's test is NaN
-        and its ``note`` says why.
+        One row per algorithm here other than ``REFERENCE`` (``MANN_WHITNEY_COLUMNS``),
+        with Holm's adjustment over them; none without ``REFERENCE`` runs, as no test
+        is made against an algorithm the runs lack (``caveats`` says so).
     """
     reference = [r.result["fitness"] for r in runs.get(REFERENCE, [])]
     rows = []
-    for algo, algo_runs in runs.items():
+    for algo, algo_runs in runs.items() if reference else ():
         if algo == REFERENCE:
             continue
         values = [r.result["fitness"] for r in algo_runs]
         test = rank_test(values, reference)
-        if not reference:
-            test["note"] = f"no {PAPER_NAMES[REFERENCE]} runs to test against"
         rows.append(
             {"algorithm": PAPER_NAMES[algo]}
             | test

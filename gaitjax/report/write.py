@@ -2,13 +2,19 @@
 
 from __future__ import annotations
 
+import errno
+import os
+import shutil
+import tempfile
 import warnings
 from pathlib import Path
 
+from gaitjax.algorithms import PAPER_NAMES
 from gaitjax.report.caveats import ReportWarning, caveats_of
 from gaitjax.report.figures import convergence_figure, png_bytes, trajectories_figure
 from gaitjax.report.groups import load_experiment
 from gaitjax.report.render import figure3
+from gaitjax.report.runs import Run
 from gaitjax.report.stats import (
     MANN_WHITNEY_COLUMNS,
     REFERENCE,
@@ -25,7 +31,71 @@ from gaitjax.report.tables import (
     tables_markdown,
     variants_markdown,
 )
-from gaitjax.rundir import write_atomic
+from gaitjax.rundir import not_a_file, write_atomic
+
+#: Figure 3's files, which ``figure3`` writes.
+FIGURE3 = ("figure3_filmstrip.png", "figure3_gait.gif")
+#: Every file the report writes.  One it does not write this time (``variants.csv``
+#: without variants, Figure 3 unrendered) is deleted: no output of an earlier report
+#: stands beside this one's.  No other file of the folder is touched.
+OUTPUTS = (
+    "table1.md",
+    "table1.csv",
+    "mannwhitney.csv",
+    "equal_budget.csv",
+    "reality_gap.csv",
+    "population.csv",
+    "variants.csv",
+    "figure4_trajectories.png",
+    "convergence.png",
+    *FIGURE3,
+)
+
+
+def _check_outputs(directory: Path) -> None:
+    """Every output's name must be free or a file's, so that renaming the new outputs
+    into place or deleting an old one cannot fail halfway.
+
+    Raises:
+        IsADirectoryError: a folder (or another non-file) stands at an output's name.
+    """
+    for name in OUTPUTS:
+        path = directory / name
+        why = not_a_file(path)
+        if why not in (None, "missing", "a link to nothing"):
+            raise IsADirectoryError(
+                errno.EISDIR, f"the report writes a file where {why} stands", str(path)
+            )
+
+
+def _figure3(runs: dict[str, list[Run]], folder: Path) -> str | None:
+    """Renders Figure 3 of the best run of ``REFERENCE`` (or of the first algorithm
+    here, where it has none) into ``folder``.
+
+    Returns:
+        The lines of ``table1.md`` that say which run it films; None where it could not
+        be rendered (a warning says why).
+
+    Raises:
+        OSError: a file could not be written (a full disk): no warning stands for that.
+    """
+    reference = runs.get(REFERENCE) or next(iter(runs.values()))
+    best = min(reference, key=lambda r: r.result["fitness"])
+    try:
+        figure3(best, *(folder / name for name in FIGURE3))
+    except OSError:
+        raise
+    except Exception as error:  # noqa: BLE001 - no OpenGL here: say so and go on
+        warnings.warn(
+            f"Figure 3 not rendered ({type(error).__name__}: {error}); offscreen rendering "
+            "needs OpenGL, e.g. Debian's libosmesa6 with MUJOCO_GL=osmesa",
+            stacklevel=3,
+        )
+        return None
+    return (
+        f"\nFigure 3 ({', '.join(FIGURE3)}): the best gait of {PAPER_NAMES[best.algo]}, "
+        f"seed {best.seed}, fitness {best.result['fitness']:.2f}, from {best.path}.\n"
+    )
 
 
 def report(
@@ -91,7 +161,6 @@ def report(
     markdown += population_markdown(batches)
     markdown += variants_markdown(compared) if others else ""
     files = {
-        "table1.md": markdown.encode(),
         "table1.csv": csv_text(table).encode(),
         "mannwhitney.csv": csv_text(tests, MANN_WHITNEY_COLUMNS).encode(),
         "equal_budget.csv": csv_text(budget).encode(),
@@ -101,21 +170,29 @@ def report(
         "figure4_trajectories.png": png_bytes(trajectories_figure(runs, target)),
         "convergence.png": png_bytes(convergence_figure(runs)),
     }
-    for name, content in files.items():
-        write_atomic(directory / name, content)
-    written = list(files)
-    if render:
-        reference = runs.get(REFERENCE) or next(iter(runs.values()))
-        best = min(reference, key=lambda r: r.result["fitness"])
-        try:
-            figure3(best, directory / "figure3_filmstrip.png", directory / "figure3_gait.gif")
-            written += ["figure3_filmstrip.png", "figure3_gait.gif"]
-        except Exception as error:  # noqa: BLE001 - no OpenGL here: say so and go on
-            warnings.warn(
-                f"Figure 3 not rendered ({type(error).__name__}: {error}); offscreen rendering "
-                "needs OpenGL, e.g. Debian's libosmesa6 with MUJOCO_GL=osmesa",
-                stacklevel=2,
-            )
+    _check_outputs(directory)
+    # Every output is made in a hidden folder first and renamed into place only when
+    # all were: a full disk leaves the earlier report whole, never new tables beside
+    # old figures.  The folder's dot keeps it out of the search for runs.
+    staging = Path(tempfile.mkdtemp(dir=directory, prefix=".report-"))
+    try:
+        filmed = _figure3(runs, staging) if render else None
+        files = {"table1.md": (markdown + (filmed or "")).encode()} | files
+        for name, content in files.items():
+            try:
+                write_atomic(staging / name, content)
+            except OSError as error:  # a full disk names no file: name the output
+                raise OSError(error.errno, error.strerror, str(directory / name)) from None
+        written = [*files, *(FIGURE3 if filmed else ())]
+        for name in written:
+            os.replace(staging / name, directory / name)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    # What an earlier report wrote and this one does not (variants.csv of a report
+    # with variants, Figure 3 of one that rendered) must not stand beside it.
+    for name in OUTPUTS:
+        if name not in written:
+            (directory / name).unlink(missing_ok=True)
     return {
         "directory": str(directory),
         "written": written,
