@@ -277,6 +277,15 @@ def test_a_history_that_is_a_device_is_refused_not_read_without_end(stopped_run,
     fails_cleanly(["--resume", str(run), "--quiet"], capsys, "history.csv is not a regular file")
 
 
+def test_a_huge_history_is_refused_on_resume_before_it_is_read(stopped_run, tmp_path, capsys):
+    run = copy_of(stopped_run, tmp_path)
+    with open(run / "history.csv", "a") as f:
+        f.write("x" * 200_000 + "\n")  # one field beyond csv's 128 KiB, too
+    before = listing(run)
+    fails_cleanly(["--resume", str(run), "--quiet"], capsys, "cannot resume", "history.csv: longer")
+    assert listing(run) == before
+
+
 def test_a_half_deleted_checkpoint_is_set_aside(stopped_run, tmp_path, capsys):
     run = copy_of(stopped_run, tmp_path)
     (latest,) = [p for p in (run / "checkpoints").iterdir() if p.name == "2"]

@@ -68,10 +68,11 @@ def results(tmp_path_factory, stop_after):
     return results / "smoke"
 
 
-def report_cli(folder: Path, cwd: Path = ROOT) -> subprocess.CompletedProcess:
-    """``python -m gaitjax.report FOLDER --no-render`` of this checkout, output captured."""
+def report_cli(folder: Path, cwd: Path = ROOT, render: bool = False) -> subprocess.CompletedProcess:
+    """``python -m gaitjax.report FOLDER --no-render`` (or rendering) of this checkout,
+    output captured."""
     return subprocess.run(
-        [sys.executable, "-m", "gaitjax.report", str(folder), "--no-render"],
+        [sys.executable, "-m", "gaitjax.report", str(folder), *([] if render else ["--no-render"])],
         cwd=cwd,
         capture_output=True,
         text=True,
@@ -634,11 +635,11 @@ def test_mann_whitney_is_never_silently_empty(results, tmp_path):
     assert (folder / "mannwhitney.csv").read_text().splitlines() == [
         "algorithm,U,p,p_holm,rank_biserial,n,n_reference,note"
     ]
-    # No reference: a row per algorithm, n/a and why.
-    runs = load_runs(results)
-    rows = mann_whitney({algo: rs for algo, rs in runs.items() if algo != "gp_coevolution"})
-    assert [row["algorithm"] for row in rows] == [PAPER_NAMES[a] for a in list(ALGORITHMS)[1:]]
-    assert all(np.isnan(row["p"]) and "no GP_co-evolution runs" in row["note"] for row in rows)
+    # No reference: no test against an algorithm the folder lacks; a warning says so.
+    runs = {"sine": [load_run_of("sine", 0)], "gp": [load_run_of("gp", 0)]}
+    assert mann_whitney(runs) == []
+    experiment = Experiment(runs=runs, variants={}, passed=[])
+    assert "no Mann-Whitney tests: GP_co-evolution has no runs here" in caveats_of(experiment, [])
 
 
 def test_other_settings_in_a_folder_are_compared_as_variants(results, tmp_path):
@@ -836,3 +837,150 @@ def test_a_variant_with_another_target_is_compared_on_progress_and_ranked():
     assert by_algo["GP"]["reached"] == 0
     assert by_algo["GP"]["progress_best"] == pytest.approx(41.9)
     assert by_algo["GP"]["speed_mean"] == pytest.approx(41.7 * 0.1 / 12)
+
+
+#: Finished runs committed with the project: a folder of them needs no run of its own.
+COMMITTED = ROOT / "experiments" / "results" / "quick"
+
+
+def committed_copy(folder: Path, algo: str = "sine", seeds=(0, 1)) -> Path:
+    """Committed finished runs of ``algo`` copied into ``folder/<algo>/seed<k>``."""
+    for seed in seeds:
+        shutil.copytree(COMMITTED / algo / f"seed{seed}", folder / algo / f"seed{seed}")
+    return folder
+
+
+def _replace_by(kind: str):
+    def edit(path: Path) -> None:
+        path.unlink()
+        if kind == "folder":
+            path.mkdir()
+        elif kind == "link":
+            path.symlink_to(path.parent / "nowhere")
+        elif kind == "fifo":
+            os.mkfifo(path)
+
+    return edit
+
+
+def _append(text: str):
+    def edit(path: Path) -> None:
+        with open(path, "a") as f:
+            f.write(text)
+
+    return edit
+
+
+@pytest.mark.parametrize(
+    ("name", "edit", "needle"),
+    [
+        ("history.csv", _replace_by("missing"), "whose history.csv is missing"),
+        ("history.csv", _replace_by("folder"), "whose history.csv is a folder"),
+        ("history.csv", _replace_by("link"), "whose history.csv is a link to nothing"),
+        ("history.csv", _replace_by("fifo"), "whose history.csv is a fifo"),
+        ("config.json", _replace_by("missing"), "whose config.json is missing"),
+        ("config.json", _replace_by("fifo"), "whose config.json is a fifo"),
+        ("result.json", _replace_by("fifo"), "whose result.json is a fifo"),
+        ("history.csv", _append("1," * 70_000 + "\n"), "history.csv: longer than"),
+        ("history.csv", _append("1,generation,1,1,1,1,1,1,1,1,1,1\n" * 20_000), "longer than"),
+    ],
+)
+def test_a_finished_run_with_a_missing_odd_or_huge_file_is_refused_in_one_line(
+    tmp_path, name, edit, needle, monkeypatch, capsys
+):
+    monkeypatch.setenv("MUJOCO_GL", os.environ.get("MUJOCO_GL", "disable"))
+    folder = committed_copy(tmp_path / "runs")
+    edit(folder / "sine" / "seed1" / name)
+    assert report_main([str(folder), "--no-render"]) == 2  # a fifo is never waited on
+    err = capsys.readouterr().err
+    assert needle in err and str(folder / "sine" / "seed1") in err and err.count("\n") == 1, err
+    assert not (folder / "table1.md").exists()
+
+
+def test_a_history_field_beyond_csvs_limit_is_one_line_naming_the_file(tmp_path):
+    history = tmp_path / "history.csv"
+    history.write_text("step\n" + "x" * 200_000 + "\n")
+    with pytest.raises(ValueError, match=r"history.csv: not a run's history \(field larger"):
+        read_history(history)
+    history.write_bytes(b"step\n\xff\n")
+    with pytest.raises(ValueError, match="history.csv: not UTF-8"):
+        read_history(history)
+
+
+def test_a_folder_nested_a_thousand_deep_is_refused_in_one_line(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("MUJOCO_GL", os.environ.get("MUJOCO_GL", "disable"))
+    deep = tmp_path / "deep"
+    deep.mkdir()
+    monkeypatch.chdir(deep)
+    for _ in range(1100):  # deeper than Python's recursion limit
+        os.mkdir("d")
+        os.chdir("d")
+    monkeypatch.chdir(tmp_path)
+    try:
+        assert report_main([str(deep), "--no-render"]) == 2
+    finally:  # pytest's own clean-up of tmp_path recurses, and would overflow
+        subprocess.run(["rm", "-rf", str(deep)], check=True)
+    err = capsys.readouterr().err
+    assert "holds folders more than 32 deep" in err and err.count("\n") == 1, err
+
+
+def test_a_report_writes_all_its_outputs_or_none_and_removes_its_stale_ones(
+    tmp_path, monkeypatch, capsys
+):
+    import errno
+
+    import gaitjax.report.write as write
+
+    monkeypatch.setenv("MUJOCO_GL", os.environ.get("MUJOCO_GL", "disable"))
+    folder = committed_copy(tmp_path / "runs", seeds=(0,))
+    # An earlier report, with variants and Figure 3; and a file of the user's.
+    old = {name: f"earlier {name}".encode() for name in write.OUTPUTS}
+    for name, content in old.items():
+        (folder / name).write_bytes(content)
+    (folder / "notes.txt").write_text("mine")
+    written = []
+
+    def full_disk(path, data):  # the disk fills up at the fourth output
+        if len(written) == 3:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        written.append(path)
+        rundir_write(path, data)
+
+    rundir_write = write.write_atomic
+    monkeypatch.setattr(write, "write_atomic", full_disk)
+    capsys.readouterr()
+    assert report_main([str(folder), "--no-render"]) == 2
+    err = capsys.readouterr().err
+    assert "No space left on device" in err and str(folder / "equal_budget.csv") in err, err
+    assert err.count("\n") == 1, err
+    assert {name: (folder / name).read_bytes() for name in old} == old  # all earlier ones
+    assert sorted(p.name for p in folder.iterdir()) == sorted([*old, "notes.txt", "sine"])
+    monkeypatch.undo()
+    # Room again: the new report, and nothing of the earlier one beside it.
+    done = report_cli(folder, render=osmesa_available())
+    assert done.returncode == 0, done.stderr
+    assert not (folder / "variants.csv").exists() and (folder / "notes.txt").read_text() == "mine"
+    # One algorithm, not GP_co-evolution: no test against algorithms the folder lacks.
+    assert "no Mann-Whitney tests: GP_co-evolution has no runs here" in warnings_of(done)
+    assert len((folder / "mannwhitney.csv").read_text().splitlines()) == 1
+    markdown = (folder / "table1.md").read_text()
+    if osmesa_available():  # Figure 3 names the run it films
+        assert "the best gait of Sine, seed 0, fitness" in markdown
+        assert str(folder / "sine" / "seed0") in markdown
+        assert (folder / "figure3_gait.gif").read_bytes() != old["figure3_gait.gif"]
+    else:
+        assert not (folder / "figure3_gait.gif").exists()
+    with Image.open(folder / "figure4_trajectories.png") as image:  # one panel, not six
+        assert image.size[0] < 1210
+
+
+def test_figure4_has_a_panel_per_algorithm_present_only():
+    runs = {"sine": [load_run_of("sine", 0)], "gp": [load_run_of("gp", 0)]}
+    fig = trajectories_figure(runs, (0.0, 400.0))
+    assert [ax.get_title() for ax in fig.get_axes()] == [PAPER_NAMES["gp"], PAPER_NAMES["sine"]]
+
+
+def load_run_of(algo: str, seed: int) -> Run:
+    from gaitjax.report import load_run
+
+    return load_run(COMMITTED / algo / f"seed{seed}")

@@ -16,22 +16,29 @@ report writes into ``DIR``:
   stderr): fewer than 5 runs of an algorithm, scale or fitness settings other than the
   paper's, no test possible, run directories left out;
 - ``mannwhitney.csv`` (and a table in ``table1.md``): two-tailed Mann-Whitney U tests
-  of GP_co-evolution against each other algorithm, with p-values, Holm's adjusted
-  p-values and effect sizes; ``n/a`` and a note where a test cannot be made;
+  of GP_co-evolution against each other algorithm here, with p-values, Holm's adjusted
+  p-values and effect sizes; ``n/a`` and a note where a test cannot be made, and no
+  rows (a warning instead) without GP_co-evolution runs;
 - ``equal_budget.csv`` (and a table in ``table1.md``): every run cut at the smallest
   budget any run spent, each algorithm tested against its own family's co-evolution;
 - ``variants.csv`` (and a table in ``table1.md``), where there are variants: each
   tested against the same algorithm's runs of Table 1;
-- ``figure4_trajectories.png``: six panels, every run's best gait from the start
-  towards the target, on equal axes (the paper's Figure 4);
+- ``figure4_trajectories.png``: a panel per algorithm here (six for all), every
+  run's best gait from the start towards the target, on equal axes (the paper's
+  Figure 4);
 - ``convergence.png``: best fitness against simulations used, mean and band over seeds;
 - ``reality_gap.csv``: every run's best gait replayed under perturbed physics
   (``gaitjax.reality_gap``): the northward progress it keeps under each perturbation,
   the worst case, and its peak joint speed; Table 1 gains each algorithm's median over
   seeds of the worst case;
-- ``figure3_filmstrip.png``, ``figure3_gait.gif``: the best GP_co-evolution gait,
-  rendered offscreen (the paper's Figure 3; needs an OpenGL: on a machine without a
+- ``figure3_filmstrip.png``, ``figure3_gait.gif``: the best GP_co-evolution gait (of
+  the first algorithm here where there is none), named in ``table1.md``, rendered
+  offscreen (the paper's Figure 3; needs an OpenGL: on a machine without a
   display, Debian's ``libosmesa6``, which this command selects with ``MUJOCO_GL=osmesa``).
+
+All of them are renamed into place together once all were written; one of these
+that an earlier report wrote and this one does not (``variants.csv``, Figure 3) is
+deleted.
 
 A statistic without a value (the deviation of one run, a test with too few runs) is
 written ``n/a``.
