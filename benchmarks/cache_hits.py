@@ -22,7 +22,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from gaitjax import config as cfg  # noqa: E402
 from gaitjax.algorithms import ALGORITHMS, PAPER_NAMES  # noqa: E402
-from gaitjax.cli import OneLineParser, output_file
+from gaitjax.cli import OneLineParser, ascii_int, output_file
 from gaitjax.loop import run_experiment  # noqa: E402
 
 
@@ -62,7 +62,7 @@ def markdown(rows: list[dict], scale: str, seed: int, size: int) -> str:
 def main() -> None:
     parser = OneLineParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--scale", default="quick", choices=list(cfg.SCALES))
-    parser.add_argument("--seed", type=int, default=0)  # any int: a key
+    parser.add_argument("--seed", type=ascii_int, default=0)  # any int: a key
     parser.add_argument("--algos", default=",".join(ALGORITHMS))
     parser.add_argument("--markdown", type=output_file, default=None)
     parser.add_argument("--tiny", action="store_true", help="one sine run at smoke scale")

@@ -28,7 +28,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from gaitjax import config as cfg  # noqa: E402
-from gaitjax.cli import OneLineParser  # noqa: E402
+from gaitjax.cli import OneLineParser, positive_int  # noqa: E402
 from gaitjax.fitness import score_rollout  # noqa: E402
 from gaitjax.robot import load_robot  # noqa: E402
 from gaitjax.sim.common import SimulationConfig  # noqa: E402
@@ -95,7 +95,9 @@ def compare(rollout, reference, fitness: cfg.FitnessConfig, edge: float) -> dict
 
 def main() -> None:
     parser = OneLineParser(prog="warp_agreement.py", description=__doc__.splitlines()[0])
-    parser.add_argument("--gaits", type=int, default=12, help="committed gaits to simulate")
+    parser.add_argument(
+        "--gaits", type=positive_int, default=12, help="committed gaits to simulate"
+    )
     parser.add_argument("--tiny", action="store_true", help="2 random gaits, 10 steps")
     args = parser.parse_args()
     controls, fitness, names = tiny_gaits() if args.tiny else committed_gaits(args.gaits)

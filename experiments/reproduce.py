@@ -46,7 +46,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from gaitjax import config as cfg  # noqa: E402
-from gaitjax.cli import OneLineParser, os_error_line  # noqa: E402
+from gaitjax.cli import OneLineParser, os_error_line, positive_int  # noqa: E402
 from gaitjax.provenance import code_version  # noqa: E402
 
 #: Settings that say how to run, not what: checkpoints and threads change no result
@@ -255,7 +255,7 @@ def _name(run: Path) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = OneLineParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("paths", nargs="+", type=Path, help="run directories or folders of them")
-    parser.add_argument("--jobs", type=int, default=1, help="runs at once (default 1)")
+    parser.add_argument("--jobs", type=positive_int, default=1, help="runs at once (default 1)")
     parser.add_argument("--log", type=Path, default=None, help="CSV log to append to")
     parser.add_argument("--scratch", type=Path, default=None, help="where reruns go")
     parser.add_argument(
@@ -264,8 +264,6 @@ def main(argv: list[str] | None = None) -> int:
         help="replace each run that comes out identical by its rerun",
     )
     args = parser.parse_args(argv)
-    if args.jobs < 1:
-        parser.error(f"--jobs must be at least 1, got {args.jobs}")
     missing = [p for p in args.paths if not p.is_dir()]
     if missing:
         parser.error(f"not a directory: {missing[0]}")

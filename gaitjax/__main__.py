@@ -20,7 +20,7 @@ import signal
 import sys
 from collections.abc import Sequence
 
-from gaitjax.cli import reader_gone
+from gaitjax.cli import run_command
 from gaitjax.display import gl_setting_error
 
 #: Subcommand -> (module whose ``main(argv, prog)`` runs it, one-line description).
@@ -41,12 +41,18 @@ def _usage() -> str:
     return "\n".join(lines) + "\n"
 
 
+def _help(args: list[str]) -> int:
+    """The list of commands: asked for (``--help``), on stdout, or for want of a
+    command, on stderr with exit status 2."""
+    (sys.stdout if args else sys.stderr).write(_usage())
+    return 0 if args else 2
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Runs ``gaitjax COMMAND ...``; returns the exit status (2 for an unknown command)."""
     args = list(sys.argv[1:] if argv is None else argv)
     if not args or args[0] in ("-h", "--help"):
-        (sys.stdout if args else sys.stderr).write(_usage())
-        return 0 if args else 2
+        return run_command("gaitjax", lambda: _help(args))
     name, rest = args[0], args[1:]
     if name not in COMMANDS:
         sys.stderr.write(
@@ -82,12 +88,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if pressed:
             raise KeyboardInterrupt
-        return module.main(rest, prog=f"gaitjax {name}") or 0
+        prog = f"gaitjax {name}"
+        return run_command(prog, lambda: module.main(rest, prog=prog))
     except KeyboardInterrupt:  # before the command took charge of its interrupts
         sys.stderr.write(f"gaitjax {name}: interrupted\n")
         return 130
-    except BrokenPipeError:  # its reader went away: ``gaitjax report runs | head``
-        return reader_gone()
 
 
 if __name__ == "__main__":

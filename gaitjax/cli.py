@@ -12,10 +12,11 @@ import argparse
 import math
 import os
 import sys
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from gaitjax.display import has_display
+from gaitjax.display import has_display, opens_window
 from gaitjax.errors import UsageError
 
 
@@ -23,17 +24,46 @@ class OneLineParser(argparse.ArgumentParser):
     """``argparse.ArgumentParser`` that reports an error in one line, exit status 2.
 
     A description or epilog taken from docstrings loses its reStructuredText literal
-    marks, which ``--help`` would otherwise print as they stand.
+    marks, which ``--help`` would otherwise print as they stand.  The options named in
+    ``dashed_values`` take a value that may start with "-" (``--waypoints -5,5``), which
+    argparse would take for an option.
     """
 
     def __init__(
-        self, *args: Any, description: str | None = None, epilog: str | None = None, **kwargs: Any
+        self,
+        *args: Any,
+        description: str | None = None,
+        epilog: str | None = None,
+        dashed_values: Sequence[str] = (),
+        **kwargs: Any,
     ):
         plain = [None if text is None else text.replace("``", "") for text in (description, epilog)]
         super().__init__(*args, description=plain[0], epilog=plain[1], **kwargs)
+        self.dashed_values = tuple(dashed_values)
+
+    def parse_known_args(  # type: ignore[override]
+        self, args: Sequence[str] | None = None, namespace: argparse.Namespace | None = None
+    ) -> tuple[argparse.Namespace, list[str]]:
+        args = list(sys.argv[1:] if args is None else args)
+        joined: list[str] = []
+        while args:
+            item = args.pop(0)
+            if item == "--":  # what follows is positional as it stands
+                joined += [item, *args]
+                break
+            if item in self.dashed_values and args:
+                item = f"{item}={args.pop(0)}"  # argparse reads "--x=-5" as a value
+            joined.append(item)
+        return super().parse_known_args(joined, namespace)
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(2, f"{self.prog}: error: {message}\n")
+
+    def _print_message(self, message: str, file: Any = None) -> None:
+        # argparse's own swallows an OSError: --help on a full disk would print
+        # nothing, exit 0.  Here it reaches run_command, one line and exit status 2.
+        if message:
+            (file or sys.stderr).write(message)
 
 
 #: The exit status of a command whose reader went away, as of one killed by SIGPIPE.
@@ -50,9 +80,44 @@ def reader_gone() -> int:
     Returns:
         ``PIPE_CLOSED``, the status Unix tools end with there.
     """
+    _stdout_to_null()
+    return PIPE_CLOSED
+
+
+def _stdout_to_null() -> None:
+    """Points standard output at the null device: what is left in its buffer goes
+    nowhere at exit, instead of failing again in Python's own flush, a traceback."""
     devnull = os.open(os.devnull, os.O_WRONLY)
     os.dup2(devnull, sys.stdout.fileno())
-    return PIPE_CLOSED
+
+
+def run_command(prog: str, command: Callable[[], int | None]) -> int:
+    """Runs a command's ``main`` and flushes standard output before it ends.
+
+    A write to a closed pipe ends quietly (``reader_gone``); one the system refuses
+    (``gaitjax report runs > /dev/full``, a full disk) is one line on stderr and exit
+    status 2.  The flush is here, not left to Python's exit, where its failure would
+    be a traceback and the status 120; argparse's ``--help`` is flushed here too.
+
+    Returns:
+        The command's exit status (0 where it returned None).
+    """
+    ended: SystemExit | None = None
+    try:
+        try:
+            status = command()
+        except SystemExit as exit_info:  # argparse's --help and its one-line errors
+            ended, status = exit_info, None
+        sys.stdout.flush()
+    except BrokenPipeError:  # its reader went away: ``gaitjax report runs | head``
+        return reader_gone()
+    except OSError as error:
+        _stdout_to_null()
+        print(f"{prog}: error: {os_error_line(error)}", file=sys.stderr)
+        return 2
+    if ended is not None:
+        raise ended
+    return status or 0
 
 
 def os_error_line(error: OSError) -> str:
@@ -72,35 +137,48 @@ def _ascii_number(convert: type, text: str) -> Any:
         return None
 
 
-def ascii_int(text: str) -> int:
-    """A whole number written in ASCII; ranges are checked where the value is used."""
-    value = _ascii_number(int, text)
-    if value is None:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number")
-    return value
+#: Every reader of a number argument (an argparse ``type=``): the one way numbers are
+#: read, so that each option refuses "٣", "nan" and the like alike.  A test walks every
+#: command's options and asserts that each number option uses one of these.
+NUMBER_READERS: set[Callable[[str], Any]] = set()
 
 
-def ascii_float(text: str) -> float:
-    """A number written in ASCII; ranges are checked where the value is used."""
-    value = _ascii_number(float, text)
-    if value is None:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number")
-    return value
+def _number_reader(
+    name: str, kind: type, what: str, accepts: Callable[[Any], bool]
+) -> Callable[[str], Any]:
+    """A ``type=`` for argparse: ``kind`` written in ASCII digits that ``accepts``, else
+    the one-line error "'TEXT' is not WHAT"."""
+
+    def read(text: str) -> Any:
+        value = _ascii_number(kind, text)
+        if value is None or not accepts(value):
+            raise argparse.ArgumentTypeError(f"{text!r} is not {what}")
+        return value
+
+    read.__name__ = read.__qualname__ = name  # argparse names it in some messages
+    NUMBER_READERS.add(read)
+    return read
 
 
-def positive_int(text: str) -> int:
-    """A count argument (``--repeats``, ``--batch``): a whole number of at least 1."""
-    if not (text.isascii() and text.isdigit()) or int(text) < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number of at least 1")
-    return int(text)
-
-
-def positive_float(text: str) -> float:
-    """A size argument (milliseconds, seconds): a finite number above 0."""
-    value = _ascii_number(float, text)
-    if value is None or not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number above 0")
-    return value
+#: Whole numbers: any (a seed; ranges checked where used), from 0 (a rank), from 1 (a
+#: count: --jobs, --repeats, --fps).
+ascii_int = _number_reader("ascii_int", int, "a whole number", lambda v: True)
+non_negative_int = _number_reader(
+    "non_negative_int", int, "a whole number of at least 0", lambda v: v >= 0
+)
+positive_int = _number_reader("positive_int", int, "a whole number of at least 1", lambda v: v >= 1)
+#: Finite numbers: any (ranges checked where used), from 0 (a tolerance), above 0 (a
+#: size: milliseconds, seconds, a radius).
+ascii_float = _number_reader("ascii_float", float, "a finite number", math.isfinite)
+non_negative_float = _number_reader(
+    "non_negative_float",
+    float,
+    "a finite number of at least 0",
+    lambda v: math.isfinite(v) and v >= 0,
+)
+positive_float = _number_reader(
+    "positive_float", float, "a finite number above 0", lambda v: math.isfinite(v) and v > 0
+)
 
 
 def given_path(text: str) -> Path:
@@ -139,7 +217,7 @@ def video_path(text: str) -> Path:
 def frame_size(text: str) -> tuple[int, int]:
     """``--size WxH`` as (height, width): even (H.264's yuv420p needs it), 16 to 4096."""
     width, sep, height = text.lower().partition("x")
-    if not (sep and width.isdigit() and height.isdigit()):
+    if not (sep and text.isascii() and width.isdigit() and height.isdigit()):  # not "٣٢٠"
         raise argparse.ArgumentTypeError(f"{text!r} is not WIDTHxHEIGHT, e.g. 640x480")
     size = (int(height), int(width))
     if any(v % 2 or not 16 <= v <= 4096 for v in size):
@@ -147,11 +225,7 @@ def frame_size(text: str) -> tuple[int, int]:
     return size
 
 
-def frame_rate(text: str) -> int:
-    """``--fps``: a whole number of frames per second, at least 1."""
-    if not text.isdigit() or int(text) < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number of at least 1")
-    return int(text)
+NUMBER_READERS.add(frame_size)
 
 
 def add_video_arguments(parser: argparse.ArgumentParser) -> None:
@@ -171,7 +245,7 @@ def add_video_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--fps",
-        type=frame_rate,
+        type=positive_int,
         default=25,
         help="video frames per second (default 25); it plays at the simulation's speed",
     )
@@ -183,12 +257,71 @@ def add_video_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def check_viewer(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
-    """Refuses ``--viewer`` in one line, exit status 2, where no display exists."""
-    if args.viewer and not has_display():
+    """Refuses ``--viewer`` in one line, exit status 2, where no display exists or the
+    one named cannot be reached: before any simulation."""
+    if not args.viewer:
+        return
+    if not has_display():
         parser.error(
             "--viewer needs a display, and neither DISPLAY nor WAYLAND_DISPLAY is set; "
             "use --video PATH to render offscreen"
         )
+    if not opens_window():
+        named = os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+        parser.error(
+            f"--viewer cannot open a window on the display {named!r} (GLFW does not "
+            "initialise there); use --video PATH to render offscreen"
+        )
+
+
+def render_video(
+    path: Path,
+    robot: Any,
+    controls: Any,
+    fitness: Any,
+    trajectory: Any,
+    size: tuple[int, int] = (480, 640),
+    fps: int = 25,
+) -> str:
+    """Renders a simulation to the video ``path`` (``gaitjax.render.save_video``).
+
+    Args:
+        path: ``.mp4`` or ``.gif``.
+        robot: the ``gaitjax.robot.Robot`` simulated.
+        controls: (steps, 12) joint targets.
+        fitness: the ``gaitjax.fitness.FitnessConfig`` (target, units, control rate).
+        trajectory: (steps, 3) tracked positions of a simulation of ``controls``, metres.
+        size: height and width of a frame, pixels.
+        fps: frames per second asked for (a GIF's are capped: ``render.shown_fps``).
+
+    Returns:
+        The line that says what was written.
+
+    Raises:
+        UsageError: the video cannot be rendered (no OpenGL) or its frame rate is
+            above the control rate.
+        OSError: it could not be written (a full disk); nothing was replaced.
+    """
+    # Imported here: MuJoCo must be imported after the command chose its GL backend.
+    import mujoco
+
+    from gaitjax import render
+
+    try:
+        count = render.save_video(
+            path, robot.model, controls, robot.substeps, fitness, trajectory, size, fps
+        )
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+    except (mujoco.FatalError, RuntimeError) as error:
+        raise UsageError(
+            f"cannot render offscreen ({error}); rendering without a display needs "
+            "OSMesa (Debian's libosmesa6) or EGL, chosen by MUJOCO_GL=osmesa or egl"
+        ) from None
+    shown = render.shown_fps(path, fps)
+    capped = f" (a GIF shows at most {shown}; {fps} asked)" if shown != fps else ""
+    height, width = size
+    return f"wrote {path}: {count} frames, {width}x{height} at {shown} fps{capped}"
 
 
 def present(
@@ -204,38 +337,18 @@ def present(
         trajectory: (steps, 3) tracked positions of a simulation of ``controls``, metres.
 
     Raises:
-        UsageError: the video cannot be rendered (no OpenGL) or its frame rate is
-            above the control rate; the viewer cannot open.
+        UsageError: the video cannot be rendered (``render_video``); the viewer
+            cannot open.
+        OSError: the video could not be written (a full disk).
     """
-    if args.video is None and not args.viewer:
-        return
-    # Imported here: MuJoCo must be imported after the command chose its GL backend.
-    import mujoco
-
-    from gaitjax import render
-
     if args.video is not None:
-        try:
-            count = render.save_video(
-                args.video,
-                robot.model,
-                controls,
-                robot.substeps,
-                fitness,
-                trajectory,
-                args.size,
-                args.fps,
-            )
-        except ValueError as error:
-            raise UsageError(str(error)) from None
-        except (mujoco.FatalError, RuntimeError) as error:
-            raise UsageError(
-                f"cannot render offscreen ({error}); rendering without a display needs "
-                "OSMesa (Debian's libosmesa6) or EGL, chosen by MUJOCO_GL=osmesa or egl"
-            ) from None
-        height, width = args.size
-        print(f"wrote {args.video}: {count} frames, {width}x{height} at {args.fps} fps")
+        line = render_video(args.video, robot, controls, fitness, trajectory, args.size, args.fps)
+        print(line)
     if args.viewer:
+        import mujoco
+
+        from gaitjax import render
+
         try:
             render.show(robot.model, controls, robot.substeps, fitness, trajectory)
         except (mujoco.FatalError, RuntimeError) as error:  # e.g. a display that refuses

@@ -9,7 +9,14 @@ from __future__ import annotations
 
 import sys
 
-from gaitjax.cli import OneLineParser, add_video_arguments, check_viewer, os_error_line, present
+from gaitjax.cli import (
+    OneLineParser,
+    add_video_arguments,
+    check_viewer,
+    os_error_line,
+    present,
+    run_command,
+)
 from gaitjax.display import choose_gl_for
 from gaitjax.errors import UsageError
 
@@ -68,4 +75,4 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.demo") ->
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_command("python -m gaitjax.demo", main))

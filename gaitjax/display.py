@@ -62,7 +62,9 @@ def choose_gl(render: bool = False) -> str | None:
         if not named and not has_display() and ctypes.util.find_library("OSMesa"):
             os.environ["MUJOCO_GL"] = "osmesa"
         return None
-    if not named and has_display():
+    # On a display MuJoCo's default (GLFW) comes first; a display that cannot be
+    # reached (DISPLAY=:99) falls back to the offscreen platforms like a broken MUJOCO_GL.
+    if not named and has_display() and renders("glfw"):
         return None
     for candidate in dict.fromkeys([named, *OFFSCREEN]):
         if candidate and candidate in gl_values() and renders(candidate):
@@ -75,14 +77,34 @@ def choose_gl_for(prog: str, render: bool, hint: str = "") -> bool:
     """``choose_gl(render)`` for a command: prints the platform it renders with; where
     none works, prints one error line on stderr (ending in ``hint``, if any) and
     returns False (exit status 2)."""
+    named = os.environ.get("MUJOCO_GL", "").strip()
     try:
         gl = choose_gl(render=render)
     except NoOffscreenGLError as error:
         print(f"{prog}: error: {error}{'; ' + hint if hint else ''}", file=sys.stderr)
         return False
     if gl:
-        print(f"rendering offscreen with MUJOCO_GL={gl}", flush=True)
+        # Where the platform asked for (MUJOCO_GL's, or the display's) does not render.
+        asked = f"MUJOCO_GL={named}" if named else "the display" if has_display() else ""
+        instead = f"{asked} does not render here; " if asked and gl != named.lower() else ""
+        print(f"{instead}rendering offscreen with MUJOCO_GL={gl}", flush=True)
     return True
+
+
+#: Initialises GLFW, as MuJoCo's viewer does before it opens its window.
+_WINDOW_PROBE = "import glfw, sys; sys.exit(0 if glfw.init() else 1)"
+
+
+def opens_window() -> bool:
+    """Whether GLFW initialises on the display named (in a child process: its failure
+    in MuJoCo's viewer thread ends this process with status 1 and no word of why)."""
+    try:
+        done = subprocess.run(
+            [sys.executable, "-c", _WINDOW_PROBE], capture_output=True, timeout=120
+        )
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+    return done.returncode == 0
 
 
 def renders(gl: str) -> bool:

@@ -24,7 +24,15 @@ import jax
 from gaitjax import config as cfg
 from gaitjax import jit_cache, rundir
 from gaitjax.checkpoint import CheckpointError
-from gaitjax.cli import OneLineParser, ascii_int, given_path, os_error_line, reader_gone
+from gaitjax.cli import (
+    OneLineParser,
+    ascii_int,
+    given_path,
+    non_negative_int,
+    os_error_line,
+    positive_int,
+    reader_gone,
+)
 from gaitjax.errors import UsageError
 from gaitjax.grid import ALGORITHMS
 from gaitjax.loop import Progress, Start, run_experiment
@@ -106,8 +114,12 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
         "multi-host runs (jax.distributed; start the same command on every host)"
     )
     distributed.add_argument("--coordinator", metavar="HOST:PORT", help="address of process 0")
-    distributed.add_argument("--num-processes", type=int, help="number of processes in all")
-    distributed.add_argument("--process-id", type=int, help="this process's rank, 0 to N-1")
+    distributed.add_argument(
+        "--num-processes", type=positive_int, help="number of processes in all"
+    )
+    distributed.add_argument(
+        "--process-id", type=non_negative_int, help="this process's rank, 0 to N-1"
+    )
     return parser
 
 
@@ -118,9 +130,7 @@ def join_processes(args: argparse.Namespace) -> None:
         return
     if any(value is None for value in given):
         raise UsageError("--coordinator, --num-processes and --process-id go together")
-    if args.num_processes < 1:
-        raise UsageError(f"--num-processes must be at least 1, got {args.num_processes}")
-    if not 0 <= args.process_id < args.num_processes:
+    if args.process_id >= args.num_processes:
         raise UsageError(f"--process-id must lie in 0..{args.num_processes - 1}")
     if jax.config.jax_platforms in (None, "", "cpu") or jax.config.jax_platforms.startswith("cpu"):
         # CPU devices of different processes talk through gloo.

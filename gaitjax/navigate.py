@@ -30,6 +30,7 @@ which replays from rest to the same path.
 from __future__ import annotations
 
 import argparse
+import io
 import json
 import math
 import os
@@ -41,10 +42,24 @@ from typing import Protocol
 
 import numpy as np
 
-from gaitjax.cli import OneLineParser, ascii_float, given_path, os_error_line, video_path
+from gaitjax.cli import (
+    OneLineParser,
+    ascii_float,
+    given_path,
+    os_error_line,
+    render_video,
+    run_command,
+    video_path,
+)
 from gaitjax.display import choose_gl_for
 from gaitjax.errors import UsageError
-from gaitjax.rundir import enclosing_run, is_run_directory, read_steps
+from gaitjax.rundir import (
+    enclosing_run,
+    is_run_directory,
+    read_steps,
+    write_atomic,
+    write_json,
+)
 
 PROG = "python -m gaitjax.navigate"
 #: Beyond this bearing (degrees) the follower backs up, where it can.
@@ -269,11 +284,19 @@ def load_primitives(run: Path, folder: Path) -> tuple[dict[str, Primitive], obje
 
 
 def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
-    parser = OneLineParser(prog=prog, description=__doc__.split("\n\n")[0])
+    # "--waypoints -5,5" is a value, not an option: read as "--waypoints=-5,5".
+    parser = OneLineParser(
+        prog=prog, description=__doc__.split("\n\n")[0], dashed_values=("--waypoints",)
+    )
     parser.add_argument(
         "run", type=given_path, help="a finished co-evolution run (its gait: forward)"
     )
-    parser.add_argument("--waypoints", required=True, help="x,y;x,y;... block edges")
+    parser.add_argument(
+        "--waypoints",
+        required=True,
+        metavar="X,Y;X,Y;...",
+        help='waypoints in block edges from the start, e.g. "0,20;-5,5" (quote the ;)',
+    )
     parser.add_argument("--primitives", type=given_path, help="primitive runs (RUN-primitives)")
     parser.add_argument("--segment", type=ascii_float, default=2.0, help="seconds per decision (2)")
     parser.add_argument("--seconds", type=ascii_float, default=120.0, help="time limit (120)")
@@ -426,13 +449,8 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
             turn_within=args.turn_within,
         )
         out.mkdir(parents=True, exist_ok=True)
-        record = relative_paths(result.record, out)
-        (out / "navigate.json").write_text(json.dumps(record, indent=2) + "\n")
-        poses = np.concatenate(result.walk.poses)
-        plot_path(out / "path.png", poses, np.asarray(result.record["waypoints"]),
-                  np.asarray(result.record["waypoint_errors"]))  # fmt: skip
-        if args.video is not None:
-            save_walk_video(args.video, result)
+        write_results(out, relative_paths(result.record, out), np.concatenate(result.walk.poses))
+        filmed = save_walk_video(args.video, result) if args.video is not None else None
     except (UsageError, OSError) as error:  # OSError: a full disk, an unwritable folder
         line = os_error_line(error) if isinstance(error, OSError) else error
         print(f"{prog}: error: {line}", file=sys.stderr)
@@ -442,27 +460,37 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
         f"{len(r['choices'])} primitives in {r['seconds']:.0f} s; waypoint error mean "
         f"{r['mean_error']:.2f}, worst {r['worst_error']:.2f} block edges; results in {out}"
     )
+    if filmed is not None:
+        print(filmed)
     return 0
 
 
-def save_walk_video(path: Path, result: Navigation) -> None:
-    """Films a navigation through the replay renderer, the last waypoint marked."""
-    import dataclasses
+def write_results(out: Path, record: dict, poses: np.ndarray) -> None:
+    """Writes ``navigate.json`` and ``path.png`` to ``out``, each through a temporary
+    file and a rename: a full disk leaves the earlier navigation's files whole."""
+    write_json(out / "navigate.json", record)
+    image = io.BytesIO()
+    waypoints, errors = (np.asarray(record[k]) for k in ("waypoints", "waypoint_errors"))
+    plot_path(image, poses, waypoints, errors)
+    write_atomic(out / "path.png", image.getvalue())
 
-    from gaitjax.render import save_video
+
+def save_walk_video(path: Path, result: Navigation) -> str:
+    """Films a navigation through the replay renderer, the last waypoint marked;
+    returns the line that says what was written."""
+    import dataclasses
 
     edge = result.fitness.block_edge
     xy = np.concatenate(result.walk.poses)[:, :2] * edge
     trajectory = np.concatenate([xy, np.zeros((len(xy), 1))], axis=1)
     fitness = dataclasses.replace(result.fitness, target=tuple(result.record["waypoints"][-1]))
     controls = np.concatenate(result.walk.controls)
-    try:
-        save_video(path, result.robot.model, controls, result.robot.substeps, fitness, trajectory)
-    except ValueError as error:
-        raise UsageError(str(error)) from None
+    return render_video(path, result.robot, controls, fitness, trajectory)
 
 
-def plot_path(path: Path, poses: np.ndarray, waypoints: np.ndarray, errors: np.ndarray) -> None:
+def plot_path(
+    path: Path | io.BytesIO, poses: np.ndarray, waypoints: np.ndarray, errors: np.ndarray
+) -> None:
     """The walked path with the waypoints, each labelled with its error."""
     import matplotlib
 
@@ -480,9 +508,9 @@ def plot_path(path: Path, poses: np.ndarray, waypoints: np.ndarray, errors: np.n
     axes.set_ylabel("y (block edges)")
     axes.legend(loc="best")
     figure.tight_layout()
-    figure.savefig(path, dpi=120)
+    figure.savefig(path, dpi=120, format="png")
     plt.close(figure)
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_command(PROG, main))

@@ -274,21 +274,24 @@ def write_video(path: Path, images: Iterable[np.ndarray], fps: int) -> int:
         path: ``.mp4`` (H.264 in yuv420p, which needs an even width and height) or
             ``.gif`` (each frame reduced to 64 colours).
         images: (height, width, 3) uint8 RGB frames, all of one size.
-        fps: frames per second.
+        fps: frames per second; a GIF's at most ``GIF_MAX_FPS``.
 
     Returns:
         The number of frames written.
 
     Raises:
-        ValueError: another suffix, or no frames.
+        ValueError: another suffix, no frames, or a GIF above ``GIF_MAX_FPS``.
+        OSError: the video could not be written whole (a full disk); ``path`` is as
+            it was.
     """
     import imageio.v2 as iio  # imported here: only videos need it
-    import imageio.v3 as iio3
 
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in VIDEO_SUFFIXES:
         raise ValueError(f"{path}: a video must end in {' or '.join(VIDEO_SUFFIXES)}")
+    if suffix == ".gif" and not 1 <= fps <= GIF_MAX_FPS:
+        raise ValueError(f"a GIF shows 1 to {GIF_MAX_FPS} frames per second, got {fps}")
     # Encoded in a folder beside the target and renamed: an interrupted encode leaves
     # no half video under the name (a folder, as the GIF writer appends to a file).
     folder = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}."))
@@ -308,11 +311,7 @@ def write_video(path: Path, images: Iterable[np.ndarray], fps: int) -> int:
                     writer.append_data(image)
                     count += 1
         else:
-            with iio3.imopen(temporary, "w", plugin="pillow") as out:
-                for image in images:
-                    # duration in milliseconds; bits=6 reduces each frame to 64 colours.
-                    out.write(image, is_batch=False, duration=1000 / fps, loop=0, bits=6)
-                    count += 1
+            count = _write_gif(temporary, images, fps)
         if not count:
             raise ValueError(f"{path}: no frames to write")
         _check_video(temporary, path, count)
@@ -321,6 +320,45 @@ def write_video(path: Path, images: Iterable[np.ndarray], fps: int) -> int:
         temporary.unlink(missing_ok=True)
         folder.rmdir()
     return count
+
+
+#: The highest frame rate a GIF plays at: its frame delays are whole hundredths of a
+#: second, and browsers show a delay under two hundredths as a tenth of a second.
+GIF_MAX_FPS = 50
+
+
+def shown_fps(path: Path, fps: int) -> int:
+    """The frame rate a video at ``path`` is made at for ``fps`` asked: a GIF's is at
+    most ``GIF_MAX_FPS`` (the frames between are dropped; it plays at true speed)."""
+    return min(fps, GIF_MAX_FPS) if Path(path).suffix.lower() == ".gif" else fps
+
+
+def gif_delays(count: int, fps: int) -> list[int]:
+    """The delays of ``count`` GIF frames at ``fps`` (1 to ``GIF_MAX_FPS``), in
+    hundredths of a second: each the next whole hundredth of frame time, so that they
+    add up to the true duration (1000 / 30 ms cut to 3 hundredths would play 10 % fast)."""
+    ends = [(200 * i + fps) // (2 * fps) for i in range(count + 1)]  # rounded, in integers
+    return [b - a for a, b in zip(ends, ends[1:], strict=False)]
+
+
+def _write_gif(path: Path, images: Iterable[np.ndarray], fps: int) -> int:
+    """Writes frames as a looping GIF of 64 colours; returns their number.
+
+    Written by Pillow itself in one call: imageio's writer saves at its close, and a
+    failure there (a full disk) is raised again from its finaliser, a traceback.
+    """
+    frames = [Image.fromarray(image).quantize(colors=64) for image in images]
+    if frames:
+        delays = gif_delays(len(frames), fps)
+        frames[0].save(
+            path,
+            format="GIF",
+            save_all=True,
+            append_images=frames[1:],
+            duration=[10 * d for d in delays],  # Pillow takes milliseconds
+            loop=0,
+        )
+    return len(frames)
 
 
 def _check_video(encoded: Path, path: Path, count: int) -> None:
@@ -383,12 +421,14 @@ def save_video(
         trajectory: (steps, 3) tracked positions in metres, from a simulation of the
             same controls: the camera frames them with the start and the target.
         size: height and width of a frame, pixels.
-        fps: frames per second; the video plays at the simulation's speed.
+        fps: frames per second (a GIF's at most ``GIF_MAX_FPS``: ``shown_fps``); the
+            video plays at the simulation's speed.
 
     Returns:
         The number of frames written.
     """
     camera = overview_of(model, fitness, trajectory, size[1] / size[0])
+    fps = shown_fps(path, fps)
     at = frame_steps(len(controls), fitness.control_hz, fps)
     return write_video(path, frames(model, controls, substeps, at, fitness, camera, size), fps)
 

@@ -31,8 +31,10 @@ from gaitjax.cli import (
     add_video_arguments,
     check_viewer,
     given_path,
+    non_negative_float,
     os_error_line,
     present,
+    run_command,
 )
 from gaitjax.display import choose_gl_for
 from gaitjax.errors import UsageError
@@ -323,7 +325,7 @@ def build_parser(prog: str) -> OneLineParser:
     )
     parser.add_argument(
         "--tolerance",
-        type=float,
+        type=non_negative_float,
         default=TOLERANCE,
         help=f"largest fitness difference that still reproduces (default {TOLERANCE:g})",
     )
@@ -343,8 +345,6 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.replay") 
     """
     parser = build_parser(prog)
     args = parser.parse_args(argv)
-    if not (math.isfinite(args.tolerance) and args.tolerance >= 0):
-        parser.error(f"--tolerance must be a finite number of at least 0, got {args.tolerance}")
     if len(args.runs) > 1 and (args.video is not None or args.viewer):
         parser.error("--video and --viewer show one run; give one RUN")
     check_viewer(parser, args)
@@ -369,4 +369,4 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.replay") 
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_command("python -m gaitjax.replay", main))

@@ -38,7 +38,7 @@ from typing import NamedTuple
 
 import gaitjax
 from gaitjax import config as cfg
-from gaitjax.cli import OneLineParser, given_path, os_error_line
+from gaitjax.cli import OneLineParser, given_path, os_error_line, positive_int
 from gaitjax.grid import ALGORITHMS
 from gaitjax.provenance import code_version
 
@@ -214,7 +214,7 @@ def _main(argv: list[str] | None, prog: str, default_results: Path) -> int:
     parser.add_argument(
         "--scale", choices=list(cfg.SCALES), default="quick", help="run size (default: quick)"
     )
-    parser.add_argument("--seeds", type=int, default=10, help="seeds 0..N-1 (default: 10)")
+    parser.add_argument("--seeds", type=positive_int, default=10, help="seeds 0..N-1 (default: 10)")
     parser.add_argument(
         "--algos",
         nargs="+",
@@ -223,7 +223,10 @@ def _main(argv: list[str] | None, prog: str, default_results: Path) -> int:
         help="algorithms (default: all six)",
     )
     parser.add_argument(
-        "--jobs", type=int, default=os.cpu_count() or 1, help="runs at once (default: one per core)"
+        "--jobs",
+        type=positive_int,
+        default=os.cpu_count() or 1,
+        help="runs at once (default: one per core)",
     )
     parser.add_argument(
         "--results",
@@ -244,8 +247,8 @@ def _main(argv: list[str] | None, prog: str, default_results: Path) -> int:
     )
     args = parser.parse_args(argv)
     args.algos = list(dict.fromkeys(args.algos))  # --algos sine sine: one of each run
-    if not 1 <= args.seeds <= MAX_SEEDS or args.jobs < 1:
-        parser.error(f"--seeds must be from 1 to {MAX_SEEDS:,} and --jobs at least 1")
+    if args.seeds > MAX_SEEDS:
+        parser.error(f"--seeds must be from 1 to {MAX_SEEDS:,}")
     try:
         settings = planned_settings(args)
         if args.ray is not None:  # before any work: no Ray, or no cluster there

@@ -495,3 +495,130 @@ def test_a_runs_per_step_array_is_read_or_refused_in_one_line(tmp_path, content,
     good = np.zeros((5, 3), np.float32)
     np.save(path, good)
     np.testing.assert_array_equal(rundir.read_steps(path, 3), good)
+
+
+def parsers_of_every_command(monkeypatch) -> dict[str, object]:
+    """Each command's parser, caught as it parses (before the command does anything)."""
+    import importlib
+
+    from gaitjax import cli
+    from gaitjax.__main__ import COMMANDS
+
+    class ParsedError(Exception):
+        pass
+
+    seen = []
+
+    def parse(self, args=None, namespace=None):
+        seen.append(self)
+        raise ParsedError
+
+    monkeypatch.setattr(cli.OneLineParser, "parse_args", parse)
+    caught = {}
+    for name, (module, _) in {**COMMANDS, "reality_gap": ("gaitjax.reality_gap", "")}.items():
+        with pytest.raises(ParsedError):
+            importlib.import_module(module).main(["x"])
+        caught[name] = seen[-1]
+    return caught
+
+
+def test_every_number_option_of_every_command_is_read_by_the_shared_readers(monkeypatch):
+    from gaitjax.cli import NUMBER_READERS
+
+    checked = []
+    for name, parser in parsers_of_every_command(monkeypatch).items():
+        for action in parser._actions:
+            default = action.default
+            numbers = default if isinstance(default, list | tuple) else [default]
+            numeric = any(isinstance(v, int | float) and not isinstance(v, bool) for v in numbers)
+            if action.type in NUMBER_READERS:
+                checked.append(f"{name} {action.dest}")
+            else:
+                # A number option read otherwise would take "٣" or "nan" (int, float).
+                assert action.type not in (int, float) and not numeric, (name, action.dest)
+    assert {"demo fps", "replay tolerance", "navigate seconds", "run seed", "grid jobs"} <= set(
+        checked
+    )
+
+
+@pytest.mark.parametrize("text", ["\u0663", "\uff11", "nan", "inf", "-inf", "", "1.5x", "1e999"])
+def test_the_number_readers_refuse_non_ascii_digits_and_non_finite_numbers(text):
+    import argparse
+
+    from gaitjax.cli import NUMBER_READERS
+
+    for read in NUMBER_READERS:
+        with pytest.raises(argparse.ArgumentTypeError, match=repr(text)):
+            read(text)
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["demo", "--fps", "\u0663"],
+        ["demo", "--size", "\u0663\u0662x\u0663\u0662"],
+        ["replay", "x", "--tolerance", "nan"],
+        ["navigate", "x", "--waypoints", "0,1", "--radius", "inf"],
+        ["grid", "--jobs", "0"],
+        ["run", "--num-processes", "\u0662"],
+    ],
+)
+def test_number_options_refuse_in_one_line(argv, capsys):
+    from gaitjax.__main__ import main as gaitjax_main
+
+    with pytest.raises(SystemExit) as refused:
+        gaitjax_main(argv)
+    err = capsys.readouterr().err
+    assert refused.value.code == 2 and err.count("\n") == 1, err
+    assert f"argument {argv[-2]}: " in err and "Traceback" not in err, err
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="no /dev/full")
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["gaitjax", "--help"],
+        ["gaitjax", "report", "--help"],
+        ["gaitjax.navigate", "--help"],
+        ["gaitjax.experiment", "--print-config", "--algo", "sine", "--scale", "smoke"],
+    ],
+)
+def test_standard_output_on_a_full_disk_is_one_line_and_status_2(argv):
+    with open("/dev/full", "w") as full:
+        done = subprocess.run(
+            [sys.executable, "-m", *argv], stdout=full, stderr=subprocess.PIPE, text=True, cwd=ROOT
+        )
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.count("\n") == 1 and "No space left on device" in done.stderr, done.stderr
+
+
+def test_negative_waypoints_are_values_not_options(tmp_path, capsys):
+    from gaitjax.navigate import build_parser
+    from gaitjax.navigate import main as navigate
+
+    parser = build_parser()
+    for argv in (["r", "--waypoints", "-5,5"], ["r", "--waypoints=-5,5"]):
+        assert parser.parse_args(argv).waypoints == "-5,5"
+    assert parser.parse_args(["--waypoints", "1,2", "--", "--waypoints"]).run == Path("--waypoints")
+    # Past the parser: the run is looked for, not "expected one argument".
+    assert navigate([str(tmp_path / "none"), "--waypoints", "-5,5;-5.5,-2"]) == 2
+    assert "no config.json" in capsys.readouterr().err
+
+
+def test_a_navigation_on_a_full_disk_keeps_the_earlier_one(tmp_path, monkeypatch):
+    from gaitjax.navigate import write_results
+
+    record = {"waypoints": [[0.0, 10.0]], "waypoint_errors": [1.5], "mean_error": 1.5}
+    poses = np.array([[0.0, 0.0, 0.0], [0.0, 9.0, 0.1]])
+    write_results(tmp_path, record, poses)
+    assert json.loads((tmp_path / "navigate.json").read_text()) == record
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    assert set(before) == {"navigate.json", "path.png"}
+
+    def full(fd):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(rundir.os, "fsync", full)
+    with pytest.raises(OSError, match="No space"):
+        write_results(tmp_path, {**record, "mean_error": 9.0}, poses)
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before

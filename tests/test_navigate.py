@@ -105,7 +105,11 @@ def test_bad_waypoints_are_refused(text):
     ],
 )
 def test_bad_arguments_are_one_line_and_status_2(tmp_path, args, message, capsys):
-    assert main([str(tmp_path / "no-run"), *args]) == 2
+    try:
+        code = main([str(tmp_path / "no-run"), *args])
+    except SystemExit as refused:  # the parser's (a number that does not read)
+        code = refused.code
+    assert code == 2
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1
 

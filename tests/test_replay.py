@@ -130,6 +130,18 @@ def test_viewer_without_a_display_is_one_line_and_status_2(smoke_run, monkeypatc
     assert "--viewer needs a display" in capsys.readouterr().err
 
 
+def test_viewer_on_an_unreachable_display_is_one_line_and_status_2(smoke_run, monkeypatch, capsys):
+    # MuJoCo's viewer fails in its own thread there and ends the process with status
+    # 1, replay's "does not reproduce": GLFW is tried first, before any simulation.
+    monkeypatch.setenv("DISPLAY", ":99")
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    one_line_error([str(smoke_run), "--viewer"], capsys, "cannot open a window on the display")
+    with pytest.raises(SystemExit) as exit_info:
+        demo.main(["--viewer"])
+    assert exit_info.value.code == 2
+    assert "cannot open a window on the display ':99'" in capsys.readouterr().err
+
+
 def frames_of(path: Path) -> list[np.ndarray]:
     with imageio.get_reader(path) as reader:
         return [np.asarray(frame) for frame in reader]

@@ -7,7 +7,7 @@ import warnings
 from pathlib import Path
 
 import gaitjax.report
-from gaitjax.cli import OneLineParser, given_path, os_error_line
+from gaitjax.cli import OneLineParser, given_path, os_error_line, run_command
 from gaitjax.display import choose_gl_for
 
 
@@ -71,4 +71,4 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.report") 
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_command("python -m gaitjax.report", main))
