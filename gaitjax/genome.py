@@ -19,10 +19,11 @@ import jax.numpy as jnp
 import numpy as np
 
 from gaitjax import config as cfg
-from gaitjax import rundir
+from gaitjax import rundir, sine
 from gaitjax.algorithms import make_algorithm, make_builder
 from gaitjax.engine import gait_template
 from gaitjax.gait import GaitBuilder
+from gaitjax.gp import program
 
 GENOME_FILE = "best_genome.npz"
 
@@ -45,7 +46,8 @@ def load_genome(path: Path, like: Any) -> Any:
         The gait, numpy leaves of the recorded dtypes.
 
     Raises:
-        ValueError: the file's arrays do not match ``like``'s leaves, shapes or dtypes.
+        ValueError: the file's arrays do not match ``like``'s leaves, shapes or dtypes,
+            or hold values outside the encoding (``_out_of_range``).
     """
     leaves, treedef = jax.tree_util.tree_flatten_with_path(like)
     # A genome that is one array (sine, no decomposition) is stored under "".
@@ -68,10 +70,37 @@ def load_genome(path: Path, like: Any) -> Any:
                 f"{path}: {name or 'the genome'} is {value.dtype}{list(value.shape)}, the "
                 f"algorithm needs {template.dtype}{list(template.shape)}"
             )
-        if value.dtype.kind == "f" and not np.all(np.isfinite(value)):
-            raise ValueError(f"{path}: {name or 'the genome'} holds non-finite values")
+        problem = _out_of_range(name, value)
+        if problem is not None:
+            raise ValueError(f"{path}: {name or 'the genome'} {problem}; the file is damaged")
         values.append(value)
     return treedef.unflatten(values)
+
+
+def _out_of_range(name: str, value: np.ndarray) -> str | None:
+    """Why a genome's leaf holds values no algorithm makes (None where it holds none).
+
+    A leaf is known by its field's name: ``ops`` and ``consts`` of GP programs,
+    ``direction`` and ``phase`` of a coordination, and otherwise sine parameters.  An
+    opcode of 127 or a phase of 1e30 would replay as some other gait, which would read
+    as a run that does not reproduce rather than as a damaged file.
+    """
+    field = name.rsplit(".", 1)[-1]
+    if value.dtype.kind == "f" and not np.all(np.isfinite(value)):
+        return "holds non-finite values"
+    if field == "ops":
+        programs = program.Programs(value, np.zeros(value.shape, np.float32))
+        if not np.all(np.asarray(program.is_valid(programs))):
+            return f"holds no valid program (opcodes 0 to {program.NUM_OPS - 1}, in postfix)"
+    elif field == "direction":
+        if not np.all(np.isin(value, (0, 1))):
+            return "holds directions other than 0 and 1"
+    elif field == "phase":
+        if not np.all((value >= 0) & (value <= 1)):
+            return "holds phases outside 0..1"
+    elif field != "consts" and not np.all((value >= sine.LOWER) & (value <= sine.UPPER)):
+        return f"holds sine parameters ({', '.join(sine.PARAMS)}) outside their bounds"
+    return None
 
 
 def run_gait(run: Path) -> tuple[cfg.Config, Any]:

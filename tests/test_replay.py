@@ -218,3 +218,24 @@ def test_the_caption_fits_a_narrow_frame():
     assert columns.max() < frame.shape[1] - 1  # the band, and so the text, ends inside
     wide = overlay(np.zeros((480, 640, 3), np.uint8), lines).any(axis=2)
     assert np.flatnonzero(wide.any(axis=0)).max() < 400  # large frames keep their size
+
+
+@pytest.mark.parametrize(
+    "algo, leaf, value, needle",
+    [
+        ("gp_coevolution", ".leg.ops", 127, ".leg.ops holds no valid program"),
+        ("gp_coevolution", ".coordination.direction", 7, "directions other than 0 and 1"),
+        ("gp_coevolution", ".coordination.phase", 1e30, "phases outside 0..1"),
+        ("sine", "", 1e30, "the genome holds sine parameters"),
+    ],
+)
+def test_a_genome_outside_its_encoding_is_damaged_not_unreproduced(
+    algo, leaf, value, needle, tmp_path, capsys
+):
+    run = tmp_path / "run"
+    shutil.copytree(COMMITTED.parent.parent / algo / "seed0", run)
+    with np.load(run / GENOME_FILE) as data:
+        genome = {name: data[name] for name in data.files}
+    genome[leaf].flat[0] = value
+    np.savez(run / GENOME_FILE, **genome)
+    one_line_error([str(run)], capsys, str(run / GENOME_FILE), needle, "damaged")
