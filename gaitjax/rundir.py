@@ -20,6 +20,7 @@ import fcntl
 import io
 import json
 import os
+import re
 import tempfile
 import time
 from pathlib import Path
@@ -47,10 +48,17 @@ HISTORY_COLUMNS = (
 ADDED_HISTORY_COLUMNS = ("median", "walkers", "walkers_mean")
 
 
+#: The end of ``write_atomic``'s temporary names, ``.<target>.<8 random>.gaitjax-tmp``:
+#: distinctive, so that cleaning up after a kill never takes a user's ``.config.json.swp``.
+TEMPORARY_SUFFIX = ".gaitjax-tmp"
+
+
 def write_atomic(path: Path, data: bytes) -> None:
     """Writes ``data`` to ``path`` through a temporary file and a rename."""
     path = Path(path)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    handle, temporary = tempfile.mkstemp(
+        dir=path.parent, prefix=f".{path.name}.", suffix=TEMPORARY_SUFFIX
+    )
     try:
         os.chmod(temporary, 0o666 & ~_umask())  # mkstemp makes files private
         with os.fdopen(handle, "wb") as file:
@@ -354,15 +362,25 @@ class RunLock:
 
 def remove_temporaries(directory: Path) -> list[Path]:
     """Deletes the temporary files of atomic writes cut short by a kill; returns them."""
-    found = [p for p in Path(directory).glob(".*.*") if p.name != LOCK and _is_temporary(p)]
+    found = [p for p in Path(directory).glob(f".*{TEMPORARY_SUFFIX}") if _is_temporary(p)]
     for path in found:
         path.unlink(missing_ok=True)
     return found
 
 
+#: ``write_atomic``'s temporary names of a run's files: ``tempfile`` draws 8 characters.
+_TEMPORARY = re.compile(
+    rf"\.({'|'.join(map(re.escape, (CONFIG, *RUN_FILES)))})\.[a-z0-9_]{{8}}"
+    + re.escape(TEMPORARY_SUFFIX)
+)
+#: ``set_aside_orphans``'s folders (``unused_path``'s names).
+_ORPHANED = re.compile(r"orphaned-\d{8}-\d{6}(-\d+)?")
+
+
 def _is_temporary(path: Path) -> bool:
-    # ``write_atomic`` names them ".<target>.<random>" beside their target.
-    return path.is_file() and any(path.name.startswith(f".{n}.") for n in (CONFIG, *RUN_FILES))
+    # Only our own: an older gaitjax's ".config.json.<random>" cannot be told from a
+    # user's ".config.json.backup01", so it is left alone (and counts as foreign).
+    return path.is_file() and _TEMPORARY.fullmatch(path.name) is not None
 
 
 def unused_path(directory: Path, stem: str) -> Path:
@@ -404,7 +422,9 @@ def foreign_entries(directory: Path) -> list[str]:
     return sorted(
         p.name
         for p in directory.iterdir()
-        if p.name not in ours and not p.name.startswith("orphaned") and not _is_temporary(p)
+        if p.name not in ours
+        and not (p.is_dir() and _ORPHANED.fullmatch(p.name))
+        and not _is_temporary(p)
     )
 
 

@@ -142,16 +142,28 @@ def test_a_start_cut_short_before_config_json_can_be_started_again(tmp_path, cap
 
 def test_temporaries_of_killed_writes_are_removed_on_resume(stopped_run, tmp_path):
     run = copy_of(stopped_run, tmp_path)
-    stray = [run / ".config.json.x1y2", run / ".result.json.abc"]
+    stray = [run / ".config.json.x1y2_z3w.gaitjax-tmp", run / ".result.json.abcdefgh.gaitjax-tmp"]
     for path in stray:
         path.write_text("half")
     orbax_tmp = run / "checkpoints" / "7.orbax-checkpoint-tmp-123"
     orbax_tmp.mkdir()
-    keep = run / ".my_notes.txt"
-    keep.write_text("mine")
+    # A user's files that merely look like temporaries are theirs.
+    keep = [run / n for n in (".my_notes.txt", ".history.csv.bak", ".config.json.swp")]
+    keep += [run / ".config.json.backup01", run / ".result.json.x.gaitjax-tmp"]
+    for path in keep:
+        path.write_text("mine")
     assert main(["--resume", str(run), "--quiet"]) == 0
     assert not any(p.exists() for p in stray) and not orbax_tmp.exists()
-    assert keep.read_text() == "mine"
+    assert all(path.read_text() == "mine" for path in keep)
+
+
+@pytest.mark.parametrize("name", [".history.csv.bak", ".config.json.swp", "orphaned_notes.txt"])
+def test_a_folder_of_a_users_files_that_look_like_ours_is_not_empty(name, tmp_path, capsys):
+    (tmp_path / name).write_text("mine")
+    fails_cleanly([*SINE, "--out", str(tmp_path)], capsys, f"holds other files ({name})")
+    assert [p.name for p in tmp_path.iterdir()] == [name] and (
+        tmp_path / name
+    ).read_text() == "mine"
 
 
 # -- run-file edits between a kill and a resume -------------------------------------------
