@@ -179,7 +179,10 @@ class _Checkpoints:
 
 
 def _check_directory(out: Path, resume: bool) -> None:
-    """Refuses a start in a run's directory, a resume where there is none, or a non-folder."""
+    """Refuses a start in a run's directory, a resume where there is none, a non-folder,
+    or a path no run can finish in (``rundir.check_path``)."""
+    rundir.check_path(out)
+    rundir.check_path(out / "checkpoints")
     if out.exists() and not out.is_dir():
         raise UsageError(f"{out} is not a folder")
     if not resume and rundir.holds_run(out):
@@ -322,6 +325,7 @@ def run_experiment(
     primary = jax.process_index() == 0
     if primary:
         _check_directory(out, resume)
+    rundir.check_text(cfg.as_dict(config))
     try:
         robot = cfg.robot_of(config)
     except (FileNotFoundError, ValueError) as error:

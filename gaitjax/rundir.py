@@ -305,6 +305,53 @@ RUN_FILES = (
 )
 
 
+def check_path(path: Path) -> None:
+    """Refuses, before anything is written, a path that a run could not finish in.
+
+    Orbax and XLA take paths as UTF-8 text: a name holding other bytes (``$'x\\xff'``)
+    would fail at the first checkpoint, after the run's first files.  A link that
+    loops (to itself, or a ``checkpoints`` link in a circle) resolves nowhere.
+
+    Raises:
+        UsageError: ``path`` is no UTF-8 text or loops.
+    """
+    try:
+        os.fsencode(path).decode("utf-8")
+    except UnicodeDecodeError:
+        raise UsageError(
+            f"{os.fsencode(path)!r} is not UTF-8 text, which orbax and XLA need; rename it"
+        ) from None
+    try:
+        Path(path).resolve()
+    except (RuntimeError, OSError):  # Python 3.11 raises RuntimeError("Symlink loop ...")
+        raise UsageError(f"{path}: a symbolic link that loops; it leads to no folder") from None
+
+
+def check_text(settings: dict, where: str = "") -> None:
+    """Refuses settings holding text that is not UTF-8 (a ``primitive.source`` path of
+    other bytes): orbax writes them into every checkpoint as UTF-8 JSON.
+
+    Raises:
+        UsageError: naming the first such key.
+    """
+    for key, value in settings.items():
+        name = f"{where}{key}"
+        if isinstance(value, dict):
+            check_text(value, f"{name}.")
+        elif isinstance(value, str) and not _is_utf8(value):
+            raise UsageError(
+                f"{name}: {value.encode('utf-8', 'surrogateescape')!r} is not UTF-8 text"
+            )
+
+
+def _is_utf8(text: str) -> bool:
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:  # surrogates standing for undecodable bytes
+        return False
+    return True
+
+
 def holds_run(directory: Path) -> bool:
     """Whether ``directory`` holds a run: its ``config.json``, written first and atomically."""
     return (Path(directory) / CONFIG).is_file()

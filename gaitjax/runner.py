@@ -38,7 +38,9 @@ from typing import NamedTuple
 
 import gaitjax
 from gaitjax import config as cfg
+from gaitjax import rundir
 from gaitjax.cli import OneLineParser, given_path, os_error_line
+from gaitjax.errors import UsageError
 from gaitjax.grid import ALGORITHMS
 from gaitjax.provenance import code_version
 
@@ -253,6 +255,10 @@ def _main(argv: list[str] | None, prog: str, default_results: Path) -> int:
 
             connect(args.ray)
     except cfg.ConfigError as error:
+        parser.error(str(error))
+    try:
+        rundir.check_path(args.results)  # before any run writes its first files
+    except UsageError as error:
         parser.error(str(error))
     threads = max(1, (os.cpu_count() or 1) // args.jobs)
     extra = [f"--set={item}" for item in args.set]

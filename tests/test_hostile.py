@@ -339,6 +339,34 @@ def test_os_refusals_are_one_line(stopped_run, tmp_path, capsys):
     fails_cleanly(["--resume", str(run), "--quiet"], capsys, "is not a folder")
 
 
+def test_paths_no_run_can_finish_in_are_refused_before_any_file(stopped_run, tmp_path, capsys):
+    # os.fsdecode(b"\xff") is "\udcff": what Python makes of a name of other bytes.
+    fails_cleanly([*SINE, "--out", str(tmp_path / "x\udcff")], capsys, "b'", "not UTF-8 text")
+    (tmp_path / "self").symlink_to(tmp_path / "self")
+    fails_cleanly([*SINE, "--out", str(tmp_path / "self")], capsys, "a symbolic link that loops")
+    (tmp_path / "loop").mkdir()
+    (tmp_path / "loop" / "checkpoints").symlink_to(tmp_path / "loop" / "checkpoints")
+    fails_cleanly([*SINE, "--out", str(tmp_path / "loop")], capsys, "checkpoints: a symbolic")
+    assert sorted(p.name for p in tmp_path.rglob("*")) == ["checkpoints", "loop", "self"]
+    run = copy_of(stopped_run, tmp_path)
+    subprocess.run(["rm", "-rf", str(run / "checkpoints")], check=True)
+    (run / "checkpoints").symlink_to(run / "checkpoints")
+    files = {p: p.read_bytes() for p in run.iterdir() if p.is_file()}
+    fails_cleanly(["--resume", str(run), "--quiet"], capsys, "checkpoints: a symbolic")
+    assert {p: p.read_bytes() for p in run.iterdir() if p.is_file()} == files
+
+
+def test_a_grid_on_a_results_folder_of_other_bytes_is_refused(tmp_path, capsys):
+    from gaitjax.runner import main as grid
+
+    results = tmp_path / "r\udcff"
+    with pytest.raises(SystemExit) as exit_info:  # the parser's one-line error
+        grid(["--scale", "smoke", "--seeds", "1", "--algos", "sine", "--results", str(results)])
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2 and err.count("\n") == 1, err
+    assert "not UTF-8 text" in err and not results.exists(), err
+
+
 # -- settings checked before any file is written -------------------------------------------
 
 
@@ -370,6 +398,8 @@ def test_os_refusals_are_one_line(stopped_run, tmp_path, capsys):
         (["--set", "algo=gp"], "selects a preset"),
         (["--set", "simulation.mjx_impl=cuda"], "mjx_impl must be one of jax, warp"),
         (["--set", "simulation.mjx_impl=warp"], "an implementation of the mjx backend"),
+        # A primitive's source path of non-UTF-8 bytes: orbax writes the config as UTF-8.
+        (["--set", "primitive.source=runs/x\udcff"], "primitive.source: b'runs/x\\xff' is not"),
     ],
 )
 def test_hostile_settings_are_refused_before_any_file(args, needle, tmp_path, capsys):
