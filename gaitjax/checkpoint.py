@@ -16,9 +16,12 @@ machine's paths and reads the same wherever it is moved.
 
 from __future__ import annotations
 
+import contextlib
+import os
+import re
 import shutil
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -54,6 +57,21 @@ def step_folders(directory: Path) -> dict[int, bool]:
 def finished_steps(directory: Path) -> list[int]:
     """The steps whose checkpoints in ``directory`` are complete."""
     return sorted(step for step, complete in step_folders(directory).items() if complete)
+
+
+def _system_error(error: Exception) -> OSError | None:
+    """The system's refusal inside an error of orbax's writes, or None for another error.
+
+    Orbax's own files fail with a bare ``OSError``; TensorStore's array writes with a
+    ``ValueError`` that carries the ``os_error_code`` (a full disk: 28, ENOSPC).
+    """
+    if isinstance(error, OSError):
+        return error
+    found = re.search(r"os_error_code='?(\d+)", str(error))
+    if isinstance(error, ValueError) and found:
+        code = int(found.group(1))
+        return OSError(code, os.strerror(code))
+    return None
 
 
 class CheckpointError(RuntimeError):
@@ -102,15 +120,31 @@ class Checkpointer:
             tallies: host-side counts of the run so far (staged evaluation's), JSON;
                 ``tallies`` gives them back.
         """
-        self._manager.save(
-            step,
-            args=ocp.args.Composite(
-                state=ocp.args.StandardSave(state),
-                config=ocp.args.JsonSave(config),
-                tallies=ocp.args.JsonSave(tallies or {}),
-            ),
-            force=True,
-        )
+        with self._writing():  # orbax raises a failed background save at the next one
+            self._manager.save(
+                step,
+                args=ocp.args.Composite(
+                    state=ocp.args.StandardSave(state),
+                    config=ocp.args.JsonSave(config),
+                    tallies=ocp.args.JsonSave(tallies or {}),
+                ),
+                force=True,
+            )
+
+    @contextlib.contextmanager
+    def _writing(self) -> Iterator[None]:
+        """Raises what the system refused to orbax's writes (a full disk) as an
+        ``OSError`` naming this folder: orbax's own name no path, or one deep inside a
+        temporary folder.  A resume continues from the last step that was written."""
+        try:
+            yield
+        except (OSError, ValueError) as error:
+            refused = _system_error(error)
+            if refused is None:
+                raise
+            code = refused.errno
+            reason = refused.strerror or (os.strerror(code) if code else str(refused))
+            raise OSError(code, reason, str(self.directory)) from None
 
     def tallies(self, step: int) -> dict:
         """The ``tallies`` saved with ``step``; empty for a checkpoint written without."""
@@ -124,7 +158,8 @@ class Checkpointer:
 
     def wait(self) -> None:
         """Returns when every save started so far is on disk."""
-        self._manager.wait_until_finished()
+        with self._writing():
+            self._manager.wait_until_finished()
         forget_paths(self.directory)
 
     def restore(
@@ -197,6 +232,7 @@ class Checkpointer:
 
     def close(self) -> None:
         """Waits for the saves in flight, then releases orbax's threads."""
-        self._manager.wait_until_finished()
+        with self._writing():
+            self._manager.wait_until_finished()
         self._manager.close()
         forget_paths(self.directory)

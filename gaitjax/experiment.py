@@ -249,8 +249,12 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
     parser = build_parser(prog)
     args = parser.parse_args(argv)
     # orbax logs through absl, warnings included, when it lists or cleans checkpoint
-    # folders; the command says what matters in its own words.
-    logging.getLogger("absl").setLevel(logging.ERROR)
+    # folders, and a failed background save (a full disk) as errors with tracebacks
+    # before it raises the error to the run; the command says what matters in its own
+    # words, in one line.  Tasks of such a save that failed alike are logged by asyncio
+    # at exit ("Task exception was never retrieved").
+    for logger in ("absl", "asyncio"):
+        logging.getLogger(logger).setLevel(logging.CRITICAL)
     out: Path | None = None
     with StopRequest() as stop:
         try:

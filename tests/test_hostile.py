@@ -367,6 +367,43 @@ def test_a_grid_on_a_results_folder_of_other_bytes_is_refused(tmp_path, capsys):
     assert "not UTF-8 text" in err and not results.exists(), err
 
 
+@pytest.mark.parametrize(
+    "refusal",
+    [
+        OSError(28, "No space left on device"),  # orbax's own files
+        # TensorStore's array writes say it so (a full disk met by the arrays).
+        ValueError(
+            "RESOURCE_EXHAUSTED: Failed writing: No space left on device [os_error_code='28']"
+        ),
+    ],
+)
+# The failed save's orbax manager is left unclosed (closing it after a failure prints
+# "Event loop is closed" from orbax's threads); its garbage collection here says so.
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
+def test_a_disk_full_at_a_checkpoint_is_one_line_and_the_resume_exact(
+    refusal, tmp_path, capsys, monkeypatch
+):
+    from orbax.checkpoint._src.path import async_path
+
+    every = ["--set", "run.checkpoint_every=1"]
+    whole = tmp_path / "whole"
+    assert main([*SINE, *every, "--out", str(whole)]) == 0
+    write_text = async_path.write_text
+
+    async def full_at_step_2(path, text):  # orbax's commit marker, in a background thread
+        if "checkpoints/2" in str(path):
+            raise refusal
+        return await write_text(path, text)
+
+    monkeypatch.setattr(async_path, "write_text", full_at_step_2)
+    run = tmp_path / "run"
+    fails_cleanly([*SINE, *every, "--out", str(run)], capsys, f"No space left on device ({run}")
+    monkeypatch.undo()
+    assert main(["--resume", str(run), "--quiet"]) == 0
+    for name in ("best_controls.npy", "best_genome.npz"):
+        assert (run / name).read_bytes() == (whole / name).read_bytes()
+
+
 # -- settings checked before any file is written -------------------------------------------
 
 
