@@ -27,7 +27,7 @@ from gaitjax.checkpoint import CheckpointError
 from gaitjax.cli import OneLineParser, ascii_int, given_path, os_error_line, reader_gone
 from gaitjax.errors import UsageError
 from gaitjax.grid import ALGORITHMS
-from gaitjax.loop import Progress, Start, run_experiment
+from gaitjax.loop import Progress, RunResult, Start, run_experiment
 from gaitjax.sim.common import BACKENDS
 
 #: The program name of the command when run as a module.
@@ -288,9 +288,7 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
                     print(_start_line(parser.prog, config, start), file=sys.stderr, flush=True)
 
             try:
-                run = run_experiment(
-                    config, out, resume=resume, callback=callback, on_start=announce
-                )
+                run = _run_recompiling(parser.prog, config, out, resume, callback, announce)
             finally:
                 close()
         except (UsageError, cfg.ConfigError, CheckpointError) as error:
@@ -323,6 +321,38 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
         f"results in {out}"
     )
     return 0
+
+
+def _run_recompiling(
+    prog: str,
+    config: cfg.Config,
+    out: Path,
+    resume: bool,
+    callback: Callable[[Progress], bool],
+    on_start: Callable[[Start], None],
+) -> RunResult:
+    """``run_experiment``; after a failure that followed programs loaded from the
+    compilation cache, those entries are discarded and the run resumed once, compiling
+    afresh (``jit_cache.discard_loaded``).  The resume ends as an uninterrupted run
+    would; a failure that comes again is no cache entry's and is raised."""
+    try:
+        return run_experiment(config, out, resume=resume, callback=callback, on_start=on_start)
+    except (UsageError, cfg.ConfigError, CheckpointError, OSError):
+        raise
+    except Exception as error:  # noqa: BLE001 - whatever a damaged program raises
+        discarded = jit_cache.discard_loaded()
+        if not discarded:
+            raise
+        print(
+            f"{prog}: warning: a program loaded from the compilation cache failed "
+            f"({type(error).__name__}); discarded the {discarded} cache entries this run "
+            f"loaded, compiling them again",
+            file=sys.stderr,
+        )
+    # The first call may have failed before it wrote config.json: then it starts anew.
+    return run_experiment(
+        config, out, resume=resume or rundir.holds_run(out), callback=callback, on_start=on_start
+    )
 
 
 def _interrupted(prog: str, out: Path | None, signum: int) -> int:

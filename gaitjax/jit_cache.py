@@ -7,6 +7,11 @@ compiled, so results do not change.  The programs are machine code for this CPU,
 each CPU model and feature set gets its own subfolder (``machine_tag``): a cache in a
 home folder shared by different hosts never runs one host's code on another.
 
+A damaged entry can hold a program that loads but fails when it runs (another
+program's executable under its name: JAX raises an ``AssertionError`` on its outputs).
+``enable`` notes the entries the process loads, so that a command whose run fails
+after loading some can ``discard_loaded`` them and run again, compiling afresh.
+
 Commands turn it on (never an import: it is process-wide state) in ``directory()``:
 ``$GAITJAX_COMPILE_CACHE``, else ``$XDG_CACHE_HOME/gaitjax/jax``, else
 ``~/.cache/gaitjax/jax``; the variable set to ``off`` (or a command's
@@ -17,6 +22,7 @@ from __future__ import annotations
 
 import hashlib
 import importlib.metadata
+import logging
 import os
 import platform
 import sys
@@ -61,6 +67,50 @@ def machine_tag() -> str:
     return f"{platform.machine()}-{hashlib.sha256(text.encode()).hexdigest()[:12]}"
 
 
+class _LoadedEntries(logging.Filter):
+    """Notes each entry JAX loads from the cache, which it logs at debug level.
+
+    On JAX's compiler logger, set to debug for it: records below the level the logger
+    had go no further, so nothing else is logged than before.
+    """
+
+    HIT = "Persistent compilation cache hit"
+
+    def __init__(self, shown: int):
+        super().__init__()
+        self.shown = shown
+        self.keys: list[str] = []
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if str(record.msg).startswith(self.HIT) and len(record.args or ()) == 2:
+            self.keys.append(str(record.args[1]))
+        return record.levelno >= self.shown
+
+
+#: The logger JAX notes cache hits on, and the filter that notes them (once enabled).
+_COMPILER_LOGGER = logging.getLogger("jax._src.compiler")
+_loaded: _LoadedEntries | None = None
+_folder: Path | None = None
+
+
+def discard_loaded() -> int:
+    """Deletes the cache entries this process loaded and forgets every compiled program,
+    so that the next call of each compiles it afresh (and writes a sound entry).
+
+    Returns:
+        How many entries were deleted: 0 where none was loaded (a failure then is not
+        the cache's).
+    """
+    if _loaded is None or _folder is None or not _loaded.keys:
+        return 0
+    keys, _loaded.keys = sorted(set(_loaded.keys)), []
+    for key in keys:
+        for suffix in ("-cache", "-atime"):  # jax._src.lru_cache's names
+            (_folder / f"{key}{suffix}").unlink(missing_ok=True)
+    jax.clear_caches()
+    return len(keys)
+
+
 def enable(folder: Path | None, prog: str) -> Path | None:
     """Turns the cache on in ``folder`` (None: leaves it off); returns the folder used.
 
@@ -91,4 +141,10 @@ def enable(folder: Path | None, prog: str) -> Path | None:
         return None
     jax.config.update("jax_compilation_cache_dir", str(folder))
     jax.config.update("jax_persistent_cache_min_compile_time_secs", MIN_COMPILE_SECONDS)
+    global _loaded, _folder
+    if _loaded is None:
+        _loaded = _LoadedEntries(_COMPILER_LOGGER.getEffectiveLevel())
+        _COMPILER_LOGGER.addFilter(_loaded)
+        _COMPILER_LOGGER.setLevel(min(logging.DEBUG, _COMPILER_LOGGER.getEffectiveLevel()))
+    _folder = folder
     return folder

@@ -404,6 +404,32 @@ def test_a_disk_full_at_a_checkpoint_is_one_line_and_the_resume_exact(
         assert (run / name).read_bytes() == (whole / name).read_bytes()
 
 
+def test_a_compile_cache_entry_holding_another_program_is_discarded_and_compiled_again(
+    tmp_path,
+):
+    env = {**os.environ, "GAITJAX_COMPILE_CACHE": str(tmp_path / "cache")}
+    env["TF_CPP_MIN_LOG_LEVEL"] = "3"  # XLA's notes on each program loaded from a cache
+
+    def run(name: str) -> subprocess.CompletedProcess:
+        argv = [sys.executable, "-m", "gaitjax.experiment", *SINE, "--out", str(tmp_path / name)]
+        return subprocess.run(argv, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+
+    assert run("first").returncode == 0
+    (folder,) = (tmp_path / "cache").iterdir()  # the machine's subfolder
+    (uniform,) = folder.glob("jit__uniform-*-cache")
+    damaged = list(folder.glob("jit__tell-*-cache"))
+    assert damaged
+    for entry in damaged:  # a sound executable of another program: JAX's AssertionError
+        entry.write_bytes(uniform.read_bytes())
+    second = run("second")
+    assert second.returncode == 0, second.stderr
+    assert second.stderr.count("\n") == 1, second.stderr
+    assert "from the compilation cache failed (AssertionError); discarded the" in second.stderr
+    for name in ("best_genome.npz", "best_controls.npy"):
+        assert (tmp_path / "second" / name).read_bytes() == (tmp_path / "first" / name).read_bytes()
+    assert all(e.read_bytes() != uniform.read_bytes() for e in folder.glob("jit__tell-*-cache"))
+
+
 # -- settings checked before any file is written -------------------------------------------
 
 
