@@ -407,6 +407,22 @@ class RunLock:
             self._file = None
 
 
+def in_use(directory: Path) -> bool:
+    """Whether some process holds ``directory``'s ``RunLock`` now; the lock file is not
+    made where there is none."""
+    try:
+        handle = os.open(Path(directory) / LOCK, os.O_RDONLY)
+    except OSError:  # no lock file: no run ever held it
+        return False
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        return True
+    finally:
+        os.close(handle)  # and with it the lock, where this call took it
+    return False
+
+
 def remove_temporaries(directory: Path) -> list[Path]:
     """Deletes the temporary files of atomic writes cut short by a kill; returns them."""
     found = [p for p in Path(directory).glob(f".*{TEMPORARY_SUFFIX}") if _is_temporary(p)]

@@ -314,16 +314,33 @@ def _run_locally(todo: list[Job], jobs: int):
 
 
 def _report_runs(finished, count: int, results: Path) -> int:
-    """A bar over the runs as ``finished`` yields them; 1 if any failed."""
+    """A bar over the runs as ``finished`` yields them; 1 if any failed.
+
+    A run that another process holds (a second grid on the same folder: the run's
+    process refuses a locked directory) or that one finished meanwhile did not fail
+    here: it is reported as elsewhere and not counted as failed.
+    """
     from tqdm import tqdm
 
-    failed = 0
+    failed = elsewhere = 0
     with tqdm(total=count, unit="run", dynamic_ncols=True, disable=not count) as bar:
         for run, code, seconds in finished:
-            status = "done" if code == 0 else f"FAILED (exit {code}; see its log)"
+            if code == 0:
+                status = "done"
+            elif rundir.in_use(run):
+                status, elsewhere = "running elsewhere (another process holds it)", elsewhere + 1
+            elif (run / "result.json").exists():
+                status, elsewhere = "finished elsewhere (another process ran it)", elsewhere + 1
+            else:
+                status, failed = f"FAILED (exit {code}; see its log)", failed + 1
             bar.write(f"{run.relative_to(results)}: {status} in {seconds:.0f} s")
-            failed += code != 0
             bar.update(1)
+    if elsewhere:
+        print(
+            f"{elsewhere} of the runs {'was' if elsewhere == 1 else 'were'} another "
+            "process's; start the command again once it ends to see them done",
+            flush=True,
+        )
     return 1 if failed else 0
 
 

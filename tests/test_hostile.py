@@ -166,6 +166,21 @@ def test_a_folder_of_a_users_files_that_look_like_ours_is_not_empty(name, tmp_pa
     ).read_text() == "mine"
 
 
+def test_a_run_another_grid_holds_is_reported_as_elsewhere_not_failed(tmp_path, capsys):
+    from gaitjax.runner import main as grid
+
+    run = tmp_path / "smoke" / "sine" / "seed0"
+    run.mkdir(parents=True)
+    assert not rundir.in_use(run) and not (run / rundir.LOCK).exists()
+    argv = ["--scale", "smoke", "--seeds", "1", "--algos", "sine", "--results", str(tmp_path)]
+    with rundir.RunLock(run):  # the other grid's run
+        assert rundir.in_use(run)
+        assert grid([*argv, "--set", "simulation.backend=native"]) == 0
+    out = capsys.readouterr().out
+    assert "smoke/sine/seed0: running elsewhere" in out and "FAILED" not in out, out
+    assert not rundir.in_use(run) and not rundir.holds_run(run)
+
+
 # -- run-file edits between a kill and a resume -------------------------------------------
 
 
