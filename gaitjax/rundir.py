@@ -20,6 +20,7 @@ import fcntl
 import io
 import json
 import os
+import re
 import stat
 import tempfile
 import time
@@ -52,10 +53,17 @@ ADDED_HISTORY_COLUMNS = ("median", "walkers", "walkers_mean")
 HISTORY_LINE_BYTES = 512
 
 
+#: The end of ``write_atomic``'s temporary names, ``.<target>.<8 random>.gaitjax-tmp``:
+#: distinctive, so that cleaning up after a kill never takes a user's ``.config.json.swp``.
+TEMPORARY_SUFFIX = ".gaitjax-tmp"
+
+
 def write_atomic(path: Path, data: bytes) -> None:
     """Writes ``data`` to ``path`` through a temporary file and a rename."""
     path = Path(path)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    handle, temporary = tempfile.mkstemp(
+        dir=path.parent, prefix=f".{path.name}.", suffix=TEMPORARY_SUFFIX
+    )
     try:
         os.chmod(temporary, 0o666 & ~_umask())  # mkstemp makes files private
         with os.fdopen(handle, "wb") as file:
@@ -362,6 +370,53 @@ def not_a_file(path: Path) -> str | None:
     return "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "not a regular file"
 
 
+def check_path(path: Path) -> None:
+    """Refuses, before anything is written, a path that a run could not finish in.
+
+    Orbax and XLA take paths as UTF-8 text: a name holding other bytes (``$'x\\xff'``)
+    would fail at the first checkpoint, after the run's first files.  A link that
+    loops (to itself, or a ``checkpoints`` link in a circle) resolves nowhere.
+
+    Raises:
+        UsageError: ``path`` is no UTF-8 text or loops.
+    """
+    try:
+        os.fsencode(path).decode("utf-8")
+    except UnicodeDecodeError:
+        raise UsageError(
+            f"{os.fsencode(path)!r} is not UTF-8 text, which orbax and XLA need; rename it"
+        ) from None
+    try:
+        Path(path).resolve()
+    except (RuntimeError, OSError):  # Python 3.11 raises RuntimeError("Symlink loop ...")
+        raise UsageError(f"{path}: a symbolic link that loops; it leads to no folder") from None
+
+
+def check_text(settings: dict, where: str = "") -> None:
+    """Refuses settings holding text that is not UTF-8 (a ``primitive.source`` path of
+    other bytes): orbax writes them into every checkpoint as UTF-8 JSON.
+
+    Raises:
+        UsageError: naming the first such key.
+    """
+    for key, value in settings.items():
+        name = f"{where}{key}"
+        if isinstance(value, dict):
+            check_text(value, f"{name}.")
+        elif isinstance(value, str) and not _is_utf8(value):
+            raise UsageError(
+                f"{name}: {value.encode('utf-8', 'surrogateescape')!r} is not UTF-8 text"
+            )
+
+
+def _is_utf8(text: str) -> bool:
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:  # surrogates standing for undecodable bytes
+        return False
+    return True
+
+
 def holds_run(directory: Path) -> bool:
     """Whether ``directory`` holds a run: its ``config.json``, written first and atomically."""
     return (Path(directory) / CONFIG).is_file()
@@ -417,17 +472,43 @@ class RunLock:
             self._file = None
 
 
+def in_use(directory: Path) -> bool:
+    """Whether some process holds ``directory``'s ``RunLock`` now; the lock file is not
+    made where there is none."""
+    try:
+        handle = os.open(Path(directory) / LOCK, os.O_RDONLY)
+    except OSError:  # no lock file: no run ever held it
+        return False
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        return True
+    finally:
+        os.close(handle)  # and with it the lock, where this call took it
+    return False
+
+
 def remove_temporaries(directory: Path) -> list[Path]:
     """Deletes the temporary files of atomic writes cut short by a kill; returns them."""
-    found = [p for p in Path(directory).glob(".*.*") if p.name != LOCK and _is_temporary(p)]
+    found = [p for p in Path(directory).glob(f".*{TEMPORARY_SUFFIX}") if _is_temporary(p)]
     for path in found:
         path.unlink(missing_ok=True)
     return found
 
 
+#: ``write_atomic``'s temporary names of a run's files: ``tempfile`` draws 8 characters.
+_TEMPORARY = re.compile(
+    rf"\.({'|'.join(map(re.escape, (CONFIG, *RUN_FILES)))})\.[a-z0-9_]{{8}}"
+    + re.escape(TEMPORARY_SUFFIX)
+)
+#: ``set_aside_orphans``'s folders (``unused_path``'s names).
+_ORPHANED = re.compile(r"orphaned-\d{8}-\d{6}(-\d+)?")
+
+
 def _is_temporary(path: Path) -> bool:
-    # ``write_atomic`` names them ".<target>.<random>" beside their target.
-    return path.is_file() and any(path.name.startswith(f".{n}.") for n in (CONFIG, *RUN_FILES))
+    # Only our own: an older gaitjax's ".config.json.<random>" cannot be told from a
+    # user's ".config.json.backup01", so it is left alone (and counts as foreign).
+    return path.is_file() and _TEMPORARY.fullmatch(path.name) is not None
 
 
 def unused_path(directory: Path, stem: str) -> Path:
@@ -469,7 +550,9 @@ def foreign_entries(directory: Path) -> list[str]:
     return sorted(
         p.name
         for p in directory.iterdir()
-        if p.name not in ours and not p.name.startswith("orphaned") and not _is_temporary(p)
+        if p.name not in ours
+        and not (p.is_dir() and _ORPHANED.fullmatch(p.name))
+        and not _is_temporary(p)
     )
 
 

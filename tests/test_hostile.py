@@ -142,16 +142,43 @@ def test_a_start_cut_short_before_config_json_can_be_started_again(tmp_path, cap
 
 def test_temporaries_of_killed_writes_are_removed_on_resume(stopped_run, tmp_path):
     run = copy_of(stopped_run, tmp_path)
-    stray = [run / ".config.json.x1y2", run / ".result.json.abc"]
+    stray = [run / ".config.json.x1y2_z3w.gaitjax-tmp", run / ".result.json.abcdefgh.gaitjax-tmp"]
     for path in stray:
         path.write_text("half")
     orbax_tmp = run / "checkpoints" / "7.orbax-checkpoint-tmp-123"
     orbax_tmp.mkdir()
-    keep = run / ".my_notes.txt"
-    keep.write_text("mine")
+    # A user's files that merely look like temporaries are theirs.
+    keep = [run / n for n in (".my_notes.txt", ".history.csv.bak", ".config.json.swp")]
+    keep += [run / ".config.json.backup01", run / ".result.json.x.gaitjax-tmp"]
+    for path in keep:
+        path.write_text("mine")
     assert main(["--resume", str(run), "--quiet"]) == 0
     assert not any(p.exists() for p in stray) and not orbax_tmp.exists()
-    assert keep.read_text() == "mine"
+    assert all(path.read_text() == "mine" for path in keep)
+
+
+@pytest.mark.parametrize("name", [".history.csv.bak", ".config.json.swp", "orphaned_notes.txt"])
+def test_a_folder_of_a_users_files_that_look_like_ours_is_not_empty(name, tmp_path, capsys):
+    (tmp_path / name).write_text("mine")
+    fails_cleanly([*SINE, "--out", str(tmp_path)], capsys, f"holds other files ({name})")
+    assert [p.name for p in tmp_path.iterdir()] == [name] and (
+        tmp_path / name
+    ).read_text() == "mine"
+
+
+def test_a_run_another_grid_holds_is_reported_as_elsewhere_not_failed(tmp_path, capsys):
+    from gaitjax.runner import main as grid
+
+    run = tmp_path / "smoke" / "sine" / "seed0"
+    run.mkdir(parents=True)
+    assert not rundir.in_use(run) and not (run / rundir.LOCK).exists()
+    argv = ["--scale", "smoke", "--seeds", "1", "--algos", "sine", "--results", str(tmp_path)]
+    with rundir.RunLock(run):  # the other grid's run
+        assert rundir.in_use(run)
+        assert grid([*argv, "--set", "simulation.backend=native"]) == 0
+    out = capsys.readouterr().out
+    assert "smoke/sine/seed0: running elsewhere" in out and "FAILED" not in out, out
+    assert not rundir.in_use(run) and not rundir.holds_run(run)
 
 
 # -- run-file edits between a kill and a resume -------------------------------------------
@@ -351,6 +378,97 @@ def test_os_refusals_are_one_line(stopped_run, tmp_path, capsys):
     fails_cleanly(["--resume", str(run), "--quiet"], capsys, "is not a folder")
 
 
+def test_paths_no_run_can_finish_in_are_refused_before_any_file(stopped_run, tmp_path, capsys):
+    # os.fsdecode(b"\xff") is "\udcff": what Python makes of a name of other bytes.
+    fails_cleanly([*SINE, "--out", str(tmp_path / "x\udcff")], capsys, "b'", "not UTF-8 text")
+    (tmp_path / "self").symlink_to(tmp_path / "self")
+    fails_cleanly([*SINE, "--out", str(tmp_path / "self")], capsys, "a symbolic link that loops")
+    (tmp_path / "loop").mkdir()
+    (tmp_path / "loop" / "checkpoints").symlink_to(tmp_path / "loop" / "checkpoints")
+    fails_cleanly([*SINE, "--out", str(tmp_path / "loop")], capsys, "checkpoints: a symbolic")
+    assert sorted(p.name for p in tmp_path.rglob("*")) == ["checkpoints", "loop", "self"]
+    run = copy_of(stopped_run, tmp_path)
+    subprocess.run(["rm", "-rf", str(run / "checkpoints")], check=True)
+    (run / "checkpoints").symlink_to(run / "checkpoints")
+    files = {p: p.read_bytes() for p in run.iterdir() if p.is_file()}
+    fails_cleanly(["--resume", str(run), "--quiet"], capsys, "checkpoints: a symbolic")
+    assert {p: p.read_bytes() for p in run.iterdir() if p.is_file()} == files
+
+
+def test_a_grid_on_a_results_folder_of_other_bytes_is_refused(tmp_path, capsys):
+    from gaitjax.runner import main as grid
+
+    results = tmp_path / "r\udcff"
+    with pytest.raises(SystemExit) as exit_info:  # the parser's one-line error
+        grid(["--scale", "smoke", "--seeds", "1", "--algos", "sine", "--results", str(results)])
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2 and err.count("\n") == 1, err
+    assert "not UTF-8 text" in err and not results.exists(), err
+
+
+@pytest.mark.parametrize(
+    "refusal",
+    [
+        OSError(28, "No space left on device"),  # orbax's own files
+        # TensorStore's array writes say it so (a full disk met by the arrays).
+        ValueError(
+            "RESOURCE_EXHAUSTED: Failed writing: No space left on device [os_error_code='28']"
+        ),
+    ],
+)
+# The failed save's orbax manager is left unclosed (closing it after a failure prints
+# "Event loop is closed" from orbax's threads); its garbage collection here says so.
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
+def test_a_disk_full_at_a_checkpoint_is_one_line_and_the_resume_exact(
+    refusal, tmp_path, capsys, monkeypatch
+):
+    from orbax.checkpoint._src.path import async_path
+
+    every = ["--set", "run.checkpoint_every=1"]
+    whole = tmp_path / "whole"
+    assert main([*SINE, *every, "--out", str(whole)]) == 0
+    write_text = async_path.write_text
+
+    async def full_at_step_2(path, text):  # orbax's commit marker, in a background thread
+        if "checkpoints/2" in str(path):
+            raise refusal
+        return await write_text(path, text)
+
+    monkeypatch.setattr(async_path, "write_text", full_at_step_2)
+    run = tmp_path / "run"
+    fails_cleanly([*SINE, *every, "--out", str(run)], capsys, f"No space left on device ({run}")
+    monkeypatch.undo()
+    assert main(["--resume", str(run), "--quiet"]) == 0
+    for name in ("best_controls.npy", "best_genome.npz"):
+        assert (run / name).read_bytes() == (whole / name).read_bytes()
+
+
+def test_a_compile_cache_entry_holding_another_program_is_discarded_and_compiled_again(
+    tmp_path,
+):
+    env = {**os.environ, "GAITJAX_COMPILE_CACHE": str(tmp_path / "cache")}
+    env["TF_CPP_MIN_LOG_LEVEL"] = "3"  # XLA's notes on each program loaded from a cache
+
+    def run(name: str) -> subprocess.CompletedProcess:
+        argv = [sys.executable, "-m", "gaitjax.experiment", *SINE, "--out", str(tmp_path / name)]
+        return subprocess.run(argv, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+
+    assert run("first").returncode == 0
+    (folder,) = (tmp_path / "cache").iterdir()  # the machine's subfolder
+    (uniform,) = folder.glob("jit__uniform-*-cache")
+    damaged = list(folder.glob("jit__tell-*-cache"))
+    assert damaged
+    for entry in damaged:  # a sound executable of another program: JAX's AssertionError
+        entry.write_bytes(uniform.read_bytes())
+    second = run("second")
+    assert second.returncode == 0, second.stderr
+    assert second.stderr.count("\n") == 1, second.stderr
+    assert "from the compilation cache failed (AssertionError); discarded the" in second.stderr
+    for name in ("best_genome.npz", "best_controls.npy"):
+        assert (tmp_path / "second" / name).read_bytes() == (tmp_path / "first" / name).read_bytes()
+    assert all(e.read_bytes() != uniform.read_bytes() for e in folder.glob("jit__tell-*-cache"))
+
+
 # -- settings checked before any file is written -------------------------------------------
 
 
@@ -382,6 +500,8 @@ def test_os_refusals_are_one_line(stopped_run, tmp_path, capsys):
         (["--set", "algo=gp"], "selects a preset"),
         (["--set", "simulation.mjx_impl=cuda"], "mjx_impl must be one of jax, warp"),
         (["--set", "simulation.mjx_impl=warp"], "an implementation of the mjx backend"),
+        # A primitive's source path of non-UTF-8 bytes: orbax writes the config as UTF-8.
+        (["--set", "primitive.source=runs/x\udcff"], "primitive.source: b'runs/x\\xff' is not"),
     ],
 )
 def test_hostile_settings_are_refused_before_any_file(args, needle, tmp_path, capsys):
