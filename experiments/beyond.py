@@ -1,10 +1,10 @@
-"""The README's "Beyond the paper" tables, from the committed run directories (issue 17).
+"""The "Beyond the paper" tables of the docs, from the committed run directories (issue 17).
 
     python experiments/beyond.py                  # simulates the terrain transfer: ~1 min
     python experiments/beyond.py --no-simulate    # reads terrain/transfer.csv instead
 
 Reads every finished run under ``--results`` (``experiments/results``) at quick scale,
-the scale of the README's tables, and sorts it by its ``config.json``, whatever folder
+the scale of the docs' tables, and sorts it by its ``config.json``, whatever folder
 it lies in:
 
 - **Table 1**: the paper's task on the flat arena, unstaged, at its algorithm's default
@@ -17,9 +17,11 @@ it lies in:
 and every ``navigate.json`` (``gaitjax navigate``).  The terrain transfer (Table 1's
 best gaits on every terrain) is simulated by ``terrain_transfer.py`` and written to
 ``terrain/transfer.csv`` and ``.md``.  Writes the tables to ``--out``
-(``experiments/results/beyond.md``) and puts each into the README between its markers
-(``<!-- beyond:NAME -->`` and ``<!-- /beyond:NAME -->``), so that the README's tables
-are what the committed runs give.  Tests are two-tailed Mann-Whitney U, Holm-adjusted
+(``experiments/results/beyond.md``) and puts each into ``--page``
+(``docs/guides/beyond.md``) between its markers (``<!-- beyond:NAME -->`` and
+``<!-- /beyond:NAME -->``), so that the docs' tables are what the committed runs give.
+It also puts Table 1 of the near-target report (``TABLE1``) into ``--readme`` between
+``<!-- table1 -->`` and ``<!-- /table1 -->``.  Tests are two-tailed Mann-Whitney U, Holm-adjusted
 within each table.
 """
 
@@ -50,12 +52,18 @@ RESULTS = ROOT / "experiments" / "results"
 #: Every experiment here was made at the paper's target (0, 40), before the default
 #: moved out of reach (issue 27): its Table 1 is the reading ``fitness.target=0,40``.
 NEAR_TARGET = {"fitness.target": (0.0, 40.0)}
-#: The scale of the README's tables (and of Table 1's runs the transfer simulates).
+#: The scale of the docs' tables (and of Table 1's runs the transfer simulates).
 SCALE = "quick"
-#: The sections, in the README's order.
+#: The sections, in the page's order.
 SECTIONS = ("primitives", "navigation", "transfer", "terrain_evolution", "staging")
-#: The README's marker pair of a section.
+#: The docs page that holds the tables between their markers.
+PAGE = ROOT / "docs" / "guides" / "beyond.md"
+#: The page's marker pair of a section.
 MARKERS = "<!-- beyond:{name} -->", "<!-- /beyond:{name} -->"
+#: The report whose Table 1 the README shows (its headline: up to the end of its first
+#: table), between the README's own marker pair.
+TABLE1 = RESULTS / "near_target" / SCALE / "table1.md"
+README_MARKERS = "<!-- {name} -->", "<!-- /{name} -->"
 
 
 def fail(message: str) -> None:
@@ -345,17 +353,25 @@ def document(scale: str, made: dict[str, str]) -> str:
     return f"# Beyond the paper, at {scale} scale\n\n{body}\n"
 
 
-def into_readme(text: str, made: dict[str, str]) -> str:
+def headline(table1: str) -> str:
+    """A report's ``table1.md`` up to the end of its first table: what it is and Table 1."""
+    lines = table1.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith("|"))
+    end = next((i for i in range(start, len(lines)) if not lines[i].startswith("|")), len(lines))
+    return "\n".join(lines[:end])
+
+
+def into_page(text: str, made: dict[str, str], markers: tuple[str, str] = MARKERS) -> str:
     """``text`` with each section's table put between its markers.
 
     Raises:
         ValueError: a marker pair is missing, or out of order.
     """
     for name, table in made.items():
-        start, end = (m.format(name=name) for m in MARKERS)
+        start, end = (m.format(name=name) for m in markers)
         pattern = re.compile(re.escape(start) + r"\n.*?" + re.escape(end), re.S)
         if len(pattern.findall(text)) != 1:
-            raise ValueError(f"the README needs one {start} ... {end} pair")
+            raise ValueError(f"the page needs one {start} ... {end} pair")
         text = pattern.sub(lambda _, t=table, s=start, e=end: f"{s}\n{t}\n{e}", text)
     return text
 
@@ -366,8 +382,12 @@ def main() -> None:
     parser.add_argument(
         "--out", type=given_path, default=RESULTS / "beyond.md", help="all the tables (beyond.md)"
     )
+    parser.add_argument("--page", type=given_path, default=PAGE, help="docs page to put them in")
     parser.add_argument(
-        "--readme", type=given_path, default=ROOT / "README.md", help="README to put them in"
+        "--readme",
+        type=given_path,
+        default=ROOT / "README.md",
+        help=f"README to put Table 1 of {TABLE1.relative_to(ROOT)} in",
     )
     parser.add_argument(
         "--no-simulate",
@@ -380,10 +400,16 @@ def main() -> None:
         fail(f"{args.results}: {'not a folder' if args.results.exists() else 'no such folder'}")
     made = tables(args.results, SCALE, args.simulate)
     try:
-        readme = into_readme(args.readme.read_text(), made)
+        page = into_page(args.page.read_text(), made)
     except (OSError, ValueError) as error:
-        fail(f"{args.readme}: {error}")
-    for path, text in ((args.out, document(SCALE, made)), (args.readme, readme)):
+        fail(f"{args.page}: {error}")
+    try:
+        table1 = {"table1": headline(TABLE1.read_text())}
+        readme = into_page(args.readme.read_text(), table1, README_MARKERS)
+    except (OSError, ValueError, StopIteration) as error:
+        fail(f"{args.readme}: {error or 'no table in ' + str(TABLE1)}")
+    written = ((args.out, document(SCALE, made)), (args.page, page), (args.readme, readme))
+    for path, text in written:
         try:
             path.write_text(text)
         except OSError as error:

@@ -99,11 +99,10 @@ def evaluate_gait(
     if own:
         robot = cfg.robot_of(config)
         simulator = make_simulator(robot, dataclasses.replace(config.simulation, nthread=1))
-    # A batch of one compiles to another program than a run's batches, and its
-    # distance rounded differently in the last bit for 35 of the 100 committed runs;
-    # every batch of two or more tried (2, 40, 80, 100) scores as the runs did.  So the
-    # one simulation is scored repeated to the size of a run's batch, decoded and
-    # scored in one jitted function as in the run's step.
+    # A batch of one compiles to another program than a run's batches, whose distance
+    # can differ in the last bit (see CHANGELOG.md), while a batch of two or more scores
+    # as the run did.  So the one simulation is scored repeated to the size of a run's
+    # batch, decoded and scored in one jitted function as in the run's step.
     batch = algorithm.phases[algorithm.schedule()[0]].batch if batch is None else batch
     if batch < 1:
         raise ValueError(f"batch must be at least 1, got {batch}")

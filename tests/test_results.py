@@ -114,28 +114,42 @@ def test_a_committed_navigation_replays(record):
     assert again["waypoint_errors"] == recorded["waypoint_errors"]
 
 
-def test_the_readme_holds_the_beyond_the_paper_tables_the_committed_runs_give():
+def test_the_docs_hold_the_beyond_the_paper_tables_the_committed_runs_give():
+    import sys
+
+    sys.path.insert(0, str(RESULTS.parent))
+    import beyond
+
+    made = beyond.tables(RESULTS, "quick", simulate=False)
+    assert beyond.into_page(beyond.PAGE.read_text(), made) == beyond.PAGE.read_text(), (
+        f"{beyond.PAGE.name}'s tables are not the committed runs': run python experiments/beyond.py"
+    )
+    assert (RESULTS / "beyond.md").read_text() == beyond.document("quick", made)
+
+
+def test_the_readme_holds_table_1_of_the_committed_report():
     import sys
 
     sys.path.insert(0, str(RESULTS.parent))
     import beyond
 
     readme = RESULTS.parent.parent / "README.md"
-    made = beyond.tables(RESULTS, "quick", simulate=False)
-    assert beyond.into_readme(readme.read_text(), made) == readme.read_text(), (
-        "the README's tables are not the committed runs': run python experiments/beyond.py"
+    made = {"table1": beyond.headline(beyond.TABLE1.read_text())}
+    assert "| Sine_composite |" in made["table1"]
+    text = readme.read_text()
+    assert beyond.into_page(text, made, beyond.README_MARKERS) == text, (
+        "the README's Table 1 is not the committed report's: run python experiments/beyond.py"
     )
-    assert (RESULTS / "beyond.md").read_text() == beyond.document("quick", made)
 
 
 def test_beyond_on_damaged_input_is_one_line_and_status_2(tmp_path):
     import subprocess
     import sys
 
-    readme = tmp_path / "README.md"
-    readme.write_text("no markers\n")
+    page = tmp_path / "beyond.md"
+    page.write_text("no markers\n")
     script = RESULTS.parent / "beyond.py"
-    base = [sys.executable, str(script), "--no-simulate", "--readme", str(readme)]
+    base = [sys.executable, str(script), "--no-simulate", "--page", str(page)]
     for results in (tmp_path / "none", tmp_path):  # missing; no terrain/transfer.csv
         done = subprocess.run(
             [*base, "--results", str(results), "--out", str(tmp_path / "b.md")],
@@ -144,7 +158,7 @@ def test_beyond_on_damaged_input_is_one_line_and_status_2(tmp_path):
         )
         assert done.returncode == 2 and done.stderr.count("\n") == 1, done.stderr
         assert "Traceback" not in done.stderr
-    assert readme.read_text() == "no markers\n" and not (tmp_path / "b.md").exists()
+    assert page.read_text() == "no markers\n" and not (tmp_path / "b.md").exists()
 
 
 def test_beyond_refuses_a_navigation_whose_errors_are_not_numbers(tmp_path):
@@ -168,7 +182,7 @@ def test_beyond_refuses_a_navigation_whose_errors_are_not_numbers(tmp_path):
 
 
 def test_the_committed_table_1_tests_are_what_the_committed_runs_give():
-    # The report's statistics, regenerated from the runs as the README's report command
+    # The report's statistics, regenerated from the runs as the provenance page's report command
     # makes them; the reality gaps (a minute of simulation) stay with the full report.
     from gaitjax.report.groups import load_experiment
     from gaitjax.report.stats import (
@@ -191,4 +205,5 @@ def test_the_committed_table_1_tests_are_what_the_committed_runs_give():
         "variants.csv": csv_text(variants(runs, others)),
     }
     for name, text in made.items():
-        assert (folder / name).read_text() == text, f"{name}: rerun the README's report command"
+        rerun = "rerun the report command of docs/results/provenance.md"
+        assert (folder / name).read_text() == text, f"{name}: {rerun}"
