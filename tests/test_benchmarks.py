@@ -1,5 +1,5 @@
-"""Every benchmark runs as the README documents it, from the repository root, in its
-tiny mode: a documented benchmark command cannot break silently.  The figures of a
+"""Every benchmark runs as docs/guides/performance.md documents it, from the repository
+root, in its tiny mode: a documented benchmark command cannot break silently.  The figures of a
 tiny run mean nothing; only that every code path runs and reports is tested."""
 
 from __future__ import annotations

@@ -80,7 +80,7 @@ class MjxSimulator:
             whole batch in one chunk.
         impl: MJX's implementation, ``MJX_IMPLS``: ``jax`` or ``warp`` (MuJoCo Warp, which
             follows the C engine's colliders and solver: it agrees with the native
-            backend far more closely than ``jax``, see the README).
+            backend far more closely than ``jax``, see docs/guides/backends.md).
 
     Raises:
         RuntimeError: ``impl`` is ``warp`` and warp-lang is not installed.
