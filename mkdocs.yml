@@ -27,6 +27,7 @@ hooks:
   - docs/hooks.py
 exclude_docs: |
   hooks.py
+  __pycache__/
 nav:
   - Home: index.md
   - Getting started: getting-started.md

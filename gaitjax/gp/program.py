@@ -12,23 +12,21 @@ their parent and the root last.  It is stored in two parallel arrays of a fixed 
 
 Opcodes, with the primitive set of Černý & Kubalík, section 3.1.1:
 
-=====  ========  =====  ==============================================================
-code   name      arity  meaning (``a`` is the left operand, ``b`` the right one)
-=====  ========  =====  ==============================================================
-0      ``PAD``   --     padding, no node
-1      ``T``     0      the time ``t``
-2      ``PI``    0      π (``float32(pi)``)
-3      ``CONST`` 0      the real constant ``consts[i]``, drawn from ⟨−1, 1⟩
-4      ``NEG``   1      ``-a``
-5      ``SIN``   1      ``sin(a)``
-6      ``COS``   1      ``cos(a)``
-7      ``ADD``   2      ``a + b``
-8      ``SUB``   2      ``a - b``
-9      ``MUL``   2      ``a * b``
-10     ``DIV``   2      ``a / b``, or ``1.0`` where ``|b| < 1e-6`` (Koza's protection)
-11     ``MAX``   2      ``max(a, b)``
-12     ``MIN``   2      ``min(a, b)``
-=====  ========  =====  ==============================================================
+| code | name | arity | meaning (``a`` is the left operand, ``b`` the right one) |
+|---|---|---|---|
+| 0 | ``PAD`` | -- | padding, no node |
+| 1 | ``T`` | 0 | the time ``t`` |
+| 2 | ``PI`` | 0 | π (``float32(pi)``) |
+| 3 | ``CONST`` | 0 | the real constant ``consts[i]``, drawn from ⟨−1, 1⟩ |
+| 4 | ``NEG`` | 1 | ``-a`` |
+| 5 | ``SIN`` | 1 | ``sin(a)`` |
+| 6 | ``COS`` | 1 | ``cos(a)`` |
+| 7 | ``ADD`` | 2 | ``a + b`` |
+| 8 | ``SUB`` | 2 | ``a - b`` |
+| 9 | ``MUL`` | 2 | ``a * b`` |
+| 10 | ``DIV`` | 2 | ``a / b``, or ``1.0`` where ``abs(b) < 1e-6`` (Koza's protection) |
+| 11 | ``MAX`` | 2 | ``max(a, b)`` |
+| 12 | ``MIN`` | 2 | ``min(a, b)`` |
 
 Run as a stack machine, a node of arity ``k`` pops ``k`` values (the right operand on
 top) and pushes one, so its *stack effect* is ``1 - k``.  A program is *valid* when it
