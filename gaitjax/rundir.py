@@ -20,6 +20,8 @@ import fcntl
 import io
 import json
 import os
+import re
+import stat
 import tempfile
 import time
 from pathlib import Path
@@ -45,12 +47,23 @@ HISTORY_COLUMNS = (
 )
 #: Columns that later code added: a history without them is an older gaitjax's.
 ADDED_HISTORY_COLUMNS = ("median", "walkers", "walkers_mean")
+#: The most bytes a line of ``history.csv`` takes: its 12 fields are counts, floats in
+#: Python's repr (at most 24 characters) and a phase name, about 300 bytes at most.  A
+#: file longer than this per step of its run's schedule is refused before it is read.
+HISTORY_LINE_BYTES = 512
+
+
+#: The end of ``write_atomic``'s temporary names, ``.<target>.<8 random>.gaitjax-tmp``:
+#: distinctive, so that cleaning up after a kill never takes a user's ``.config.json.swp``.
+TEMPORARY_SUFFIX = ".gaitjax-tmp"
 
 
 def write_atomic(path: Path, data: bytes) -> None:
     """Writes ``data`` to ``path`` through a temporary file and a rename."""
     path = Path(path)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    handle, temporary = tempfile.mkstemp(
+        dir=path.parent, prefix=f".{path.name}.", suffix=TEMPORARY_SUFFIX
+    )
     try:
         os.chmod(temporary, 0o666 & ~_umask())  # mkstemp makes files private
         with os.fdopen(handle, "wb") as file:
@@ -113,8 +126,9 @@ class History:
         self.path = Path(path)
         kept: list[list[str]] = []
         if upto is not None:
-            with _open_regular(self.path) as file:
-                header, *rows = list(csv.reader(file)) or [[]]
+            # A kill can leave rows after the checkpoint's, never more than the schedule's.
+            most = len(phases) if phases is not None else None
+            header, *rows = _history_rows(self.path, most) or [[]]
             if tuple(header) == tuple(c for c in HISTORY_COLUMNS if c not in ADDED_HISTORY_COLUMNS):
                 raise ValueError(
                     f"{self.path}: written by an older gaitjax, without the columns "
@@ -242,12 +256,39 @@ def _step(row: list[str]) -> int:
         return -1
 
 
-def _open_regular(path: Path) -> io.TextIOWrapper:
-    """``path`` opened for CSV reading; a device or a fifo in its place (a link to
-    /dev/zero) is refused rather than read without end (ValueError)."""
-    if Path(path).exists() and not Path(path).is_file():
-        raise ValueError(f"{path} is not a regular file")
-    return open(path, newline="")
+def _history_rows(path: Path, steps: int | None) -> list[list[str]]:
+    """``history.csv``'s lines as CSV rows, its header first: the one reader of histories.
+
+    Args:
+        path: the file.
+        steps: the most steps the run's schedule can list: a file longer than
+            ``HISTORY_LINE_BYTES`` per line of them (and the header) is refused before
+            it is read, so a huge file costs no memory; None for no bound.
+
+    Raises:
+        OSError: it cannot be opened.
+        ValueError: it is not a regular file (a device or a fifo in its place, a link
+            to /dev/zero, is never read, nor waited on), too long, not UTF-8 or not CSV;
+            the message is one line that names it.
+    """
+    # O_NONBLOCK: a fifo opens at once instead of waiting for a writer, and is refused.
+    handle = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+    with os.fdopen(handle, "rb") as file:
+        if not stat.S_ISREG(os.fstat(handle).st_mode):
+            raise ValueError(f"{path} is not a regular file")
+        most = None if steps is None else (steps + 1) * HISTORY_LINE_BYTES
+        data = file.read() if most is None else file.read(most + 1)  # +1: tells a longer one
+    if most is not None and len(data) > most:
+        raise ValueError(
+            f"{path}: longer than the {most:,} bytes that a history of at most {steps:,} "
+            "steps (its run's schedule) can take; not a run's history"
+        )
+    try:
+        return list(csv.reader(io.StringIO(data.decode(), newline="")))
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not UTF-8 text (not a run's history)") from None
+    except csv.Error as error:  # a field over csv's 128 KiB, a NUL byte
+        raise ValueError(f"{path}: not a run's history ({error})") from None
 
 
 def read_steps(path: Path, columns: int) -> np.ndarray:
@@ -278,10 +319,24 @@ def read_steps(path: Path, columns: int) -> np.ndarray:
     return array
 
 
-def read_history(path: Path) -> list[dict[str, str]]:
-    """``history.csv``'s rows (a device in its place: ValueError, see ``_open_regular``)."""
-    with _open_regular(path) as file:
-        return list(csv.DictReader(file))
+def read_history(path: Path, steps: int | None = None) -> list[dict[str, str]]:
+    """``history.csv``'s rows as dicts by its header's columns (as ``csv.DictReader``).
+
+    Args:
+        path: the file.
+        steps: the most steps its run's schedule can list (``gaitjax.config.most_steps``):
+            a longer file is refused unread; None for no bound (a file this process wrote).
+
+    Raises:
+        OSError, ValueError: as ``_history_rows``.
+    """
+    header, *rows = _history_rows(path, steps) or [[]]
+    out = []
+    for number, row in enumerate(rows, start=2):  # line numbers: the header is line 1
+        if row and len(row) != len(header):  # blank lines are skipped, as csv.DictReader does
+            raise ValueError(f"{path}: line {number} has not its header's {len(header)} fields")
+        out += [dict(zip(header, row, strict=True))] if row else []
+    return out
 
 
 CONFIG = "config.json"
@@ -295,6 +350,71 @@ RUN_FILES = (
     "best_trajectory.npy",
     "best_genome.npz",
 )
+
+
+def not_a_file(path: Path) -> str | None:
+    """Why ``path`` is no regular file to read, in a few words, or None where it is one:
+    ``missing``, ``a folder``, ``a link to nothing``, ``a fifo``, ``a device``."""
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        return "a link to nothing" if os.path.islink(path) else "missing"
+    except OSError as error:  # a loop of links, a folder it may not look into
+        return error.strerror or str(error)
+    if stat.S_ISREG(mode):
+        return None
+    if stat.S_ISDIR(mode):
+        return "a folder"
+    if stat.S_ISFIFO(mode):
+        return "a fifo"
+    return "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "not a regular file"
+
+
+def check_path(path: Path) -> None:
+    """Refuses, before anything is written, a path that a run could not finish in.
+
+    Orbax and XLA take paths as UTF-8 text: a name holding other bytes (``$'x\\xff'``)
+    would fail at the first checkpoint, after the run's first files.  A link that
+    loops (to itself, or a ``checkpoints`` link in a circle) resolves nowhere.
+
+    Raises:
+        UsageError: ``path`` is no UTF-8 text or loops.
+    """
+    try:
+        os.fsencode(path).decode("utf-8")
+    except UnicodeDecodeError:
+        raise UsageError(
+            f"{os.fsencode(path)!r} is not UTF-8 text, which orbax and XLA need; rename it"
+        ) from None
+    try:
+        Path(path).resolve()
+    except (RuntimeError, OSError):  # Python 3.11 raises RuntimeError("Symlink loop ...")
+        raise UsageError(f"{path}: a symbolic link that loops; it leads to no folder") from None
+
+
+def check_text(settings: dict, where: str = "") -> None:
+    """Refuses settings holding text that is not UTF-8 (a ``primitive.source`` path of
+    other bytes): orbax writes them into every checkpoint as UTF-8 JSON.
+
+    Raises:
+        UsageError: naming the first such key.
+    """
+    for key, value in settings.items():
+        name = f"{where}{key}"
+        if isinstance(value, dict):
+            check_text(value, f"{name}.")
+        elif isinstance(value, str) and not _is_utf8(value):
+            raise UsageError(
+                f"{name}: {value.encode('utf-8', 'surrogateescape')!r} is not UTF-8 text"
+            )
+
+
+def _is_utf8(text: str) -> bool:
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:  # surrogates standing for undecodable bytes
+        return False
+    return True
 
 
 def holds_run(directory: Path) -> bool:
@@ -352,17 +472,43 @@ class RunLock:
             self._file = None
 
 
+def in_use(directory: Path) -> bool:
+    """Whether some process holds ``directory``'s ``RunLock`` now; the lock file is not
+    made where there is none."""
+    try:
+        handle = os.open(Path(directory) / LOCK, os.O_RDONLY)
+    except OSError:  # no lock file: no run ever held it
+        return False
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        return True
+    finally:
+        os.close(handle)  # and with it the lock, where this call took it
+    return False
+
+
 def remove_temporaries(directory: Path) -> list[Path]:
     """Deletes the temporary files of atomic writes cut short by a kill; returns them."""
-    found = [p for p in Path(directory).glob(".*.*") if p.name != LOCK and _is_temporary(p)]
+    found = [p for p in Path(directory).glob(f".*{TEMPORARY_SUFFIX}") if _is_temporary(p)]
     for path in found:
         path.unlink(missing_ok=True)
     return found
 
 
+#: ``write_atomic``'s temporary names of a run's files: ``tempfile`` draws 8 characters.
+_TEMPORARY = re.compile(
+    rf"\.({'|'.join(map(re.escape, (CONFIG, *RUN_FILES)))})\.[a-z0-9_]{{8}}"
+    + re.escape(TEMPORARY_SUFFIX)
+)
+#: ``set_aside_orphans``'s folders (``unused_path``'s names).
+_ORPHANED = re.compile(r"orphaned-\d{8}-\d{6}(-\d+)?")
+
+
 def _is_temporary(path: Path) -> bool:
-    # ``write_atomic`` names them ".<target>.<random>" beside their target.
-    return path.is_file() and any(path.name.startswith(f".{n}.") for n in (CONFIG, *RUN_FILES))
+    # Only our own: an older gaitjax's ".config.json.<random>" cannot be told from a
+    # user's ".config.json.backup01", so it is left alone (and counts as foreign).
+    return path.is_file() and _TEMPORARY.fullmatch(path.name) is not None
 
 
 def unused_path(directory: Path, stem: str) -> Path:
@@ -404,7 +550,9 @@ def foreign_entries(directory: Path) -> list[str]:
     return sorted(
         p.name
         for p in directory.iterdir()
-        if p.name not in ours and not p.name.startswith("orphaned") and not _is_temporary(p)
+        if p.name not in ours
+        and not (p.is_dir() and _ORPHANED.fullmatch(p.name))
+        and not _is_temporary(p)
     )
 
 

@@ -38,7 +38,9 @@ from typing import NamedTuple
 
 import gaitjax
 from gaitjax import config as cfg
-from gaitjax.cli import OneLineParser, given_path, os_error_line
+from gaitjax import rundir
+from gaitjax.cli import OneLineParser, given_path, os_error_line, positive_int
+from gaitjax.errors import UsageError
 from gaitjax.grid import ALGORITHMS
 from gaitjax.provenance import code_version
 
@@ -214,7 +216,7 @@ def _main(argv: list[str] | None, prog: str, default_results: Path) -> int:
     parser.add_argument(
         "--scale", choices=list(cfg.SCALES), default="quick", help="run size (default: quick)"
     )
-    parser.add_argument("--seeds", type=int, default=10, help="seeds 0..N-1 (default: 10)")
+    parser.add_argument("--seeds", type=positive_int, default=10, help="seeds 0..N-1 (default: 10)")
     parser.add_argument(
         "--algos",
         nargs="+",
@@ -223,7 +225,10 @@ def _main(argv: list[str] | None, prog: str, default_results: Path) -> int:
         help="algorithms (default: all six)",
     )
     parser.add_argument(
-        "--jobs", type=int, default=os.cpu_count() or 1, help="runs at once (default: one per core)"
+        "--jobs",
+        type=positive_int,
+        default=os.cpu_count() or 1,
+        help="runs at once (default: one per core)",
     )
     parser.add_argument(
         "--results",
@@ -244,8 +249,8 @@ def _main(argv: list[str] | None, prog: str, default_results: Path) -> int:
     )
     args = parser.parse_args(argv)
     args.algos = list(dict.fromkeys(args.algos))  # --algos sine sine: one of each run
-    if not 1 <= args.seeds <= MAX_SEEDS or args.jobs < 1:
-        parser.error(f"--seeds must be from 1 to {MAX_SEEDS:,} and --jobs at least 1")
+    if args.seeds > MAX_SEEDS:
+        parser.error(f"--seeds must be from 1 to {MAX_SEEDS:,}")
     try:
         settings = planned_settings(args)
         if args.ray is not None:  # before any work: no Ray, or no cluster there
@@ -253,6 +258,10 @@ def _main(argv: list[str] | None, prog: str, default_results: Path) -> int:
 
             connect(args.ray)
     except cfg.ConfigError as error:
+        parser.error(str(error))
+    try:
+        rundir.check_path(args.results)  # before any run writes its first files
+    except UsageError as error:
         parser.error(str(error))
     threads = max(1, (os.cpu_count() or 1) // args.jobs)
     extra = [f"--set={item}" for item in args.set]
@@ -308,16 +317,33 @@ def _run_locally(todo: list[Job], jobs: int):
 
 
 def _report_runs(finished, count: int, results: Path) -> int:
-    """A bar over the runs as ``finished`` yields them; 1 if any failed."""
+    """A bar over the runs as ``finished`` yields them; 1 if any failed.
+
+    A run that another process holds (a second grid on the same folder: the run's
+    process refuses a locked directory) or that one finished meanwhile did not fail
+    here: it is reported as elsewhere and not counted as failed.
+    """
     from tqdm import tqdm
 
-    failed = 0
+    failed = elsewhere = 0
     with tqdm(total=count, unit="run", dynamic_ncols=True, disable=not count) as bar:
         for run, code, seconds in finished:
-            status = "done" if code == 0 else f"FAILED (exit {code}; see its log)"
+            if code == 0:
+                status = "done"
+            elif rundir.in_use(run):
+                status, elsewhere = "running elsewhere (another process holds it)", elsewhere + 1
+            elif (run / "result.json").exists():
+                status, elsewhere = "finished elsewhere (another process ran it)", elsewhere + 1
+            else:
+                status, failed = f"FAILED (exit {code}; see its log)", failed + 1
             bar.write(f"{run.relative_to(results)}: {status} in {seconds:.0f} s")
-            failed += code != 0
             bar.update(1)
+    if elsewhere:
+        print(
+            f"{elsewhere} of the runs {'was' if elsewhere == 1 else 'were'} another "
+            "process's; start the command again once it ends to see them done",
+            flush=True,
+        )
     return 1 if failed else 0
 
 

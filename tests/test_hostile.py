@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 from gaitjax import config as cfg
 from gaitjax import rundir
 from gaitjax.config import keys as config_keys
-from gaitjax.errors import UsageError
+from gaitjax.errors import UsageError, cli_line
 from gaitjax.experiment import main
 from gaitjax.loop import run_experiment
 from gaitjax.memory import check_fits, estimate_bytes
@@ -142,16 +142,43 @@ def test_a_start_cut_short_before_config_json_can_be_started_again(tmp_path, cap
 
 def test_temporaries_of_killed_writes_are_removed_on_resume(stopped_run, tmp_path):
     run = copy_of(stopped_run, tmp_path)
-    stray = [run / ".config.json.x1y2", run / ".result.json.abc"]
+    stray = [run / ".config.json.x1y2_z3w.gaitjax-tmp", run / ".result.json.abcdefgh.gaitjax-tmp"]
     for path in stray:
         path.write_text("half")
     orbax_tmp = run / "checkpoints" / "7.orbax-checkpoint-tmp-123"
     orbax_tmp.mkdir()
-    keep = run / ".my_notes.txt"
-    keep.write_text("mine")
+    # A user's files that merely look like temporaries are theirs.
+    keep = [run / n for n in (".my_notes.txt", ".history.csv.bak", ".config.json.swp")]
+    keep += [run / ".config.json.backup01", run / ".result.json.x.gaitjax-tmp"]
+    for path in keep:
+        path.write_text("mine")
     assert main(["--resume", str(run), "--quiet"]) == 0
     assert not any(p.exists() for p in stray) and not orbax_tmp.exists()
-    assert keep.read_text() == "mine"
+    assert all(path.read_text() == "mine" for path in keep)
+
+
+@pytest.mark.parametrize("name", [".history.csv.bak", ".config.json.swp", "orphaned_notes.txt"])
+def test_a_folder_of_a_users_files_that_look_like_ours_is_not_empty(name, tmp_path, capsys):
+    (tmp_path / name).write_text("mine")
+    fails_cleanly([*SINE, "--out", str(tmp_path)], capsys, f"holds other files ({name})")
+    assert [p.name for p in tmp_path.iterdir()] == [name] and (
+        tmp_path / name
+    ).read_text() == "mine"
+
+
+def test_a_run_another_grid_holds_is_reported_as_elsewhere_not_failed(tmp_path, capsys):
+    from gaitjax.runner import main as grid
+
+    run = tmp_path / "smoke" / "sine" / "seed0"
+    run.mkdir(parents=True)
+    assert not rundir.in_use(run) and not (run / rundir.LOCK).exists()
+    argv = ["--scale", "smoke", "--seeds", "1", "--algos", "sine", "--results", str(tmp_path)]
+    with rundir.RunLock(run):  # the other grid's run
+        assert rundir.in_use(run)
+        assert grid([*argv, "--set", "simulation.backend=native"]) == 0
+    out = capsys.readouterr().out
+    assert "smoke/sine/seed0: running elsewhere" in out and "FAILED" not in out, out
+    assert not rundir.in_use(run) and not rundir.holds_run(run)
 
 
 # -- run-file edits between a kill and a resume -------------------------------------------
@@ -177,8 +204,23 @@ def test_an_edited_config_json_is_refused_naming_the_key(stopped_run, tmp_path, 
 def test_resume_from_python_with_other_settings_names_the_keys(stopped_run, tmp_path):
     run = copy_of(stopped_run, tmp_path)
     other = cfg.override(cfg.default_config("sine", "smoke", seed=3), {"sine.sigma": 0.2})
-    with pytest.raises(UsageError, match="other settings for .*sine.sigma"):
+    with pytest.raises(UsageError, match="other settings for .*sine.sigma") as refused:
         run_experiment(other, run, resume=True)
+    assert "--" not in str(refused.value)  # the library speaks Python, the CLI flags
+    assert "--resume" in cli_line(refused.value)
+
+
+def test_the_library_names_its_arguments_and_resumes_when_asked_to(stopped_run, tmp_path):
+    run = copy_of(stopped_run, tmp_path)
+    config = cfg.override(cfg.default_config("sine", "smoke", seed=3), {"run.checkpoint_every": 1})
+    with pytest.raises(UsageError, match="resume=True") as refused:
+        run_experiment(config, run)
+    assert "--" not in str(refused.value) and "--resume" in cli_line(refused.value)
+    with pytest.raises(UsageError, match="resume must be"):
+        run_experiment(config, run, resume="yes")
+    assert run_experiment(config, run, resume="auto").finished  # it held a run: resumed
+    fresh = tmp_path / "fresh"
+    assert not run_experiment(config, fresh, resume="auto", callback=lambda p: True).finished
 
 
 @pytest.mark.parametrize(
@@ -277,6 +319,15 @@ def test_a_history_that_is_a_device_is_refused_not_read_without_end(stopped_run,
     fails_cleanly(["--resume", str(run), "--quiet"], capsys, "history.csv is not a regular file")
 
 
+def test_a_huge_history_is_refused_on_resume_before_it_is_read(stopped_run, tmp_path, capsys):
+    run = copy_of(stopped_run, tmp_path)
+    with open(run / "history.csv", "a") as f:
+        f.write("x" * 200_000 + "\n")  # one field beyond csv's 128 KiB, too
+    before = listing(run)
+    fails_cleanly(["--resume", str(run), "--quiet"], capsys, "cannot resume", "history.csv: longer")
+    assert listing(run) == before
+
+
 def test_a_half_deleted_checkpoint_is_set_aside(stopped_run, tmp_path, capsys):
     run = copy_of(stopped_run, tmp_path)
     (latest,) = [p for p in (run / "checkpoints").iterdir() if p.name == "2"]
@@ -327,6 +378,97 @@ def test_os_refusals_are_one_line(stopped_run, tmp_path, capsys):
     fails_cleanly(["--resume", str(run), "--quiet"], capsys, "is not a folder")
 
 
+def test_paths_no_run_can_finish_in_are_refused_before_any_file(stopped_run, tmp_path, capsys):
+    # os.fsdecode(b"\xff") is "\udcff": what Python makes of a name of other bytes.
+    fails_cleanly([*SINE, "--out", str(tmp_path / "x\udcff")], capsys, "b'", "not UTF-8 text")
+    (tmp_path / "self").symlink_to(tmp_path / "self")
+    fails_cleanly([*SINE, "--out", str(tmp_path / "self")], capsys, "a symbolic link that loops")
+    (tmp_path / "loop").mkdir()
+    (tmp_path / "loop" / "checkpoints").symlink_to(tmp_path / "loop" / "checkpoints")
+    fails_cleanly([*SINE, "--out", str(tmp_path / "loop")], capsys, "checkpoints: a symbolic")
+    assert sorted(p.name for p in tmp_path.rglob("*")) == ["checkpoints", "loop", "self"]
+    run = copy_of(stopped_run, tmp_path)
+    subprocess.run(["rm", "-rf", str(run / "checkpoints")], check=True)
+    (run / "checkpoints").symlink_to(run / "checkpoints")
+    files = {p: p.read_bytes() for p in run.iterdir() if p.is_file()}
+    fails_cleanly(["--resume", str(run), "--quiet"], capsys, "checkpoints: a symbolic")
+    assert {p: p.read_bytes() for p in run.iterdir() if p.is_file()} == files
+
+
+def test_a_grid_on_a_results_folder_of_other_bytes_is_refused(tmp_path, capsys):
+    from gaitjax.runner import main as grid
+
+    results = tmp_path / "r\udcff"
+    with pytest.raises(SystemExit) as exit_info:  # the parser's one-line error
+        grid(["--scale", "smoke", "--seeds", "1", "--algos", "sine", "--results", str(results)])
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2 and err.count("\n") == 1, err
+    assert "not UTF-8 text" in err and not results.exists(), err
+
+
+@pytest.mark.parametrize(
+    "refusal",
+    [
+        OSError(28, "No space left on device"),  # orbax's own files
+        # TensorStore's array writes say it so (a full disk met by the arrays).
+        ValueError(
+            "RESOURCE_EXHAUSTED: Failed writing: No space left on device [os_error_code='28']"
+        ),
+    ],
+)
+# The failed save's orbax manager is left unclosed (closing it after a failure prints
+# "Event loop is closed" from orbax's threads); its garbage collection here says so.
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
+def test_a_disk_full_at_a_checkpoint_is_one_line_and_the_resume_exact(
+    refusal, tmp_path, capsys, monkeypatch
+):
+    from orbax.checkpoint._src.path import async_path
+
+    every = ["--set", "run.checkpoint_every=1"]
+    whole = tmp_path / "whole"
+    assert main([*SINE, *every, "--out", str(whole)]) == 0
+    write_text = async_path.write_text
+
+    async def full_at_step_2(path, text):  # orbax's commit marker, in a background thread
+        if "checkpoints/2" in str(path):
+            raise refusal
+        return await write_text(path, text)
+
+    monkeypatch.setattr(async_path, "write_text", full_at_step_2)
+    run = tmp_path / "run"
+    fails_cleanly([*SINE, *every, "--out", str(run)], capsys, f"No space left on device ({run}")
+    monkeypatch.undo()
+    assert main(["--resume", str(run), "--quiet"]) == 0
+    for name in ("best_controls.npy", "best_genome.npz"):
+        assert (run / name).read_bytes() == (whole / name).read_bytes()
+
+
+def test_a_compile_cache_entry_holding_another_program_is_discarded_and_compiled_again(
+    tmp_path,
+):
+    env = {**os.environ, "GAITJAX_COMPILE_CACHE": str(tmp_path / "cache")}
+    env["TF_CPP_MIN_LOG_LEVEL"] = "3"  # XLA's notes on each program loaded from a cache
+
+    def run(name: str) -> subprocess.CompletedProcess:
+        argv = [sys.executable, "-m", "gaitjax.experiment", *SINE, "--out", str(tmp_path / name)]
+        return subprocess.run(argv, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+
+    assert run("first").returncode == 0
+    (folder,) = (tmp_path / "cache").iterdir()  # the machine's subfolder
+    (uniform,) = folder.glob("jit__uniform-*-cache")
+    damaged = list(folder.glob("jit__tell-*-cache"))
+    assert damaged
+    for entry in damaged:  # a sound executable of another program: JAX's AssertionError
+        entry.write_bytes(uniform.read_bytes())
+    second = run("second")
+    assert second.returncode == 0, second.stderr
+    assert second.stderr.count("\n") == 1, second.stderr
+    assert "from the compilation cache failed (AssertionError); discarded the" in second.stderr
+    for name in ("best_genome.npz", "best_controls.npy"):
+        assert (tmp_path / "second" / name).read_bytes() == (tmp_path / "first" / name).read_bytes()
+    assert all(e.read_bytes() != uniform.read_bytes() for e in folder.glob("jit__tell-*-cache"))
+
+
 # -- settings checked before any file is written -------------------------------------------
 
 
@@ -358,6 +500,8 @@ def test_os_refusals_are_one_line(stopped_run, tmp_path, capsys):
         (["--set", "algo=gp"], "selects a preset"),
         (["--set", "simulation.mjx_impl=cuda"], "mjx_impl must be one of jax, warp"),
         (["--set", "simulation.mjx_impl=warp"], "an implementation of the mjx backend"),
+        # A primitive's source path of non-UTF-8 bytes: orbax writes the config as UTF-8.
+        (["--set", "primitive.source=runs/x\udcff"], "primitive.source: b'runs/x\\xff' is not"),
     ],
 )
 def test_hostile_settings_are_refused_before_any_file(args, needle, tmp_path, capsys):
@@ -495,3 +639,130 @@ def test_a_runs_per_step_array_is_read_or_refused_in_one_line(tmp_path, content,
     good = np.zeros((5, 3), np.float32)
     np.save(path, good)
     np.testing.assert_array_equal(rundir.read_steps(path, 3), good)
+
+
+def parsers_of_every_command(monkeypatch) -> dict[str, object]:
+    """Each command's parser, caught as it parses (before the command does anything)."""
+    import importlib
+
+    from gaitjax import cli
+    from gaitjax.__main__ import COMMANDS
+
+    class ParsedError(Exception):
+        pass
+
+    seen = []
+
+    def parse(self, args=None, namespace=None):
+        seen.append(self)
+        raise ParsedError
+
+    monkeypatch.setattr(cli.OneLineParser, "parse_args", parse)
+    caught = {}
+    for name, (module, _) in {**COMMANDS, "reality_gap": ("gaitjax.reality_gap", "")}.items():
+        with pytest.raises(ParsedError):
+            importlib.import_module(module).main(["x"])
+        caught[name] = seen[-1]
+    return caught
+
+
+def test_every_number_option_of_every_command_is_read_by_the_shared_readers(monkeypatch):
+    from gaitjax.cli import NUMBER_READERS
+
+    checked = []
+    for name, parser in parsers_of_every_command(monkeypatch).items():
+        for action in parser._actions:
+            default = action.default
+            numbers = default if isinstance(default, list | tuple) else [default]
+            numeric = any(isinstance(v, int | float) and not isinstance(v, bool) for v in numbers)
+            if action.type in NUMBER_READERS:
+                checked.append(f"{name} {action.dest}")
+            else:
+                # A number option read otherwise would take "٣" or "nan" (int, float).
+                assert action.type not in (int, float) and not numeric, (name, action.dest)
+    assert {"demo fps", "replay tolerance", "navigate seconds", "run seed", "grid jobs"} <= set(
+        checked
+    )
+
+
+@pytest.mark.parametrize("text", ["\u0663", "\uff11", "nan", "inf", "-inf", "", "1.5x", "1e999"])
+def test_the_number_readers_refuse_non_ascii_digits_and_non_finite_numbers(text):
+    import argparse
+
+    from gaitjax.cli import NUMBER_READERS
+
+    for read in NUMBER_READERS:
+        with pytest.raises(argparse.ArgumentTypeError, match=repr(text)):
+            read(text)
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["demo", "--fps", "\u0663"],
+        ["demo", "--size", "\u0663\u0662x\u0663\u0662"],
+        ["replay", "x", "--tolerance", "nan"],
+        ["navigate", "x", "--waypoints", "0,1", "--radius", "inf"],
+        ["grid", "--jobs", "0"],
+        ["run", "--num-processes", "\u0662"],
+    ],
+)
+def test_number_options_refuse_in_one_line(argv, capsys):
+    from gaitjax.__main__ import main as gaitjax_main
+
+    with pytest.raises(SystemExit) as refused:
+        gaitjax_main(argv)
+    err = capsys.readouterr().err
+    assert refused.value.code == 2 and err.count("\n") == 1, err
+    assert f"argument {argv[-2]}: " in err and "Traceback" not in err, err
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="no /dev/full")
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["gaitjax", "--help"],
+        ["gaitjax", "report", "--help"],
+        ["gaitjax.navigate", "--help"],
+        ["gaitjax.experiment", "--print-config", "--algo", "sine", "--scale", "smoke"],
+    ],
+)
+def test_standard_output_on_a_full_disk_is_one_line_and_status_2(argv):
+    with open("/dev/full", "w") as full:
+        done = subprocess.run(
+            [sys.executable, "-m", *argv], stdout=full, stderr=subprocess.PIPE, text=True, cwd=ROOT
+        )
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.count("\n") == 1 and "No space left on device" in done.stderr, done.stderr
+
+
+def test_negative_waypoints_are_values_not_options(tmp_path, capsys):
+    from gaitjax.navigate import build_parser
+    from gaitjax.navigate import main as navigate
+
+    parser = build_parser()
+    for argv in (["r", "--waypoints", "-5,5"], ["r", "--waypoints=-5,5"]):
+        assert parser.parse_args(argv).waypoints == "-5,5"
+    assert parser.parse_args(["--waypoints", "1,2", "--", "--waypoints"]).run == Path("--waypoints")
+    # Past the parser: the run is looked for, not "expected one argument".
+    assert navigate([str(tmp_path / "none"), "--waypoints", "-5,5;-5.5,-2"]) == 2
+    assert "no config.json" in capsys.readouterr().err
+
+
+def test_a_navigation_on_a_full_disk_keeps_the_earlier_one(tmp_path, monkeypatch):
+    from gaitjax.navigate import write_results
+
+    record = {"waypoints": [[0.0, 10.0]], "waypoint_errors": [1.5], "mean_error": 1.5}
+    poses = np.array([[0.0, 0.0, 0.0], [0.0, 9.0, 0.1]])
+    write_results(tmp_path, record, poses)
+    assert json.loads((tmp_path / "navigate.json").read_text()) == record
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    assert set(before) == {"navigate.json", "path.png"}
+
+    def full(fd):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(rundir.os, "fsync", full)
+    with pytest.raises(OSError, match="No space"):
+        write_results(tmp_path, {**record, "mean_error": 9.0}, poses)
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before

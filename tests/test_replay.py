@@ -130,6 +130,18 @@ def test_viewer_without_a_display_is_one_line_and_status_2(smoke_run, monkeypatc
     assert "--viewer needs a display" in capsys.readouterr().err
 
 
+def test_viewer_on_an_unreachable_display_is_one_line_and_status_2(smoke_run, monkeypatch, capsys):
+    # MuJoCo's viewer fails in its own thread there and ends the process with status
+    # 1, replay's "does not reproduce": GLFW is tried first, before any simulation.
+    monkeypatch.setenv("DISPLAY", ":99")
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    one_line_error([str(smoke_run), "--viewer"], capsys, "cannot open a window on the display")
+    with pytest.raises(SystemExit) as exit_info:
+        demo.main(["--viewer"])
+    assert exit_info.value.code == 2
+    assert "cannot open a window on the display ':99'" in capsys.readouterr().err
+
+
 def frames_of(path: Path) -> list[np.ndarray]:
     with imageio.get_reader(path) as reader:
         return [np.asarray(frame) for frame in reader]
@@ -218,3 +230,24 @@ def test_the_caption_fits_a_narrow_frame():
     assert columns.max() < frame.shape[1] - 1  # the band, and so the text, ends inside
     wide = overlay(np.zeros((480, 640, 3), np.uint8), lines).any(axis=2)
     assert np.flatnonzero(wide.any(axis=0)).max() < 400  # large frames keep their size
+
+
+@pytest.mark.parametrize(
+    "algo, leaf, value, needle",
+    [
+        ("gp_coevolution", ".leg.ops", 127, ".leg.ops holds no valid program"),
+        ("gp_coevolution", ".coordination.direction", 7, "directions other than 0 and 1"),
+        ("gp_coevolution", ".coordination.phase", 1e30, "phases outside 0..1"),
+        ("sine", "", 1e30, "the genome holds sine parameters"),
+    ],
+)
+def test_a_genome_outside_its_encoding_is_damaged_not_unreproduced(
+    algo, leaf, value, needle, tmp_path, capsys
+):
+    run = tmp_path / "run"
+    shutil.copytree(COMMITTED.parent.parent / algo / "seed0", run)
+    with np.load(run / GENOME_FILE) as data:
+        genome = {name: data[name] for name in data.files}
+    genome[leaf].flat[0] = value
+    np.savez(run / GENOME_FILE, **genome)
+    one_line_error([str(run)], capsys, str(run / GENOME_FILE), needle, "damaged")
