@@ -22,8 +22,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from gaitjax import config as cfg  # noqa: E402
 from gaitjax.algorithms import ALGORITHMS, PAPER_NAMES  # noqa: E402
-from gaitjax.cli import OneLineParser, ascii_int, output_file
-from gaitjax.loop import run_experiment  # noqa: E402
+from gaitjax.cli.args import OneLineParser, ascii_int, output_file
+from gaitjax.runs.loop import run_experiment  # noqa: E402
 
 
 def measure(algo: str, scale: str, seed: int) -> dict:

@@ -30,8 +30,8 @@ import numpy as np
 from timing import best_time
 
 import gaitjax.gp as gp
-from gaitjax.cli import OneLineParser, positive_int
-from gaitjax.robot import CONTROL_HZ
+from gaitjax.cli.args import OneLineParser, positive_int
+from gaitjax.robot.model import CONTROL_HZ
 
 TARGET = 500e6
 

@@ -36,9 +36,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from timing import best_time  # noqa: E402
 
 from gaitjax import gp  # noqa: E402
-from gaitjax.cli import OneLineParser, positive_int
+from gaitjax.cli.args import OneLineParser, positive_int
 from gaitjax.gp import program as prog  # noqa: E402
-from gaitjax.robot import initial_state, load_robot  # noqa: E402
+from gaitjax.robot.model import initial_state, load_robot  # noqa: E402
 from gaitjax.sim.native import NativeSimulator  # noqa: E402
 
 # -- trees as nested tuples, from gaitjax's postfix arrays ---------------------------

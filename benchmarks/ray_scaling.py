@@ -24,8 +24,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from timing import best_time  # noqa: E402
 
-from gaitjax.cli import OneLineParser, positive_int
-from gaitjax.robot import load_robot  # noqa: E402
+from gaitjax.cli.args import OneLineParser, positive_int
+from gaitjax.robot.model import load_robot  # noqa: E402
 from gaitjax.sim.native import NativeSimulator  # noqa: E402
 from gaitjax.sim.ray_actors import RaySimulator  # noqa: E402
 

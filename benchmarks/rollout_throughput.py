@@ -19,8 +19,8 @@ import jax
 import numpy as np
 from timing import best_time
 
-from gaitjax.cli import OneLineParser, positive_int
-from gaitjax.robot import CONTROL_HZ, load_robot
+from gaitjax.cli.args import OneLineParser, positive_int
+from gaitjax.robot.model import CONTROL_HZ, load_robot
 from gaitjax.sim.common import SimulationConfig
 from gaitjax.sim.mjx import MjxSimulator
 from gaitjax.sim.native import NativeSimulator

@@ -39,10 +39,10 @@ import numpy as np
 from timing import best_time
 
 from gaitjax import config as cfg
-from gaitjax.cli import OneLineParser, output_file, positive_int
-from gaitjax.engine import Engine
-from gaitjax.fitness import evaluate_fitness
-from gaitjax.robot import load_robot
+from gaitjax.cli.args import OneLineParser, output_file, positive_int
+from gaitjax.evolution.engine import Engine
+from gaitjax.robot.fitness import evaluate_fitness
+from gaitjax.robot.model import load_robot
 from gaitjax.sim.mjx import MjxSimulator
 from gaitjax.sim.native import NativeSimulator
 from gaitjax.sim.standin import StandInSimulator
@@ -284,8 +284,8 @@ import json, sys
 import jax
 
 from gaitjax import config as cfg
-from gaitjax.engine import Engine
-from gaitjax.robot import load_robot
+from gaitjax.evolution.engine import Engine
+from gaitjax.robot.model import load_robot
 from gaitjax.sim import make_simulator
 population, backend, steps = int(sys.argv[1]), sys.argv[2], int(sys.argv[3])
 config = cfg.default_config("gp_coevolution", "paper")
@@ -320,7 +320,7 @@ SCALING_SNIPPET = """
 import json, sys
 sys.path.insert(0, sys.argv[1])
 import throughput
-from gaitjax.robot import load_robot
+from gaitjax.robot.model import load_robot
 population, steps, max_len = (int(a) for a in sys.argv[2:5])
 figures = throughput.generation_breakdown(
     load_robot(), "gp_coevolution", steps, **throughput.scaling_overrides(population, max_len)

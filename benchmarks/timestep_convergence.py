@@ -25,11 +25,11 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from gaitjax.cli import OneLineParser, positive_float, positive_int
-from gaitjax.fitness import FitnessConfig
-from gaitjax.robot import CONTROL_HZ, DEFAULT_MODEL_FILE, SENSORS, initial_state
-from gaitjax.rundir import read_steps
-from gaitjax.sanity import sanity_gait
+from gaitjax.cli.args import OneLineParser, positive_float, positive_int
+from gaitjax.robot.fitness import FitnessConfig
+from gaitjax.robot.model import CONTROL_HZ, DEFAULT_MODEL_FILE, SENSORS, initial_state
+from gaitjax.robot.sanity import sanity_gait
+from gaitjax.runs.rundir import read_steps
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "experiments" / "results" / "near_target" / "quick"

@@ -28,9 +28,9 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from gaitjax import config as cfg  # noqa: E402
-from gaitjax.cli import OneLineParser, positive_int  # noqa: E402
-from gaitjax.fitness import score_rollout  # noqa: E402
-from gaitjax.robot import load_robot  # noqa: E402
+from gaitjax.cli.args import OneLineParser, positive_int  # noqa: E402
+from gaitjax.robot.fitness import score_rollout  # noqa: E402
+from gaitjax.robot.model import load_robot  # noqa: E402
 from gaitjax.sim.common import SimulationConfig  # noqa: E402
 from gaitjax.sim.native import NativeSimulator  # noqa: E402
 

@@ -3,7 +3,7 @@
     python examples/custom_fitness_term.py
 
 A term is a function ``term(position, config)``: the tracked torso positions
-(batch, steps, 3) in metres and the run's ``gaitjax.fitness.FitnessConfig`` in, one
+(batch, steps, 3) in metres and the run's ``gaitjax.robot.fitness.FitnessConfig`` in, one
 value per simulation (batch,) out.  It is traced by JAX, so it uses ``jax.numpy`` and
 no Python ``if`` on values.  A run names it as ``module:function=weight`` in
 ``fitness.extra_terms``, where ``module`` is importable: this file is, as
@@ -32,7 +32,7 @@ if __name__ == "__main__":  # the run imports this module for ``drift``: do not 
         {
             "simulation.nthread": 1,
             "simulation.backend": "native",
-            # Our term, and the built-in bounce term (gaitjax.fitness.TERMS), weighed in.
+            # Our term, and the built-in bounce term (gaitjax.robot.fitness.TERMS), weighed in.
             "fitness.extra_terms": "custom_fitness_term:drift=2, bounce=1",
         },
     )

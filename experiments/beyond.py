@@ -41,8 +41,8 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from gaitjax import config as cfg  # noqa: E402
-from gaitjax.cli import OneLineParser, given_path  # noqa: E402
-from gaitjax.grid import PAPER_NAMES  # noqa: E402
+from gaitjax.cli.args import OneLineParser, given_path  # noqa: E402
+from gaitjax.evolution.registry import PAPER_NAMES  # noqa: E402
 from gaitjax.report.groups import is_default  # noqa: E402
 from gaitjax.report.runs import Run, find_runs, load_run  # noqa: E402
 from gaitjax.report.stats import rank_test, with_holm  # noqa: E402

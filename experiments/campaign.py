@@ -45,8 +45,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from gaitjax.checkpoint import finished_steps  # noqa: E402
-from gaitjax.grid import ALGORITHMS  # noqa: E402
+from gaitjax.evolution.registry import ALGORITHMS  # noqa: E402
+from gaitjax.runs.checkpoint import finished_steps  # noqa: E402
 
 CAMPAIGNS = ROOT / "experiments" / "campaigns"
 #: An unfinished run's committed checkpoint, in its run directory.

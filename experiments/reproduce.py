@@ -46,8 +46,8 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from gaitjax import config as cfg  # noqa: E402
-from gaitjax.cli import OneLineParser, os_error_line, positive_int  # noqa: E402
-from gaitjax.provenance import code_version  # noqa: E402
+from gaitjax.cli.args import OneLineParser, os_error_line, positive_int  # noqa: E402
+from gaitjax.runs.provenance import code_version  # noqa: E402
 
 #: Settings that say how to run, not what: checkpoints and threads change no result
 #: (tests/test_reliability.py and tests/test_simulation.py check this).
@@ -67,7 +67,7 @@ ARRAYS = ("best_controls.npy", "best_trajectory.npy", "best_genome.npz")
 #: What depends on the clock, not on the computation.
 CLOCK_RESULT_KEYS = ("wall_seconds",)
 #: Entries of ``result.json`` that later code added: the evaluation rules
-#: (``gaitjax.rules``) and the extra fitness terms' part, which is 0 without them:
+#: (``gaitjax.robot.rules``) and the extra fitness terms' part, which is 0 without them:
 #: compared only where the committed run has them.
 ADDED_RESULT_KEYS = ("evaluation", "extra")
 CLOCK_HISTORY_COLUMNS = ("elapsed_s",)

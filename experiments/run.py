@@ -33,7 +33,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from gaitjax.runner import main  # noqa: E402
+from gaitjax.runs.grid import main  # noqa: E402
 
 RESULTS = ROOT / "experiments" / "results"
 

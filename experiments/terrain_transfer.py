@@ -6,7 +6,7 @@ Every finished run's best gait of the paper's task on the flat arena (others are
 skipped, with a note) (its exact joint targets, ``best_controls.npy``) is
 simulated once on the flat arena and on each terrain of ``TERRAINS`` (native
 backend), and scored with the run's own fitness settings, heights taken above the
-ground beneath the torso (``gaitjax.terrain``).  Writes ``transfer.csv`` (one row per
+ground beneath the torso (``gaitjax.robot.terrain``).  Writes ``transfer.csv`` (one row per
 run and terrain) and ``transfer.md`` (per algorithm and terrain: the median fitness over
 the runs, and how many still walk, i.e. score no posture penalty) to ``DIR``
 (``experiments/results/terrain`` by default).  The flat column re-simulates each gait
@@ -29,9 +29,9 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from gaitjax import config as cfg  # noqa: E402
-from gaitjax.fitness import score_rollout  # noqa: E402
-from gaitjax.grid import PAPER_NAMES  # noqa: E402
-from gaitjax.robot import load_robot  # noqa: E402
+from gaitjax.evolution.registry import PAPER_NAMES  # noqa: E402
+from gaitjax.robot.fitness import score_rollout  # noqa: E402
+from gaitjax.robot.model import load_robot  # noqa: E402
 from gaitjax.sim.native import NativeSimulator  # noqa: E402
 
 TERRAINS = ("flat", "slope:5", "slope:10", "slope:-5", "slope:-10",

@@ -19,8 +19,8 @@ __version__ = "0.1.0"
 #: XLA's logging before JAX starts).
 _EXPORTS = {
     # A robot and its physics.
-    "load_robot": "gaitjax.robot",
-    "Robot": "gaitjax.robot",
+    "load_robot": "gaitjax.robot.model",
+    "Robot": "gaitjax.robot.model",
     "make_simulator": "gaitjax.sim",
     "SimulationConfig": "gaitjax.sim",
     # Settings.
@@ -28,25 +28,25 @@ _EXPORTS = {
     "default_config": "gaitjax.config",
     "override": "gaitjax.config",
     "ConfigError": "gaitjax.config",
-    "ALGORITHMS": "gaitjax.grid",
+    "ALGORITHMS": "gaitjax.evolution.registry",
     # Evolution: a whole run, or the pieces of one.
-    "run_experiment": "gaitjax.loop",
-    "Progress": "gaitjax.loop",
-    "RunResult": "gaitjax.loop",
+    "run_experiment": "gaitjax.runs.loop",
+    "Progress": "gaitjax.runs.loop",
+    "RunResult": "gaitjax.runs.loop",
     "make_algorithm": "gaitjax.algorithms",
     "make_builder": "gaitjax.algorithms",
-    "Engine": "gaitjax.engine",
+    "Engine": "gaitjax.evolution.engine",
     # One gait, one run directory.
     "evaluate_gait": "gaitjax.api",
     "Score": "gaitjax.api",
     "read_run": "gaitjax.api",
     "RunFiles": "gaitjax.api",
-    "FitnessConfig": "gaitjax.fitness",
-    "evaluate_fitness": "gaitjax.fitness",
+    "FitnessConfig": "gaitjax.robot.fitness",
+    "evaluate_fitness": "gaitjax.robot.fitness",
     # Beyond the paper (its section 6): tasks and terrains are settings
     # (fitness.task, simulation.terrain, fitness.staged_seconds); these two build on runs.
-    "primitive_config": "gaitjax.primitives",
-    "follow_waypoints": "gaitjax.navigate",
+    "primitive_config": "gaitjax.analysis.motion_primitives",
+    "follow_waypoints": "gaitjax.analysis.navigate",
 }
 
 #: Literal, so that linters and type checkers read it; a test checks it is ``_EXPORTS``.
@@ -91,13 +91,13 @@ def __dir__() -> list[str]:
 
 if TYPE_CHECKING:  # what type checkers and IDEs see
     from gaitjax.algorithms import make_algorithm, make_builder
+    from gaitjax.analysis.motion_primitives import primitive_config
+    from gaitjax.analysis.navigate import follow_waypoints
     from gaitjax.api import RunFiles, Score, evaluate_gait, read_run
     from gaitjax.config import Config, ConfigError, default_config, override
-    from gaitjax.engine import Engine
-    from gaitjax.fitness import FitnessConfig, evaluate_fitness
-    from gaitjax.grid import ALGORITHMS
-    from gaitjax.loop import Progress, RunResult, run_experiment
-    from gaitjax.navigate import follow_waypoints
-    from gaitjax.primitives import primitive_config
-    from gaitjax.robot import Robot, load_robot
+    from gaitjax.evolution.engine import Engine
+    from gaitjax.evolution.registry import ALGORITHMS
+    from gaitjax.robot.fitness import FitnessConfig, evaluate_fitness
+    from gaitjax.robot.model import Robot, load_robot
+    from gaitjax.runs.loop import Progress, RunResult, run_experiment
     from gaitjax.sim import SimulationConfig, make_simulator

@@ -8,8 +8,8 @@ Each subcommand is a module's own command line, under one name:
 - ``replay``: re-simulate a run's best gait from its genome, check it, watch it;
 - ``demo``: simulate the hand-written sanity gait;
 - ``primitives``: motion primitives from a co-evolution run, by re-evolving
-  coordination only (``python -m gaitjax.primitives``);
-- ``navigate``: follow waypoints with a run's primitives (``python -m gaitjax.navigate``).
+  coordination only (``python -m gaitjax.analysis.motion_primitives``);
+- ``navigate``: follow waypoints with a run's primitives (``python -m gaitjax.analysis.navigate``).
 """
 
 from __future__ import annotations
@@ -20,18 +20,21 @@ import signal
 import sys
 from collections.abc import Sequence
 
-from gaitjax.cli import quiet_xla_logs, run_command
-from gaitjax.display import gl_setting_error
+from gaitjax.cli.args import quiet_xla_logs, run_command
+from gaitjax.cli.display import gl_setting_error
 
 #: Subcommand -> (module whose ``main(argv, prog)`` runs it, one-line description).
 COMMANDS = {
-    "run": ("gaitjax.experiment", "evolve a gait with one of the six algorithms"),
-    "grid": ("gaitjax.runner", "run algorithms x seeds, skipping finished runs"),
+    "run": ("gaitjax.cli.run", "evolve a gait with one of the six algorithms"),
+    "grid": ("gaitjax.runs.grid", "run algorithms x seeds, skipping finished runs"),
     "report": ("gaitjax.report.__main__", "Table 1, statistics and figures from runs"),
-    "replay": ("gaitjax.replay", "re-simulate a run's best gait; check, film or view it"),
-    "demo": ("gaitjax.demo", "simulate the hand-written sanity gait"),
-    "primitives": ("gaitjax.primitives", "turn, back up, step aside: new GA for frozen legs"),
-    "navigate": ("gaitjax.navigate", "follow waypoints by stringing primitives together"),
+    "replay": ("gaitjax.analysis.replay", "re-simulate a run's best gait; check, film or view it"),
+    "demo": ("gaitjax.cli.demo", "simulate the hand-written sanity gait"),
+    "primitives": (
+        "gaitjax.analysis.motion_primitives",
+        "turn, back up, step aside: new GA for frozen legs",
+    ),
+    "navigate": ("gaitjax.analysis.navigate", "follow waypoints by stringing primitives together"),
 }
 
 

@@ -15,12 +15,12 @@ from typing import Any
 import numpy as np
 
 from gaitjax import config as cfg
-from gaitjax import rundir
 from gaitjax.algorithms import make_algorithm, make_builder
-from gaitjax.engine import gait_template
 from gaitjax.errors import UsageError
-from gaitjax.fitness import check_extra_terms, score_rollout
-from gaitjax.genome import GENOME_FILE, controls_of, run_gait
+from gaitjax.evolution.engine import gait_template
+from gaitjax.robot.fitness import check_extra_terms, score_rollout
+from gaitjax.runs import rundir
+from gaitjax.runs.genome import GENOME_FILE, controls_of, run_gait
 from gaitjax.sim import Simulator, make_simulator
 
 
@@ -73,7 +73,7 @@ def evaluate_gait(
         batch: the size of the run's batch that simulated the gait (default: its first
             batch's).  The gait is scored repeated to that many rows, and on MJX also
             simulated so, since MJX's arithmetic depends on its chunk's size
-            (``gaitjax.sharding``): then the score is the run's bit for bit.
+            (``gaitjax.sim.sharding``): then the score is the run's bit for bit.
 
     Returns:
         The ``Score``.

@@ -24,15 +24,15 @@ from typing import Any
 import numpy as np
 
 from gaitjax.checks import at_least, at_most, greater_than
-from gaitjax.coordination import CoordinationConfig
-from gaitjax.fitness import FitnessConfig
-from gaitjax.gait import GaitConfig
+from gaitjax.evolution.coordination import CoordinationConfig
+from gaitjax.evolution.registry import ALGORITHMS
+from gaitjax.evolution.sine import SineConfig
 from gaitjax.gp.config import GPConfig
-from gaitjax.grid import ALGORITHMS
-from gaitjax.robot import Robot, load_robot
+from gaitjax.robot.fitness import FitnessConfig
+from gaitjax.robot.gait import GaitConfig
+from gaitjax.robot.model import Robot, load_robot
+from gaitjax.robot.tasks import needs_yaw
 from gaitjax.sim.common import SimulationConfig
-from gaitjax.sine import SineConfig
-from gaitjax.tasks import needs_yaw
 
 #: The most steps (generations, GA phases) a run's schedule may list.
 MAX_STEPS = 1_000_000
@@ -342,7 +342,7 @@ SCALES: dict[str, dict[str, dict[str, Any]]] = {
 
 def robot_of(config: Config) -> Robot:
     """The robot a run of ``config`` simulates: its model at its control rate, recording
-    what its task is scored on (``gaitjax.robot.load_robot``, whose errors it raises)."""
+    what its task is scored on (``gaitjax.robot.model.load_robot``, whose errors it raises)."""
     return load_robot(
         config.simulation.model_file,
         config.fitness.control_hz,

@@ -12,12 +12,12 @@ import tempfile
 import numpy as np
 import pytest
 
-from gaitjax.fitness import FitnessConfig
-from gaitjax.robot import load_robot
-from gaitjax.sanity import sanity_gait, standing_pose
+from gaitjax.robot.fitness import FitnessConfig
+from gaitjax.robot.model import load_robot
+from gaitjax.robot.sanity import sanity_gait, standing_pose
 from gaitjax.sim.common import SimulationConfig
 
-# The commands' compilation cache (gaitjax.jit_cache) goes to a folder of this test
+# The commands' compilation cache (gaitjax.runs.compile_cache) goes to a folder of this test
 # session, not the user's: set before any test starts a command, inherited by
 # subprocesses, so a session's runs of one shape compile it once.
 os.environ.setdefault("GAITJAX_COMPILE_CACHE", tempfile.mkdtemp(prefix="gaitjax-test-jit-"))

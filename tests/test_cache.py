@@ -9,7 +9,7 @@ import pytest
 
 from gaitjax import config as cfg
 from gaitjax.algorithms import ALGORITHMS
-from gaitjax.engine import Engine
+from gaitjax.evolution.engine import Engine
 from gaitjax.sim.cache import SimulationCache
 
 

@@ -8,12 +8,19 @@ import numpy as np
 import pytest
 
 from gaitjax import config as cfg
-from gaitjax import gait, gp
+from gaitjax import gp
 from gaitjax.algorithms import make_builder
-from gaitjax.coordination import Coordination
-from gaitjax.families import Cadenced, CadencedGPFamily, GPFamily, exact_float, make_family
-from gaitjax.robot import MAX_CADENCE, MIN_CADENCE
-from gaitjax.sine import SineConfig
+from gaitjax.evolution.coordination import Coordination
+from gaitjax.evolution.families import (
+    Cadenced,
+    CadencedGPFamily,
+    GPFamily,
+    exact_float,
+    make_family,
+)
+from gaitjax.evolution.sine import SineConfig
+from gaitjax.robot import gait
+from gaitjax.robot.model import MAX_CADENCE, MIN_CADENCE
 
 CONFIG = gp.GPConfig(cadence=True)
 FAMILY = CadencedGPFamily(CONFIG)

@@ -15,10 +15,10 @@ import pytest
 
 import gaitjax
 from gaitjax import config as cfg
-from gaitjax import jit_cache
 from gaitjax.__main__ import COMMANDS
 from gaitjax.__main__ import main as gaitjax_main
-from gaitjax.experiment import main as experiment_main
+from gaitjax.cli.run import main as experiment_main
+from gaitjax.runs import compile_cache as jit_cache
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -236,7 +236,7 @@ def test_the_wheel_ships_the_model_and_runs_outside_the_checkout(tmp_path):
     )
     env = {**os.environ, "PYTHONPATH": str(site)}
     where = subprocess.run(
-        [sys.executable, "-c", "import gaitjax.robot as r; print(r.DEFAULT_MODEL_FILE)"],
+        [sys.executable, "-c", "import gaitjax.robot.model as r; print(r.DEFAULT_MODEL_FILE)"],
         cwd=tmp_path,
         env=env,
         capture_output=True,
@@ -311,7 +311,7 @@ def test_readable_gaits_that_are_not_of_the_algorithm_are_refused():
 def test_the_grid_on_ray_without_ray_is_one_line(monkeypatch, tmp_path, capsys):
     import sys
 
-    from gaitjax.runner import main as grid
+    from gaitjax.runs.grid import main as grid
 
     monkeypatch.setitem(sys.modules, "ray", None)  # import ray raises ImportError
     with pytest.raises(SystemExit) as exit_:

@@ -16,7 +16,7 @@ import pytest
 
 ray = pytest.importorskip("ray", reason="the cluster extra (pip install 'gaitjax[cluster]')")
 
-from gaitjax.runner import main  # noqa: E402
+from gaitjax.runs.grid import main  # noqa: E402
 
 GRID = ["--scale", "smoke", "--seeds", "1", "--algos", "sine", "sine_composite"]
 
@@ -94,7 +94,7 @@ def test_the_ray_backend_simulates_as_the_native_one_on_two_actors(
     finally:
         sim.close()
     # A whole run on the ray backend ends as on the native one, and says which it used.
-    from gaitjax.experiment import main as experiment
+    from gaitjax.cli.run import main as experiment
 
     argv = ["--algo", "sine_composite", "--scale", "smoke", "--seed", "2", "--quiet"]
     for backend in ("native", "ray"):

@@ -10,9 +10,9 @@ import pytest
 from gaitjax import config as cfg
 from gaitjax.algorithms import FAMILIES, Batch, make_algorithm
 from gaitjax.algorithms.coevolution import CoevolutionState, GAPending, penalised_fitness
-from gaitjax.coordination import Coordination
-from gaitjax.engine import Engine
-from gaitjax.fitness import Fitness
+from gaitjax.evolution.coordination import Coordination
+from gaitjax.evolution.engine import Engine
+from gaitjax.robot.fitness import Fitness
 from gaitjax.sim.standin import StandInSimulator
 
 SMALL = {

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from gaitjax import coordination as co
-from gaitjax.selection import tournament
+from gaitjax.evolution import coordination as co
+from gaitjax.evolution.selection import tournament
 
 KEY = jax.random.key(0)
 

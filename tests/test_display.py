@@ -8,7 +8,8 @@ import sys
 import numpy as np
 import pytest
 
-from gaitjax import display, render
+from gaitjax.cli import display
+from gaitjax.sim import render
 
 
 @pytest.fixture
@@ -72,7 +73,7 @@ def test_commands_that_render_nothing_probe_nothing(platforms, monkeypatch):
 def test_demo_and_replay_say_so_in_one_line_and_exit_2_where_nothing_renders(
     platforms, tmp_path, capsys
 ):
-    from gaitjax.demo import main as demo
+    from gaitjax.cli.demo import main as demo
 
     platforms()
     assert demo(["--video", str(tmp_path / "x.mp4")]) == 2
@@ -111,7 +112,7 @@ def test_a_platform_that_does_not_render_is_named_in_the_note_of_the_one_used(
 
 
 def test_navigate_without_opengl_refuses_its_video_before_it_walks(platforms, tmp_path, capsys):
-    from gaitjax.navigate import main as navigate
+    from gaitjax.analysis.navigate import main as navigate
 
     platforms()
     out = tmp_path / "out"

@@ -13,7 +13,7 @@ import sys
 import pytest
 
 # Seven individuals in chunks of at most 4: two chunks of 4, the last padded.  One
-# device runs both chunks in turn, two devices one each (gaitjax.sharding).
+# device runs both chunks in turn, two devices one each (gaitjax.sim.sharding).
 ARGS = ["--algo", "sine", "--scale", "smoke", "--backend", "mjx", "--seed", "4"]
 ARGS += ["--set", "evolution.population=7", "--set", "simulation.chunk=4", "--quiet"]
 
@@ -82,7 +82,7 @@ _EVERY_ALGORITHM = """
 import hashlib, jax, numpy as np
 from gaitjax import config as cfg
 from gaitjax.algorithms import ALGORITHMS
-from gaitjax.engine import Engine
+from gaitjax.evolution.engine import Engine
 from gaitjax.sim.standin import StandInSimulator
 for algo in ALGORITHMS:
     config = cfg.default_config(algo, "smoke", seed=5)

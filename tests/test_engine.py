@@ -10,7 +10,7 @@ import pytest
 
 from gaitjax import config as cfg
 from gaitjax.algorithms import ALGORITHMS
-from gaitjax.engine import Engine
+from gaitjax.evolution.engine import Engine
 from gaitjax.sim.standin import StandInSimulator
 
 #: Durations of XLA compilations, as JAX reports them (its public monitoring hook).

@@ -15,13 +15,13 @@ import pytest
 
 from gaitjax import config as cfg
 from gaitjax.algorithms import ALGORITHMS
-from gaitjax.experiment import main
-from gaitjax.fitness import FitnessConfig, evaluate_fitness
-from gaitjax.genome import run_controls
-from gaitjax.loop import run_experiment
-from gaitjax.replay import replay_run
-from gaitjax.robot import model_path, model_sha256
-from gaitjax.rundir import HISTORY_COLUMNS, read_history
+from gaitjax.analysis.replay import replay_run
+from gaitjax.cli.run import main
+from gaitjax.robot.fitness import FitnessConfig, evaluate_fitness
+from gaitjax.robot.model import model_path, model_sha256
+from gaitjax.runs.genome import run_controls
+from gaitjax.runs.loop import run_experiment
+from gaitjax.runs.rundir import HISTORY_COLUMNS, read_history
 
 RUN_FILES = (
     "config.json",

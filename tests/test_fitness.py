@@ -6,7 +6,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from gaitjax.fitness import FitnessConfig, evaluate_fitness
+from gaitjax.robot.fitness import FitnessConfig, evaluate_fitness
 
 CONFIG = FitnessConfig()
 EDGE = CONFIG.block_edge
@@ -114,7 +114,7 @@ def test_a_term_from_a_module_is_imported_clipped_and_never_beats_the_worst(tmp_
         "    return numpy.asarray(position)[:, -1, 0]\n"
     )
     monkeypatch.syspath_prepend(str(tmp_path))
-    from gaitjax.fitness import check_extra_terms
+    from gaitjax.robot.fitness import check_extra_terms
 
     config = FitnessConfig(extra_terms="my_terms:far_x=2, my_terms:broken=1, my_terms:huge=1")
     check_extra_terms(config)

@@ -6,9 +6,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from gaitjax import gait, sine
-from gaitjax.coordination import Coordination
-from gaitjax.sanity import SANITY_FREQUENCY, SANITY_KNEE, SANITY_LIFT, sanity_gait
+from gaitjax.evolution import sine
+from gaitjax.evolution.coordination import Coordination
+from gaitjax.robot import gait
+from gaitjax.robot.sanity import SANITY_FREQUENCY, SANITY_KNEE, SANITY_LIFT, sanity_gait
 
 PERIOD = 2.0
 TIMES = gait.control_times(1500, 125)

@@ -17,8 +17,8 @@ from test_gp_reference import CONFIG, ramped
 
 import gaitjax.gp as gp
 from gaitjax.config import EvolutionConfig
-from gaitjax.families import GPFamily
-from gaitjax.generational import generational_step
+from gaitjax.evolution.families import GPFamily
+from gaitjax.evolution.generational import generational_step
 
 # One (odd) population shape for all tests here, so the operators compile once.
 POP = 63

@@ -17,13 +17,13 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from gaitjax import config as cfg
-from gaitjax import rundir
+from gaitjax.cli.run import main
 from gaitjax.config import keys as config_keys
 from gaitjax.errors import UsageError, cli_line
-from gaitjax.experiment import main
-from gaitjax.loop import run_experiment
-from gaitjax.memory import check_fits, estimate_bytes
-from gaitjax.robot import load_robot
+from gaitjax.robot.model import load_robot
+from gaitjax.runs import rundir
+from gaitjax.runs.loop import run_experiment
+from gaitjax.runs.memory import check_fits, estimate_bytes
 
 ROOT = Path(__file__).resolve().parent.parent
 #: The cheapest real run: sine, no decomposition, smoke scale, native physics.
@@ -85,7 +85,7 @@ def test_a_lock_dies_with_its_process(tmp_path):
         [
             sys.executable,
             "-c",
-            "import sys, time; from gaitjax.rundir import RunLock;"
+            "import sys, time; from gaitjax.runs.rundir import RunLock;"
             " lock = RunLock(sys.argv[1]).__enter__(); print('locked', flush=True);"
             " time.sleep(60)",
             str(tmp_path),
@@ -167,7 +167,7 @@ def test_a_folder_of_a_users_files_that_look_like_ours_is_not_empty(name, tmp_pa
 
 
 def test_a_run_another_grid_holds_is_reported_as_elsewhere_not_failed(tmp_path, capsys):
-    from gaitjax.runner import main as grid
+    from gaitjax.runs.grid import main as grid
 
     run = tmp_path / "smoke" / "sine" / "seed0"
     run.mkdir(parents=True)
@@ -396,7 +396,7 @@ def test_paths_no_run_can_finish_in_are_refused_before_any_file(stopped_run, tmp
 
 
 def test_a_grid_on_a_results_folder_of_other_bytes_is_refused(tmp_path, capsys):
-    from gaitjax.runner import main as grid
+    from gaitjax.runs.grid import main as grid
 
     results = tmp_path / "r\udcff"
     with pytest.raises(SystemExit) as exit_info:  # the parser's one-line error
@@ -645,8 +645,8 @@ def parsers_of_every_command(monkeypatch) -> dict[str, object]:
     """Each command's parser, caught as it parses (before the command does anything)."""
     import importlib
 
-    from gaitjax import cli
     from gaitjax.__main__ import COMMANDS
+    from gaitjax.cli import args as cli
 
     class ParsedError(Exception):
         pass
@@ -659,7 +659,10 @@ def parsers_of_every_command(monkeypatch) -> dict[str, object]:
 
     monkeypatch.setattr(cli.OneLineParser, "parse_args", parse)
     caught = {}
-    for name, (module, _) in {**COMMANDS, "reality_gap": ("gaitjax.reality_gap", "")}.items():
+    for name, (module, _) in {
+        **COMMANDS,
+        "reality_gap": ("gaitjax.analysis.reality_gap", ""),
+    }.items():
         with pytest.raises(ParsedError):
             importlib.import_module(module).main(["x"])
         caught[name] = seen[-1]
@@ -667,7 +670,7 @@ def parsers_of_every_command(monkeypatch) -> dict[str, object]:
 
 
 def test_every_number_option_of_every_command_is_read_by_the_shared_readers(monkeypatch):
-    from gaitjax.cli import NUMBER_READERS
+    from gaitjax.cli.args import NUMBER_READERS
 
     checked = []
     for name, parser in parsers_of_every_command(monkeypatch).items():
@@ -689,7 +692,7 @@ def test_every_number_option_of_every_command_is_read_by_the_shared_readers(monk
 def test_the_number_readers_refuse_non_ascii_digits_and_non_finite_numbers(text):
     import argparse
 
-    from gaitjax.cli import NUMBER_READERS
+    from gaitjax.cli.args import NUMBER_READERS
 
     for read in NUMBER_READERS:
         with pytest.raises(argparse.ArgumentTypeError, match=repr(text)):
@@ -723,7 +726,7 @@ def test_number_options_refuse_in_one_line(argv, capsys):
     [
         ["gaitjax", "--help"],
         ["gaitjax", "report", "--help"],
-        ["gaitjax.navigate", "--help"],
+        ["gaitjax.analysis.navigate", "--help"],
         ["gaitjax.experiment", "--print-config", "--algo", "sine", "--scale", "smoke"],
     ],
 )
@@ -737,8 +740,8 @@ def test_standard_output_on_a_full_disk_is_one_line_and_status_2(argv):
 
 
 def test_negative_waypoints_are_values_not_options(tmp_path, capsys):
-    from gaitjax.navigate import build_parser
-    from gaitjax.navigate import main as navigate
+    from gaitjax.analysis.navigate import build_parser
+    from gaitjax.analysis.navigate import main as navigate
 
     parser = build_parser()
     for argv in (["r", "--waypoints", "-5,5"], ["r", "--waypoints=-5,5"]):
@@ -750,7 +753,7 @@ def test_negative_waypoints_are_values_not_options(tmp_path, capsys):
 
 
 def test_a_navigation_on_a_full_disk_keeps_the_earlier_one(tmp_path, monkeypatch):
-    from gaitjax.navigate import write_results
+    from gaitjax.analysis.navigate import write_results
 
     record = {"waypoints": [[0.0, 10.0]], "waypoint_errors": [1.5], "mean_error": 1.5}
     poses = np.array([[0.0, 0.0, 0.0], [0.0, 9.0, 0.1]])

@@ -1,4 +1,4 @@
-"""The path follower (gaitjax.navigate): its decisions on a kinematic stand-in robot,
+"""The path follower (gaitjax.analysis.navigate): its decisions on a kinematic stand-in robot,
 and the command's answers to bad input."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from gaitjax.navigate import Primitive, bearing, choose, follow, main, parse_waypoints
+from gaitjax.analysis.navigate import Primitive, bearing, choose, follow, main, parse_waypoints
 
 
 class KinematicRobot:
@@ -143,9 +143,9 @@ def test_a_missing_run_is_one_line_and_status_2(tmp_path, capsys):
 def test_a_simulation_that_blows_up_is_said_to_have_diverged(tmp_path):
     # Stiff servos without damping or a torque limit: MuJoCo's guard resets the blown-up
     # state, so every pose stays finite; the guard's count tells.
+    from gaitjax.analysis.navigate import MujocoExecutor
     from gaitjax.errors import UsageError
-    from gaitjax.navigate import MujocoExecutor
-    from gaitjax.robot import DEFAULT_MODEL, load_robot, model_path
+    from gaitjax.robot.model import DEFAULT_MODEL, load_robot, model_path
 
     text = model_path(DEFAULT_MODEL).read_text()
     for old, new in [('forcerange="-6 6"', 'forcerange="-1e9 1e9"'), ('kp="29.3"', 'kp="2e5"'),

@@ -1,5 +1,5 @@
-"""Motion primitives (gaitjax.primitives, gaitjax.algorithms.primitive): coordinations
-re-evolved for frozen legs, at smoke scale, with resume and replay, and the command's
+"""Motion primitives (gaitjax.analysis.motion_primitives, gaitjax.algorithms.primitive):
+coordinations re-evolved for frozen legs, at smoke scale, with resume and replay, and the command's
 answers to bad input."""
 
 from __future__ import annotations
@@ -14,13 +14,7 @@ import pytest
 
 from gaitjax import config as cfg
 from gaitjax.algorithms import make_algorithm
-from gaitjax.engine import Engine
-from gaitjax.errors import UsageError
-from gaitjax.experiment import main as experiment
-from gaitjax.loop import run_experiment
-from gaitjax.navigate import follow_waypoints
-from gaitjax.navigate import main as navigate
-from gaitjax.primitives import (
+from gaitjax.analysis.motion_primitives import (
     budget,
     default_out,
     main,
@@ -28,7 +22,13 @@ from gaitjax.primitives import (
     primitive_settings,
     source_config,
 )
-from gaitjax.replay import replay_run
+from gaitjax.analysis.navigate import follow_waypoints
+from gaitjax.analysis.navigate import main as navigate
+from gaitjax.analysis.replay import replay_run
+from gaitjax.cli.run import main as experiment
+from gaitjax.errors import UsageError
+from gaitjax.evolution.engine import Engine
+from gaitjax.runs.loop import run_experiment
 from gaitjax.sim.standin import StandInSimulator
 
 

@@ -10,9 +10,15 @@ import numpy as np
 import pytest
 from conftest import REFERENCE
 
-from gaitjax import reality_gap as gap
-from gaitjax.robot import BLOCK_EDGE, DEFAULT_MODEL, DEFAULT_MODEL_FILE, model_path, model_sha256
-from gaitjax.sanity import standing_pose
+from gaitjax.analysis import reality_gap as gap
+from gaitjax.robot.model import (
+    BLOCK_EDGE,
+    DEFAULT_MODEL,
+    DEFAULT_MODEL_FILE,
+    model_path,
+    model_sha256,
+)
+from gaitjax.robot.sanity import standing_pose
 
 STEPS = 1500
 TIMES = np.arange(STEPS) / 125
@@ -185,7 +191,7 @@ def test_the_command_refuses_a_damaged_run_in_one_line(
         (run / "config.json").write_text(config_text)
     assert gap.main([str(run)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("python -m gaitjax.reality_gap: error:")
+    assert len(err) == 1 and err[0].startswith("python -m gaitjax.analysis.reality_gap: error:")
 
 
 def test_controls_that_are_not_the_runs_are_refused(tmp_path, capsys):

@@ -21,11 +21,11 @@ from hypothesis import strategies as st
 
 import gaitjax.gp as gp
 from gaitjax import config as cfg
-from gaitjax.checkpoint import Checkpointer
-from gaitjax.experiment import build_parser, main, resolve_config
-from gaitjax.loop import run_experiment
-from gaitjax.robot import DEFAULT_MODEL_FILE
-from gaitjax.rundir import read_history
+from gaitjax.cli.run import build_parser, main, resolve_config
+from gaitjax.robot.model import DEFAULT_MODEL_FILE
+from gaitjax.runs.checkpoint import Checkpointer
+from gaitjax.runs.loop import run_experiment
+from gaitjax.runs.rundir import read_history
 
 SMOKE = ["--algo", "gp_coevolution", "--scale", "smoke", "--backend", "native", "--seed", "5"]
 #: A checkpoint after every step, so that kills and damage hit many of them.
@@ -190,13 +190,13 @@ def test_sigterm_checkpoints_the_last_step_and_resumes_to_the_same_result(refere
 def test_an_interrupt_before_the_first_checkpoint_leaves_a_resumable_directory(
     reference_run, tmp_path, monkeypatch, capsys
 ):
-    import gaitjax.loop
+    import gaitjax.runs.loop
 
     def interrupt(*args, **kwargs):
         raise KeyboardInterrupt
 
     # Ctrl-C while the checkpoint folder is being made: config.json is already there.
-    monkeypatch.setattr(gaitjax.loop, "Checkpointer", interrupt)
+    monkeypatch.setattr(gaitjax.runs.loop, "Checkpointer", interrupt)
     run = tmp_path / "run"
     assert main([*SMOKE, "--out", str(run), "--quiet"]) == 128 + signal.SIGINT
     assert f"continue with --resume {run}" in capsys.readouterr().err
@@ -278,7 +278,7 @@ def test_diverged_simulations_get_the_worst_fitness_and_are_counted(
     worst = config.fitness.worst_fitness
     assert max(float(row["mean"]) for row in history) <= worst
     # No NaN anywhere in the saved evolution state.
-    from gaitjax.engine import Engine
+    from gaitjax.evolution.engine import Engine
     from gaitjax.sim.standin import StandInSimulator
 
     engine = Engine.from_config(config, StandInSimulator())

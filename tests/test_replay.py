@@ -16,10 +16,10 @@ import numpy as np
 import pytest
 
 from gaitjax import config as cfg
-from gaitjax import demo
-from gaitjax.genome import GENOME_FILE
-from gaitjax.loop import run_experiment
-from gaitjax.replay import main, replay_run
+from gaitjax.analysis.replay import main, replay_run
+from gaitjax.cli import demo
+from gaitjax.runs.genome import GENOME_FILE
+from gaitjax.runs.loop import run_experiment
 
 ROOT = Path(__file__).resolve().parent.parent
 COMMITTED = ROOT / "experiments" / "results" / "near_target" / "quick" / "sine" / "seed0"
@@ -159,7 +159,14 @@ def assert_moving_picture(frames: list[np.ndarray], count: int, size: tuple[int,
 def test_a_replay_renders_to_a_short_video(smoke_run, tmp_path, suffix):
     video = tmp_path / f"replay{suffix}"
     done = command(
-        "gaitjax.replay", str(smoke_run), "--video", str(video), "--size", "160x120", "--fps", "10"
+        "gaitjax.analysis.replay",
+        str(smoke_run),
+        "--video",
+        str(video),
+        "--size",
+        "160x120",
+        "--fps",
+        "10",
     )
     assert done.returncode == 0, done.stderr
     assert done.stderr == ""
@@ -178,7 +185,7 @@ def test_a_replay_renders_to_a_short_video(smoke_run, tmp_path, suffix):
 def test_the_demo_renders_to_a_video(tmp_path):
     video = tmp_path / "demo.gif"
     done = command(
-        "gaitjax.demo",
+        "gaitjax.cli.demo",
         "--backend",
         "native",
         "--video",
@@ -221,7 +228,7 @@ def test_files_of_the_wrong_kind_are_one_line_each(smoke_run, tmp_path, capsys):
 
 
 def test_the_caption_fits_a_narrow_frame():
-    from gaitjax.render import overlay
+    from gaitjax.sim.render import overlay
 
     frame = np.zeros((120, 160, 3), np.uint8)
     lines = ["t = 12.00 s  walking", "distance to target: 138.44 block edges"]

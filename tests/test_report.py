@@ -19,7 +19,6 @@ from PIL import Image
 
 from gaitjax import config as cfg
 from gaitjax.algorithms import ALGORITHMS, PAPER_NAMES
-from gaitjax.loop import run_experiment
 from gaitjax.report import (
     Experiment,
     ReportWarning,
@@ -34,7 +33,8 @@ from gaitjax.report import (
 from gaitjax.report.__main__ import main as report_main
 from gaitjax.report.caveats import not_the_paper
 from gaitjax.report.groups import as_json
-from gaitjax.rundir import ADDED_HISTORY_COLUMNS, HISTORY_COLUMNS, read_history
+from gaitjax.runs.loop import run_experiment
+from gaitjax.runs.rundir import ADDED_HISTORY_COLUMNS, HISTORY_COLUMNS, read_history
 
 ROOT = Path(__file__).resolve().parent.parent
 

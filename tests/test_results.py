@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 from mujoco import rollout
 
-from gaitjax.fitness import FitnessConfig, evaluate_fitness
-from gaitjax.robot import (
+from gaitjax.robot.fitness import FitnessConfig, evaluate_fitness
+from gaitjax.robot.model import (
     BLOCK_EDGE,
     ORIENTATION_SENSOR,
     initial_state,
@@ -26,8 +26,8 @@ from gaitjax.robot import (
     model_path,
     model_sha256,
 )
-from gaitjax.tasks import needs_yaw, yaw_of_quaternion
-from gaitjax.terrain import ground_height
+from gaitjax.robot.tasks import needs_yaw, yaw_of_quaternion
+from gaitjax.robot.terrain import ground_height
 
 RESULTS = Path(__file__).resolve().parent.parent / "experiments" / "results"
 NO_LOAD_SPEED = 63 * 2 * np.pi / 60  # rad/s, Dynamixel MX-64 datasheet at 12 V
@@ -52,7 +52,7 @@ def test_a_committed_run_replays_to_its_fitness(run):
     task = fitness_settings.get("task", "reach")
     terrain = record["config"]["simulation"].get("terrain", "flat")
     # The model file itself; a turning task adds its orientation sensor and a terrain
-    # its boxes, as the run's loader did (gaitjax.robot.load_robot).
+    # its boxes, as the run's loader did (gaitjax.robot.model.load_robot).
     model = load_robot(path, orientation=needs_yaw(task), terrain=terrain).model
     controls = np.load(run / "best_controls.npy")
     sub = replay["substeps"]
@@ -103,7 +103,7 @@ def test_a_committed_run_replays_to_its_fitness(run):
     "record", NAVIGATIONS, ids=[str(r.parent.relative_to(RESULTS)) for r in NAVIGATIONS]
 )
 def test_a_committed_navigation_replays(record):
-    from gaitjax.navigate import follow_waypoints, replay_arguments
+    from gaitjax.analysis.navigate import follow_waypoints, replay_arguments
 
     recorded = json.loads(record.read_text())
     assert recorded["code"]["commit"] and recorded["code"]["dirty"] is False

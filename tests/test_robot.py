@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from gaitjax.robot import BLOCK_EDGE, JOINT_NAMES, load_robot
+from gaitjax.robot.model import BLOCK_EDGE, JOINT_NAMES, load_robot
 
 
 def test_model_has_17_blocks_and_12_servos(robot):

@@ -13,7 +13,7 @@ from gaitjax.algorithms import ALGORITHMS
 from gaitjax.gp.interpreter import evaluate
 from gaitjax.gp.program import DIV_EPS, DIV_FALLBACK, PI_VALUE
 from gaitjax.gp.text import parse
-from gaitjax.rules import evaluation_rules
+from gaitjax.robot.rules import evaluation_rules
 
 
 @pytest.mark.parametrize("algo", ALGORITHMS)

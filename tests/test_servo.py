@@ -12,7 +12,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from gaitjax.robot import DEFAULT_MODEL_FILE, JOINT_NAMES
+from gaitjax.robot.model import DEFAULT_MODEL_FILE, JOINT_NAMES
 
 STALL_TORQUE = 6.0  # N m, MX-64 at 12 V
 NO_LOAD_SPEED = 63 * 2 * math.pi / 60  # rad/s, MX-64 at 12 V

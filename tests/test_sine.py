@@ -9,9 +9,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from gaitjax import sine
-from gaitjax.generational import generational_step
-from gaitjax.selection import tournament
+from gaitjax.evolution import sine
+from gaitjax.evolution.generational import generational_step
+from gaitjax.evolution.selection import tournament
 
 KEY = jax.random.key(1)
 

@@ -1,4 +1,4 @@
-"""Staged evaluation (gaitjax.staging): a culled candidate never ranks above a walker,
+"""Staged evaluation (gaitjax.robot.staging): a culled candidate never ranks above a walker,
 every batch simulates one gait whole, and a staged run replays to its fitness."""
 
 from __future__ import annotations
@@ -9,10 +9,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from gaitjax.experiment import main
-from gaitjax.fitness import FitnessConfig, evaluate_fitness
-from gaitjax.replay import replay_run
-from gaitjax.staging import culled_fitness, merge, short_run, short_steps
+from gaitjax.analysis.replay import replay_run
+from gaitjax.cli.run import main
+from gaitjax.robot.fitness import FitnessConfig, evaluate_fitness
+from gaitjax.robot.staging import culled_fitness, merge, short_run, short_steps
 
 EDGE = FitnessConfig().block_edge
 
@@ -94,7 +94,7 @@ def test_a_staged_run_saves_physics_records_it_and_replays(tmp_path, capsys):
 
 def test_a_resumed_staged_run_counts_its_staging_from_the_start(tmp_path, stop_after):
     from gaitjax import config as cfg
-    from gaitjax.loop import run_experiment
+    from gaitjax.runs.loop import run_experiment
 
     config = cfg.override(
         cfg.default_config("sine_composite", "smoke"),

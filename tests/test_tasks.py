@@ -1,4 +1,4 @@
-"""Tasks (gaitjax.tasks): every task's term on synthetic trajectories, the orientation
+"""Tasks (gaitjax.robot.tasks): every task's term on synthetic trajectories, the orientation
 sensor that turning tasks read, and a turning task end to end with its replay."""
 
 from __future__ import annotations
@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 
 from gaitjax import config as cfg
-from gaitjax.experiment import main
-from gaitjax.fitness import FitnessConfig, evaluate_fitness
-from gaitjax.replay import replay_run
-from gaitjax.robot import load_robot
+from gaitjax.analysis.replay import replay_run
+from gaitjax.cli.run import main
+from gaitjax.robot.fitness import FitnessConfig, evaluate_fitness
+from gaitjax.robot.model import load_robot
+from gaitjax.robot.tasks import TASKS, TURNS, needs_yaw, task_target, yaw_of_quaternion
 from gaitjax.sim.native import NativeSimulator
-from gaitjax.tasks import TASKS, TURNS, needs_yaw, task_target, yaw_of_quaternion
 
 EDGE = FitnessConfig().block_edge
 

@@ -1,4 +1,4 @@
-"""Terrains (gaitjax.terrain): their geometry against MuJoCo's own ray casts, the
+"""Terrains (gaitjax.robot.terrain): their geometry against MuJoCo's own ray casts, the
 physics' stability on each, heights above the ground in the fitness, and a run on
 stairs end to end with its replay."""
 
@@ -17,14 +17,14 @@ import mujoco
 import numpy as np
 import pytest
 
-from gaitjax.experiment import main
-from gaitjax.fitness import FitnessConfig, evaluate_fitness
-from gaitjax.replay import replay_run
-from gaitjax.robot import BLOCK_EDGE, load_robot
-from gaitjax.sanity import sanity_gait
+from gaitjax.analysis.replay import replay_run
+from gaitjax.cli.run import main
+from gaitjax.robot.fitness import FitnessConfig, evaluate_fitness
+from gaitjax.robot.model import BLOCK_EDGE, load_robot
+from gaitjax.robot.sanity import sanity_gait
+from gaitjax.robot.terrain import ground_height, parse_terrain
 from gaitjax.sim.common import SimulationConfig
 from gaitjax.sim.native import NativeSimulator
-from gaitjax.terrain import ground_height, parse_terrain
 
 ROOT = Path(__file__).resolve().parent.parent
 TERRAINS = ["slope:5", "slope:10", "slope:-5", "slope:-10",

@@ -8,7 +8,7 @@ import importlib.util
 import numpy as np
 import pytest
 
-from gaitjax.experiment import main
+from gaitjax.cli.run import main
 from gaitjax.sim.common import SimulationConfig
 from gaitjax.sim.native import NativeSimulator
 

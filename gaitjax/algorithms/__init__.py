@@ -1,8 +1,8 @@
 """The six algorithms of Table 1: the grid {GP, sine} x {co-evolution, composite, none}.
 
-``ALGORITHMS`` (from ``gaitjax.grid``) maps each ``--algo`` key to its (family,
+``ALGORITHMS`` (from ``gaitjax.evolution.registry``) maps each ``--algo`` key to its (family,
 decomposition) cell; ``make_algorithm(config)`` builds the cell: the family from
-``gaitjax.families``, the decomposition from ``DECOMPOSITION_CLASSES``.  A new family
+``gaitjax.evolution.families``, the decomposition from ``DECOMPOSITION_CLASSES``.  A new family
 or decomposition adds a row or a column, and the tests, parametrised over the
 registry, cover it.
 """
@@ -18,10 +18,10 @@ from gaitjax.algorithms.composite import Composite
 from gaitjax.algorithms.primitive import FrozenLegs
 from gaitjax.algorithms.undecomposed import Undecomposed
 from gaitjax.config import Config
-from gaitjax.families import Family, make_family
-from gaitjax.gait import GaitBuilder
-from gaitjax.grid import ALGORITHMS, DECOMPOSITIONS, FAMILIES, PAPER_NAMES
-from gaitjax.robot import LEG_JOINTS
+from gaitjax.evolution.families import Family, make_family
+from gaitjax.evolution.registry import ALGORITHMS, DECOMPOSITIONS, FAMILIES, PAPER_NAMES
+from gaitjax.robot.gait import GaitBuilder
+from gaitjax.robot.model import LEG_JOINTS
 
 #: Decomposition -> its algorithm class (each has ``from_config(family, config)``).
 DECOMPOSITION_CLASSES = {

@@ -5,10 +5,10 @@ for a batch of complete gaits to simulate and is told their fitness (the ask/tel
 pattern of evosax)::
 
     batch = phase.ask(key, state, params, generation)      # variation
-    ...assembly (gaitjax.gait.GaitBuilder), physics...
+    ...assembly (gaitjax.robot.gait.GaitBuilder), physics...
     state = phase.tell(state, batch, fitness, generation)  # bookkeeping
 
-All of it is pure; the engine (``gaitjax.engine``) decides where to jit: it fuses a
+All of it is pure; the engine (``gaitjax.evolution.engine``) decides where to jit: it fuses a
 step into one jitted function on MJX and splits it around the physics on the native
 backend.
 """
@@ -21,15 +21,15 @@ from typing import Any, NamedTuple, Protocol
 
 import jax
 
-from gaitjax import coordination as co
-from gaitjax.fitness import Fitness
+from gaitjax.evolution import coordination as co
+from gaitjax.robot.fitness import Fitness
 
 
 class Batch(NamedTuple):
     """What a phase asks to be simulated.
 
     Attributes:
-        gaits: complete gaits, leading axis (batch,): ``gaitjax.gait.DecomposedGait``
+        gaits: complete gaits, leading axis (batch,): ``gaitjax.robot.gait.DecomposedGait``
             or 12-joint genomes.
         pending: whatever ``tell`` needs besides the fitness (a pytree).
     """

@@ -36,16 +36,16 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 
-from gaitjax import coordination as co
 from gaitjax.algorithms.base import Batch, Params, Phase
 from gaitjax.config import Config, EvolutionConfig
-from gaitjax.families import Family
-from gaitjax.fitness import Fitness
-from gaitjax.gait import DecomposedGait
-from gaitjax.generational import generational_step
-from gaitjax.robot import LEG_JOINTS
-from gaitjax.selection import tournament
-from gaitjax.trees import select_tree, take
+from gaitjax.evolution import coordination as co
+from gaitjax.evolution.families import Family
+from gaitjax.evolution.generational import generational_step
+from gaitjax.evolution.pytree import select_tree, take
+from gaitjax.evolution.selection import tournament
+from gaitjax.robot.fitness import Fitness
+from gaitjax.robot.gait import DecomposedGait
+from gaitjax.robot.model import LEG_JOINTS
 
 
 class CoevolutionState(NamedTuple):

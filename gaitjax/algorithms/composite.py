@@ -12,11 +12,11 @@ import dataclasses
 
 import jax
 
-from gaitjax import coordination as co
 from gaitjax.algorithms.base import Params
 from gaitjax.algorithms.single import OnePopulation
-from gaitjax.gait import DecomposedGait
-from gaitjax.robot import LEG_JOINTS
+from gaitjax.evolution import coordination as co
+from gaitjax.robot.gait import DecomposedGait
+from gaitjax.robot.model import LEG_JOINTS
 
 
 @dataclasses.dataclass(frozen=True)

@@ -5,7 +5,7 @@ just by evolving new leg-synchronizing strategy in GA-module for the fixed singl
 motion patterns".  This algorithm does that: the single-leg patterns of a finished
 co-evolution run are frozen (its best leg, or its best k), and only coordinations
 evolve, by the paper's GA module (section 3.2.3) and its operators
-(``gaitjax.coordination``), on the primitive's task (``gaitjax.tasks``).
+(``gaitjax.evolution.coordination``), on the primitive's task (``gaitjax.robot.tasks``).
 
 - Initial phase (``initial``): every coordination of a random population is simulated
   with every frozen leg; its fitness is the best of those.
@@ -27,13 +27,13 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 
-from gaitjax import coordination as co
 from gaitjax.algorithms.base import Batch, Params, Phase
 from gaitjax.config import Config
-from gaitjax.families import Family
-from gaitjax.fitness import Fitness
-from gaitjax.gait import DecomposedGait
-from gaitjax.trees import take
+from gaitjax.evolution import coordination as co
+from gaitjax.evolution.families import Family
+from gaitjax.evolution.pytree import take
+from gaitjax.robot.fitness import Fitness
+from gaitjax.robot.gait import DecomposedGait
 
 
 class PrimitiveState(NamedTuple):

@@ -12,13 +12,13 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 
-from gaitjax import coordination as co
 from gaitjax.algorithms.base import Batch, Params, Phase
 from gaitjax.config import Config
-from gaitjax.families import Family
-from gaitjax.fitness import Fitness
-from gaitjax.generational import generational_step
-from gaitjax.trees import select_tree
+from gaitjax.evolution import coordination as co
+from gaitjax.evolution.families import Family
+from gaitjax.evolution.generational import generational_step
+from gaitjax.evolution.pytree import select_tree
+from gaitjax.robot.fitness import Fitness
 
 
 class PopulationState(NamedTuple):

@@ -9,7 +9,7 @@ import jax
 
 from gaitjax.algorithms.base import Params
 from gaitjax.algorithms.single import OnePopulation
-from gaitjax.robot import JOINT_NAMES
+from gaitjax.robot.model import JOINT_NAMES
 
 
 @dataclasses.dataclass(frozen=True)

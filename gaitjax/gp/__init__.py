@@ -11,7 +11,7 @@ have no defaults of their own; :class:`GPConfig` is the one home of every defaul
 * :func:`crossover`, :func:`mutate`: variation (:mod:`.crossover`).
 * :func:`proportional_tournament`: selection with bloat control (:mod:`.selection`).
 * :func:`vary`: variation of selected pairs, crossover or copy and then mutation
-  (:mod:`.breeding`); ``gaitjax.generational.generational_step`` makes a generation
+  (:mod:`.breeding`); ``gaitjax.evolution.generational.generational_step`` makes a generation
   of it and of :func:`proportional_tournament`.
 * :class:`GPConfig`: the module's settings (:mod:`.config`).
 """

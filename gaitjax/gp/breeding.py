@@ -1,11 +1,11 @@
 """Variation of the GP module: how selected pairs of parents make children (section 3.1.3).
 
-A generation of the generational model is ``gaitjax.generational.generational_step``
+A generation of the generational model is ``gaitjax.evolution.generational.generational_step``
 with proportional tournaments (:mod:`.selection`) choosing the parents and
 :func:`vary` turning each selected pair into two children: by subtree crossover with
 probability ``crossover_rate`` and copied otherwise (reproduction), then, only when
 ``mutation_rate > 0``, subtree-mutated.  The old population is discarded entirely;
-keeping the best individual found so far is the engine's job.  ``gaitjax.families``'
+keeping the best individual found so far is the engine's job.  ``gaitjax.evolution.families``'
 ``GPFamily`` is where the algorithms find the two operators and their settings.
 """
 

@@ -32,7 +32,7 @@ class GPConfig:
             paper).
         mutation_depth: depth of the subtrees grown by mutation.
         cadence: evolve each leg pattern's cadence, a real gene bred with its trees
-            (``gaitjax.families.CadencedGPFamily``), instead of the fixed period of
+            (``gaitjax.evolution.families.CadencedGPFamily``), instead of the fixed period of
             ``gait.period``.  A reading (issue 27), off by default.
         cadence_mutation_rate: probability that a leg pattern's cadence is replaced by a
             fresh uniform one when it is bred.
@@ -80,7 +80,7 @@ class GPConfig:
     cadence: bool = False
     # The cadence is a real gene bred as the GA module's phases are (section 3.2.2):
     # blend crossover, and a fresh uniform value with the GA's per-gene rate, 1/8
-    # (gaitjax.coordination.CoordinationConfig.mutation_rate).
+    # (gaitjax.evolution.coordination.CoordinationConfig.mutation_rate).
     cadence_mutation_rate: float = 0.125
 
     def __post_init__(self):

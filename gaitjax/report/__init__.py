@@ -28,7 +28,7 @@ report writes into ``DIR``:
   Figure 4);
 - ``convergence.png``: best fitness against simulations used, mean and band over seeds;
 - ``reality_gap.csv``: every run's best gait replayed under perturbed physics
-  (``gaitjax.reality_gap``): the northward progress it keeps under each perturbation,
+  (``gaitjax.analysis.reality_gap``): the northward progress it keeps under each perturbation,
   the worst case, and its peak joint speed; Table 1 gains each algorithm's median over
   seeds of the worst case;
 - ``figure3_filmstrip.png``, ``figure3_gait.gif``: the best GP_co-evolution gait (of

@@ -7,8 +7,8 @@ import warnings
 from pathlib import Path
 
 import gaitjax.report
-from gaitjax.cli import OneLineParser, given_path, os_error_line, run_command
-from gaitjax.display import choose_gl_for
+from gaitjax.cli.args import OneLineParser, given_path, os_error_line, run_command
+from gaitjax.cli.display import choose_gl_for
 
 
 def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.report") -> int:

@@ -19,7 +19,7 @@ MIN_RUNS = 5
 PAPER_SCALE = "paper"
 
 #: Where the paper's fitness differs from our defaults: its target (section 5.1), which
-#: our default moved out of reach (``gaitjax.fitness.FitnessConfig.target``).
+#: our default moved out of reach (``gaitjax.robot.fitness.FitnessConfig.target``).
 PAPER_FITNESS = {"fitness.target": PAPER_TARGET}
 
 

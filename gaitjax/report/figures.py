@@ -17,7 +17,7 @@ from matplotlib.figure import Figure
 
 from gaitjax.algorithms import ALGORITHMS, PAPER_NAMES
 from gaitjax.report.runs import Run
-from gaitjax.rundir import write_atomic
+from gaitjax.runs.rundir import write_atomic
 
 #: Resolution of the saved PNGs, dots per inch.
 DPI = 110

@@ -1,7 +1,7 @@
-"""Figure 3: a run's best gait as a filmstrip and a GIF, rendered by ``gaitjax.render``.
+"""Figure 3: a run's best gait as a filmstrip and a GIF, rendered by ``gaitjax.sim.render``.
 
 Rendering needs an OpenGL that MuJoCo can open without a window; see
-``gaitjax.render`` (``python -m gaitjax.report`` chooses OSMesa itself where it is
+``gaitjax.sim.render`` (``python -m gaitjax.report`` chooses OSMesa itself where it is
 installed and there is no display).
 """
 
@@ -15,10 +15,10 @@ import numpy as np
 from PIL import Image
 
 from gaitjax import config as cfg
-from gaitjax import render
 from gaitjax.report.runs import Run
-from gaitjax.robot import model_path
-from gaitjax.rundir import write_atomic
+from gaitjax.robot.model import model_path
+from gaitjax.runs.rundir import write_atomic
+from gaitjax.sim import render
 
 
 def render_frames(run: Run, every: int, size: tuple[int, int] = (240, 320)) -> list[np.ndarray]:

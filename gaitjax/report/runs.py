@@ -1,6 +1,6 @@
 """Finding and loading the finished run directories under a folder, whatever its layout.
 
-A run directory holds ``config.json`` and ``history.csv`` (``gaitjax.rundir``); it is
+A run directory holds ``config.json`` and ``history.csv`` (``gaitjax.runs.rundir``); it is
 finished when it also holds ``result.json``.  ``find_runs`` looks for them at any depth:
 ``runs/<algo>-<scale>-seed<k>-<time>/`` of ``python -m gaitjax.experiment``,
 ``<algo>/seed<k>/`` of ``experiments/run.py``, or folders named anyhow.  Within a
@@ -25,7 +25,7 @@ import numpy as np
 
 from gaitjax import config as cfg
 from gaitjax.algorithms import ALGORITHMS
-from gaitjax.rundir import (
+from gaitjax.runs.rundir import (
     CONFIG,
     RUN_FILES,
     check_history,
@@ -156,7 +156,7 @@ def _check_finished_files(folder: Path) -> None:
     """A finished run's files must be there and be files: one is never passed over.
 
     A folder is taken for a finished run where it holds ``result.json`` and another of
-    a run's files (``gaitjax.rundir.RUN_FILES``, ``config.json``), whatever their kind.
+    a run's files (``gaitjax.runs.rundir.RUN_FILES``, ``config.json``), whatever their kind.
     """
     entries = (CONFIG, *RUN_FILES)
     if not os.path.lexists(folder / "result.json") or not any(

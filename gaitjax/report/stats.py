@@ -16,7 +16,7 @@ from scipy import stats
 
 from gaitjax import config as cfg
 from gaitjax.algorithms import ALGORITHMS, PAPER_NAMES
-from gaitjax.reality_gap import check_run, is_draw
+from gaitjax.analysis.reality_gap import check_run, is_draw
 from gaitjax.report.runs import Run
 
 #: Table 1 of Černý & Kubalík: mean best (standard deviation) and best, 10 runs each.
@@ -91,7 +91,7 @@ def reached(run: Run) -> bool:
 
 
 def reality_gaps(runs: dict[str, list[Run]]) -> list[dict]:
-    """Every run's reality-gap check (``gaitjax.reality_gap``), one row per run.
+    """Every run's reality-gap check (``gaitjax.analysis.reality_gap``), one row per run.
 
     Args:
         runs: runs by algorithm, as ``load_runs`` returns them.
@@ -184,7 +184,7 @@ def population(runs: dict[str, list[Run]]) -> list[dict]:
         Per algorithm, over its seeds (means): the median fitness of the last step's
         batch, the share of it that walked (no posture penalty, no divergence) and the
         mean fitness of those walkers, over the seeds that had any.  NaN where the
-        histories predate these columns (``gaitjax.rundir.ADDED_HISTORY_COLUMNS``) or no
+        histories predate these columns (``gaitjax.runs.rundir.ADDED_HISTORY_COLUMNS``) or no
         seed had a walker; ``runs`` counts the algorithm's runs and ``recorded`` those
         whose history holds these columns.
     """

@@ -11,7 +11,7 @@ import io
 import math
 from collections.abc import Sequence
 
-from gaitjax.reality_gap import DRAWN, SLIP_SPEED
+from gaitjax.analysis.reality_gap import DRAWN, SLIP_SPEED
 from gaitjax.report.stats import REACHED
 
 #: How a statistic without a value is written.

@@ -31,7 +31,7 @@ from gaitjax.report.tables import (
     tables_markdown,
     variants_markdown,
 )
-from gaitjax.rundir import not_a_file, write_atomic
+from gaitjax.runs.rundir import not_a_file, write_atomic
 
 #: Figure 3's files, which ``figure3`` writes.
 FIGURE3 = ("figure3_filmstrip.png", "figure3_gait.gif")

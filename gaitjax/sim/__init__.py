@@ -10,7 +10,7 @@ import importlib.util
 
 import jax
 
-from gaitjax.robot import Robot
+from gaitjax.robot.model import Robot
 from gaitjax.sim.common import BACKENDS, WARP_MISSING, Rollout, SimulationConfig, Simulator
 
 __all__ = [

@@ -19,9 +19,9 @@ import jax.numpy as jnp
 from jax.sharding import Mesh
 
 from gaitjax.checks import at_least, greater_than, one_of
-from gaitjax.robot import BLOCK_EDGE, DEFAULT_MODEL, ORIENTATION_SENSOR, SENSORS, Robot
-from gaitjax.tasks import yaw_of_quaternion
-from gaitjax.terrain import canonical_terrain, ground_height
+from gaitjax.robot.model import BLOCK_EDGE, DEFAULT_MODEL, ORIENTATION_SENSOR, SENSORS, Robot
+from gaitjax.robot.tasks import yaw_of_quaternion
+from gaitjax.robot.terrain import canonical_terrain, ground_height
 
 #: ``simulation.backend`` choices: ``auto`` resolves to one of the other two.
 BACKENDS = ("auto", "mjx", "native", "ray")
@@ -33,7 +33,7 @@ class SimulationConfig:
 
     Attributes:
         model_file: the MJCF model of the robot: a path, or the name of a model shipped
-            in gaitjax's ``assets/`` (``gaitjax.robot.model_path``).
+            in gaitjax's ``assets/`` (``gaitjax.robot.model.model_path``).
         backend: ``auto`` (MJX where JAX sees an accelerator, native MuJoCo otherwise),
             ``mjx``, ``native`` or ``ray`` (native simulators on Ray actors, for one
             run over many CPU hosts; needs gaitjax[cluster]).
@@ -46,7 +46,7 @@ class SimulationConfig:
             once.  Native: per call of MuJoCo's rollout (it bounds the memory of the
             repeated control array; results do not depend on it).  MJX: per compiled
             program, in balanced chunks that the devices share
-            (``gaitjax.sharding.chunk_size``): a simulation's arithmetic depends on its
+            (``gaitjax.sim.sharding.chunk_size``): a simulation's arithmetic depends on its
             chunk's size, never on the device count, so one device and many give the
             same run; a batch spreads over at most as many devices as it has chunks.
             256 keeps the paper's batch of 500 in two chunks of 250.
@@ -54,7 +54,7 @@ class SimulationConfig:
         ray_address: the Ray cluster the ``ray`` backend joins: ``auto`` (the one
             ``ray start`` made on this machine), ``local`` (start one here) or the
             head's host:port.
-        terrain: the arena (``gaitjax.terrain``): ``flat`` (the paper's), ``slope:DEG``
+        terrain: the arena (``gaitjax.robot.terrain``): ``flat`` (the paper's), ``slope:DEG``
             (degrees, positive uphill toward the target) or ``stairs:H`` (step height
             in block edges, positive up), built onto the model as it loads.
         mjx_impl: the ``mjx`` backend's implementation: ``jax`` (MJX's own) or ``warp``
@@ -103,7 +103,7 @@ class Rollout(NamedTuple):
             where the robot records its orientation (``load_robot(orientation=True)``);
             else None.
         ground: (batch, steps) the height in metres of the terrain beneath the tracked
-            site (``gaitjax.terrain.ground_height``), on terrains other than flat; else
+            site (``gaitjax.robot.terrain.ground_height``), on terrains other than flat; else
             None (the floor is at 0).
     """
 
@@ -126,7 +126,7 @@ class Simulator(Protocol):
     Attributes:
         name: the backend's name.
         pure: whether ``physics`` is a pure, jittable JAX function.
-        mesh: the devices ``physics`` splits a batch over (``gaitjax.sharding``), or
+        mesh: the devices ``physics`` splits a batch over (``gaitjax.sim.sharding``), or
             None for one device.
     """
 

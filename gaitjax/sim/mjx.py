@@ -15,9 +15,9 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh
 
-from gaitjax.robot import Robot
-from gaitjax.sharding import batch_mesh, over_batch, spread_chunks
+from gaitjax.robot.model import Robot
 from gaitjax.sim.common import MJX_IMPLS, WARP_MISSING, Rollout, sensor_decoder
+from gaitjax.sim.sharding import batch_mesh, over_batch, spread_chunks
 
 # mujoco.mjx prints a notice when its optional Warp backend is missing, and importing
 # gaitjax must print nothing.
@@ -73,8 +73,8 @@ class MjxSimulator:
     Args:
         robot: the loaded robot.
         max_speed: divergence speed limit, m/s.
-        mesh: devices to split every batch over (default: all, see ``gaitjax.sharding``).
-        chunk: the most simulations of one compiled program (``gaitjax.sharding``); the
+        mesh: devices to split every batch over (default: all, see ``gaitjax.sim.sharding``).
+        chunk: the most simulations of one compiled program (``gaitjax.sim.sharding``); the
             devices share the chunks, and a simulation's arithmetic depends on the chunk
             size alone, so any number of devices gives the same results.  0: the
             whole batch in one chunk.
@@ -88,7 +88,7 @@ class MjxSimulator:
 
     name = "mjx"
     #: Fused into the jitted step on one device; on several, host-side: one executable
-    #: per chunk handed to every device (``gaitjax.sharding.spread_chunks``).
+    #: per chunk handed to every device (``gaitjax.sim.sharding.spread_chunks``).
     pure = True
     #: A simulation's bits depend on its batch's size (the chunk program's shape), so
     #: the simulation cache, which shrinks batches, must not serve it.

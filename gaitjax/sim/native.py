@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
-from gaitjax.robot import Robot, initial_state
+from gaitjax.robot.model import Robot, initial_state
 from gaitjax.sim.common import Rollout, SensorLayout, sensor_decoder
 
 _log = logging.getLogger(__name__)

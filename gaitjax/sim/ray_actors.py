@@ -16,7 +16,7 @@ import jax
 import numpy as np
 
 from gaitjax.config import ConfigError
-from gaitjax.robot import Robot
+from gaitjax.robot.model import Robot
 from gaitjax.sim.common import sensor_decoder
 from gaitjax.sim.native import NativeSimulator
 
@@ -40,7 +40,7 @@ class RaySimulator:
         actors: native simulators to split each batch over.
         nthread: MuJoCo threads (and CPUs reserved) of each actor.
         chunk: simulations per rollout call inside an actor (``NativeSimulator``).
-        address: the Ray cluster to join (``gaitjax.cluster.connect``); a process that
+        address: the Ray cluster to join (``gaitjax.runs.ray_grid.connect``); a process that
             has joined one already stays in it.
 
     Raises:
@@ -61,7 +61,7 @@ class RaySimulator:
         chunk: int = 0,
         address: str = "auto",
     ):
-        from gaitjax.cluster import connect
+        from gaitjax.runs.ray_grid import connect
 
         connect(address, what="simulation.ray_address")
         import ray

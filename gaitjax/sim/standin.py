@@ -13,8 +13,8 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh
 
-from gaitjax.sharding import batch_mesh, over_batch
 from gaitjax.sim.common import Rollout
+from gaitjax.sim.sharding import batch_mesh, over_batch
 
 
 class StandInSimulator:
@@ -30,7 +30,7 @@ class StandInSimulator:
         diverge_above: if set, a simulation whose largest target exceeds this diverges
             (its positions become NaN), to test how diverged simulations are handled.
         mesh: devices to split every batch over (default: all).
-        chunk: the most simulations per chunk (``gaitjax.sharding.over_batch``).
+        chunk: the most simulations per chunk (``gaitjax.sim.sharding.over_batch``).
         """
         self.diverge_above = diverge_above
         self.chunk = chunk

@@ -27,7 +27,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from gaitjax.fitness import Fitness, FitnessConfig, low_steps
+from gaitjax.robot.fitness import Fitness, FitnessConfig, low_steps
 
 
 class ShortRun(NamedTuple):

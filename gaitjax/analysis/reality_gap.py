@@ -36,8 +36,8 @@ retain, and its ratios are NaN.  A perturbed simulation that diverges (non-finit
 state, a tracked speed above ``MAX_SPEED``, or a reset by MuJoCo's instability guard)
 keeps nothing: its retained fraction is 0.
 
-    python -m gaitjax.reality_gap RUN [RUN ...]      # a table per run
-    python -m gaitjax.reality_gap RUN --json out.json
+    python -m gaitjax.analysis.reality_gap RUN [RUN ...]      # a table per run
+    python -m gaitjax.analysis.reality_gap RUN --json out.json
 """
 
 from __future__ import annotations
@@ -58,8 +58,8 @@ import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
-from gaitjax.cli import OneLineParser, given_path
-from gaitjax.robot import (
+from gaitjax.cli.args import OneLineParser, given_path
+from gaitjax.robot.model import (
     BLOCK_EDGE,
     SENSORS,
     SERVO_SPEED,
@@ -68,7 +68,7 @@ from gaitjax.robot import (
     model_path,
     model_sha256,
 )
-from gaitjax.rundir import read_steps, write_json
+from gaitjax.runs.rundir import read_steps, write_json
 
 #: Nominal progress (block edges) below which a gait counts as not walking north.
 MIN_PROGRESS = 1.0
@@ -285,7 +285,7 @@ def replay(
     """Simulates one gait's joint targets nominally and under each perturbation.
 
     Args:
-        model_file: the robot model (a path, or a name in ``gaitjax.robot.ASSETS``).
+        model_file: the robot model (a path, or a name in ``gaitjax.robot.model.ASSETS``).
         controls: (steps, 12) joint targets, one row per control step.
         substeps: physics steps per control step.
         control_hz: control rate, for the filters.
@@ -607,7 +607,7 @@ def format_report(run: Path, report: GapReport) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = OneLineParser(
-        prog="python -m gaitjax.reality_gap",
+        prog="python -m gaitjax.analysis.reality_gap",
         description="Replay run directories' best gaits under perturbed physics and report "
         "the northward progress each keeps.",
     )

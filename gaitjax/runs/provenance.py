@@ -14,7 +14,7 @@ from typing import Any
 
 from gaitjax import config as cfg
 from gaitjax.errors import UsageError
-from gaitjax.robot import SENSORS, TRACKED_SITE, Robot, model_sha256
+from gaitjax.robot.model import SENSORS, TRACKED_SITE, Robot, model_sha256
 
 PACKAGES = ("gaitjax", "jax", "jaxlib", "mujoco", "mujoco-mjx", "numpy", "orbax-checkpoint")
 
@@ -39,7 +39,7 @@ def code_version() -> dict[str, Any]:
     ``{"commit": None, "dirty": None}`` where gaitjax is not a git checkout (an
     installed wheel) or git is missing.
     """
-    root = Path(__file__).resolve().parent.parent
+    root = Path(__file__).resolve().parents[2]  # gaitjax/runs/provenance.py: the checkout
 
     def git(*args: str) -> str:
         return subprocess.run(
@@ -84,8 +84,8 @@ def run_record(config: cfg.Config, robot: Robot, backend: str) -> dict[str, Any]
                 "reset the model, then for every row of best_controls.npy set ctrl and take "
                 "`substeps` mj_step calls; the position sensor after the last one is that "
                 "control step's position.  best_genome.npz holds the best gait's genome "
-                "at full precision; gaitjax.genome.run_controls(run directory) rebuilds the same "
-                "controls from it"
+                "at full precision; gaitjax.runs.genome.run_controls(run directory) rebuilds "
+                "the same controls from it"
             ),
         },
     }

@@ -8,8 +8,8 @@ pattern has 3 joints (12 reals), the non-decomposed ``Sine`` genome 12 joints (4
 Variation (section 4.2.1): Simulated Binary Crossover (Deb & Agrawal, 1995) and
 Gaussian mutation, both kept inside ``LOWER``..``UPPER``.  The operators take their
 settings as arguments (``SineRates``); their defaults live in ``SineConfig`` only.
-Parents are chosen by plain tournament (``gaitjax.selection``); ``SineFamily`` in
-``gaitjax.families`` puts the two together for the algorithms.
+Parents are chosen by plain tournament (``gaitjax.evolution.selection``); ``SineFamily`` in
+``gaitjax.evolution.families`` puts the two together for the algorithms.
 """
 
 from __future__ import annotations
@@ -22,13 +22,13 @@ import jax.numpy as jnp
 import numpy as np
 
 from gaitjax.checks import at_least, probabilities
-from gaitjax.robot import MAX_CADENCE
+from gaitjax.robot.model import MAX_CADENCE
 
 PARAMS = ("amplitude", "centre", "frequency", "phase")
 
 #: Bounds per parameter.  Amplitude and centre span the joint range (targets are
 #: clipped to +-pi/2 anyway); the frequency goes up to the MX-64's fastest half-range
-#: swing, ``gaitjax.robot.MAX_CADENCE`` (2.10 Hz; 0 Hz holds the joint still); a
+#: swing, ``gaitjax.robot.model.MAX_CADENCE`` (2.10 Hz; 0 Hz holds the joint still); a
 #: phase covers one turn.
 LOWER = np.array([0.0, -np.pi / 2, 0.0, 0.0], np.float32)
 UPPER = np.array([np.pi / 2, np.pi / 2, MAX_CADENCE, 2 * np.pi], np.float32)

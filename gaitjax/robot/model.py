@@ -86,7 +86,7 @@ class Robot:
         model: the compiled MuJoCo model.
         model_file: where it was loaded from.
         substeps: physics steps per control step (control at ``CONTROL_HZ``).
-        terrain: the arena built onto the model (``gaitjax.terrain``).
+        terrain: the arena built onto the model (``gaitjax.robot.terrain``).
     """
 
     model: mujoco.MjModel
@@ -144,7 +144,7 @@ def load_robot(
         control_hz: control rate; the model's timestep must divide its period.
         orientation: also record the tracked site's orientation
             (``ORIENTATION_SENSOR``), for tasks scored on the torso's yaw.
-        terrain: the arena (``gaitjax.terrain``): ``flat`` is the model file's own.
+        terrain: the arena (``gaitjax.robot.terrain``): ``flat`` is the model file's own.
 
     Returns:
         The loaded ``Robot``.
@@ -185,7 +185,7 @@ def _check_model(model: mujoco.MjModel, path: Path) -> None:
 
 
 def _compile(path: Path, orientation: bool, terrain: str) -> mujoco.MjModel:
-    from gaitjax.terrain import build_terrain, parse_terrain
+    from gaitjax.robot.terrain import build_terrain, parse_terrain
 
     model = mujoco.MjModel.from_xml_path(str(path))
     recorded = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, ORIENTATION_SENSOR) >= 0

@@ -25,11 +25,11 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from gaitjax import config as cfg
-from gaitjax.cli import OneLineParser, ascii_int, given_path
+from gaitjax.cli.args import OneLineParser, ascii_int, given_path
 from gaitjax.errors import UsageError
-from gaitjax.tasks import TASKS
+from gaitjax.robot.tasks import TASKS
 
-PROG = "python -m gaitjax.primitives"
+PROG = "python -m gaitjax.analysis.motion_primitives"
 #: Settings of the source run that say how it ran, not what: left to today's defaults.
 HOW_TO_RUN = ("run.", "simulation.nthread")
 
@@ -109,8 +109,8 @@ def best_legs(run: Path, config: cfg.Config, k: int) -> list:
     import numpy as np
 
     from gaitjax.algorithms import make_builder
-    from gaitjax.checkpoint import Checkpointer, CheckpointError
-    from gaitjax.engine import Engine
+    from gaitjax.evolution.engine import Engine
+    from gaitjax.runs.checkpoint import Checkpointer, CheckpointError
     from gaitjax.sim.standin import StandInSimulator
 
     folder = run / "checkpoints"
@@ -228,7 +228,7 @@ def primitive_config(
 
 def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
     """Runs the command; returns its exit status (2 for bad input)."""
-    from gaitjax import experiment
+    from gaitjax.cli import run as experiment
 
     parser = build_parser(prog)
     args = parser.parse_args(argv)

@@ -21,16 +21,16 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from gaitjax import staging
 from gaitjax.algorithms import Algorithm, Phase, make_algorithm, make_builder
 from gaitjax.config import Config
-from gaitjax.fitness import Fitness, FitnessConfig, check_extra_terms, score_rollout
-from gaitjax.gait import GaitBuilder
-from gaitjax.robot import JOINT_NAMES
-from gaitjax.sharding import replicated
+from gaitjax.evolution.pytree import select_tree, take
+from gaitjax.robot import staging
+from gaitjax.robot.fitness import Fitness, FitnessConfig, check_extra_terms, score_rollout
+from gaitjax.robot.gait import GaitBuilder
+from gaitjax.robot.model import JOINT_NAMES
 from gaitjax.sim.cache import SimulationCache
 from gaitjax.sim.common import Simulator
-from gaitjax.trees import select_tree, take
+from gaitjax.sim.sharding import replicated
 
 #: Coordinates of the tracked position (x, y, z).
 POSITION_DIMS = 3
@@ -134,7 +134,7 @@ def update_best(best: Best, gaits: Any, fitness: Fitness, targets, position) -> 
 
 @dataclasses.dataclass
 class StagingStats:
-    """What staged evaluation simulated in the run, over all its calls (``gaitjax.staging``).
+    """What staged evaluation simulated in the run, over all its calls (``gaitjax.robot.staging``).
 
     Attributes:
         candidates: candidates simulated short.
@@ -207,13 +207,13 @@ class Engine:
             if cache_simulations and not simulator.pure and batch_free
             else None
         )
-        #: staged evaluation (``gaitjax.staging``): its jitted judge of short runs and
+        #: staged evaluation (``gaitjax.robot.staging``): its jitted judge of short runs and
         #: what it simulated in this call, or None where it is off.
         self.staging = StagingStats() if fitness.staged_seconds else None
         self._judge = jax.jit(self._short_run) if self.staging is not None else None
         self.schedule: list[str] = algorithm.schedule()
         # With several devices the simulator splits the physics over them; the state
-        # stays whole on every device (see gaitjax.sharding).
+        # stays whole on every device (see gaitjax.sim.sharding).
         mesh = simulator.mesh
         self._replicated = replicated(mesh) if mesh is not None and mesh.devices.size > 1 else None
         # Each phase's jitted step: one function, or the (ask, tell) pair around host physics.

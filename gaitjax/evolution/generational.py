@@ -13,7 +13,7 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 
-from gaitjax.trees import population_size, take
+from gaitjax.evolution.pytree import population_size, take
 
 #: ``select(key, n) -> int32[n]`` indices of selected parents.
 Select = Callable[[jax.Array, int], jax.Array]

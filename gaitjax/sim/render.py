@@ -10,7 +10,7 @@ Rendering needs an OpenGL that MuJoCo can open without a window.  MuJoCo picks i
 backend from the environment variable ``MUJOCO_GL`` once, when ``mujoco`` is first
 imported, and this module, like most of gaitjax, imports it.  On a machine without a
 display, set ``MUJOCO_GL=osmesa`` (Debian's ``libosmesa6``) or ``MUJOCO_GL=egl`` before
-that first import: in the shell, or with ``gaitjax.display.choose_gl()`` before any
+that first import: in the shell, or with ``gaitjax.cli.display.choose_gl()`` before any
 other gaitjax import, as the commands do.
 """
 
@@ -28,10 +28,10 @@ import mujoco
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-from gaitjax.cli import VIDEO_SUFFIXES
-from gaitjax.fitness import FitnessConfig
-from gaitjax.robot import SENSORS
-from gaitjax.tasks import needs_yaw, task_target
+from gaitjax.cli.args import VIDEO_SUFFIXES
+from gaitjax.robot.fitness import FitnessConfig
+from gaitjax.robot.model import SENSORS
+from gaitjax.robot.tasks import needs_yaw, task_target
 
 #: Colours of the start and target marks (RGBA), named in every frame's legend.
 START_RGBA = (0.1, 0.8, 0.2, 1.0)
@@ -61,7 +61,7 @@ def start_metres(model: mujoco.MjModel) -> np.ndarray:
 
 def target_block_edges(fitness: FitnessConfig) -> np.ndarray:
     """Where the task's gait is to walk, (x, y) in block edges: the target, turned for a
-    heading task (``gaitjax.tasks``); a turning task turns in place, at the start."""
+    heading task (``gaitjax.robot.tasks``); a turning task turns in place, at the start."""
     if needs_yaw(fitness.task):
         return np.zeros(2)
     return np.asarray(task_target(fitness.task, fitness.target), dtype=float)
@@ -442,7 +442,7 @@ def show(
 ) -> None:
     """Plays a simulation in MuJoCo's viewer at its own speed; returns when it is closed.
 
-    Needs a display (``gaitjax.display.has_display``).  The view starts as the videos'
+    Needs a display (``gaitjax.cli.display.has_display``).  The view starts as the videos'
     overview (the mouse moves it); the last pose stays until the window is closed.
 
     Args:

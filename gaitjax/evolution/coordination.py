@@ -24,8 +24,8 @@ import jax
 import jax.numpy as jnp
 
 from gaitjax.checks import at_least, probabilities
-from gaitjax.selection import tournament
-from gaitjax.trees import take
+from gaitjax.evolution.pytree import take
+from gaitjax.evolution.selection import tournament
 
 #: Legs per robot; the chromosome has this many bits and phases.
 N_LEGS = 4

@@ -3,7 +3,7 @@ the video options (``--video``, ``--size``, ``--fps``, ``--viewer``) of replay a
 
 Bad input gets one line on stderr naming the problem and exit status 2, never a
 usage block or a traceback.  This module imports no MuJoCo: a command parses its
-arguments and chooses its GL backend (``gaitjax.display``) before MuJoCo is imported.
+arguments and chooses its GL backend (``gaitjax.cli.display``) before MuJoCo is imported.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from gaitjax.display import has_display, opens_window
+from gaitjax.cli.display import has_display, opens_window
 from gaitjax.errors import UsageError
 
 
@@ -200,7 +200,7 @@ def output_file(text: str) -> Path:
     return path
 
 
-#: Video formats by file suffix, which ``--video`` and ``gaitjax.render`` accept.
+#: Video formats by file suffix, which ``--video`` and ``gaitjax.sim.render`` accept.
 VIDEO_SUFFIXES = (".mp4", ".gif")
 
 
@@ -283,13 +283,13 @@ def render_video(
     size: tuple[int, int] = (480, 640),
     fps: int = 25,
 ) -> str:
-    """Renders a simulation to the video ``path`` (``gaitjax.render.save_video``).
+    """Renders a simulation to the video ``path`` (``gaitjax.sim.render.save_video``).
 
     Args:
         path: ``.mp4`` or ``.gif``.
-        robot: the ``gaitjax.robot.Robot`` simulated.
+        robot: the ``gaitjax.robot.model.Robot`` simulated.
         controls: (steps, 12) joint targets.
-        fitness: the ``gaitjax.fitness.FitnessConfig`` (target, units, control rate).
+        fitness: the ``gaitjax.robot.fitness.FitnessConfig`` (target, units, control rate).
         trajectory: (steps, 3) tracked positions of a simulation of ``controls``, metres.
         size: height and width of a frame, pixels.
         fps: frames per second asked for (a GIF's are capped: ``render.shown_fps``).
@@ -305,7 +305,7 @@ def render_video(
     # Imported here: MuJoCo must be imported after the command chose its GL backend.
     import mujoco
 
-    from gaitjax import render
+    from gaitjax.sim import render
 
     try:
         count = render.save_video(
@@ -331,9 +331,9 @@ def present(
 
     Args:
         args: parsed arguments of a parser with ``add_video_arguments``.
-        robot: the ``gaitjax.robot.Robot`` simulated.
+        robot: the ``gaitjax.robot.model.Robot`` simulated.
         controls: (steps, 12) joint targets.
-        fitness: the ``gaitjax.fitness.FitnessConfig`` (target, units, control rate).
+        fitness: the ``gaitjax.robot.fitness.FitnessConfig`` (target, units, control rate).
         trajectory: (steps, 3) tracked positions of a simulation of ``controls``, metres.
 
     Raises:
@@ -347,7 +347,7 @@ def present(
     if args.viewer:
         import mujoco
 
-        from gaitjax import render
+        from gaitjax.sim import render
 
         try:
             render.show(robot.model, controls, robot.substeps, fitness, trajectory)

@@ -19,11 +19,12 @@ import jax.numpy as jnp
 import numpy as np
 
 from gaitjax import config as cfg
-from gaitjax import rundir, sine
 from gaitjax.algorithms import make_algorithm, make_builder
-from gaitjax.engine import gait_template
-from gaitjax.gait import GaitBuilder
+from gaitjax.evolution import sine
+from gaitjax.evolution.engine import gait_template
 from gaitjax.gp import program
+from gaitjax.robot.gait import GaitBuilder
+from gaitjax.runs import rundir
 
 GENOME_FILE = "best_genome.npz"
 

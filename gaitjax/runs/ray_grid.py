@@ -1,8 +1,8 @@
 """The grid on a Ray cluster: each run one Ray task, retried where its node dies.
 
-``gaitjax grid --ray ADDRESS`` sends every run of the grid (``gaitjax.runner.Job``) to
+``gaitjax grid --ray ADDRESS`` sends every run of the grid (``gaitjax.runs.grid.Job``) to
 the cluster as a task that asks for the run's simulation threads as CPUs.  A task runs
-``gaitjax.runner.run_one`` on its node: the same ``python -m gaitjax.experiment``
+``gaitjax.runs.grid.run_one`` on its node: the same ``python -m gaitjax.experiment``
 process as the local runner, started in that node's gaitjax, writing into the results
 folder, which must be shared storage that every node sees at the same path.  Where a
 node (or its worker) dies, Ray runs the task again, up to ``RETRIES`` times; the task
@@ -19,7 +19,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from gaitjax.config import ConfigError
-from gaitjax.runner import Job, run_one
+from gaitjax.runs.grid import Job, run_one
 
 #: Times a task is run again after its node or worker died.
 RETRIES = 3

@@ -38,14 +38,14 @@ from typing import NamedTuple
 
 import gaitjax
 from gaitjax import config as cfg
-from gaitjax import rundir
-from gaitjax.cli import OneLineParser, given_path, os_error_line, positive_int
+from gaitjax.cli.args import OneLineParser, given_path, os_error_line, positive_int
 from gaitjax.errors import UsageError
-from gaitjax.grid import ALGORITHMS
-from gaitjax.provenance import code_version
+from gaitjax.evolution.registry import ALGORITHMS
+from gaitjax.runs import rundir
+from gaitjax.runs.provenance import code_version
 
 #: The program name when run as a module.
-PROG = "python -m gaitjax.runner"
+PROG = "python -m gaitjax.runs.grid"
 
 #: Where each run's process starts: the folder holding the gaitjax that runs the runner
 #: (a checkout, or the site-packages of an install), so that ``python -m
@@ -254,7 +254,7 @@ def _main(argv: list[str] | None, prog: str, default_results: Path) -> int:
     try:
         settings = planned_settings(args)
         if args.ray is not None:  # before any work: no Ray, or no cluster there
-            from gaitjax.cluster import connect
+            from gaitjax.runs.ray_grid import connect
 
             connect(args.ray)
     except cfg.ConfigError as error:
@@ -296,7 +296,7 @@ def _main(argv: list[str] | None, prog: str, default_results: Path) -> int:
     total = args.seeds * len(args.algos)
     print(f"{total - len(todo)} of {total} runs already done; {len(todo)} to run", flush=True)
     if args.ray is not None:
-        from gaitjax.cluster import run_on_ray
+        from gaitjax.runs.ray_grid import run_on_ray
 
         finished = run_on_ray(todo, args.ray)
     else:

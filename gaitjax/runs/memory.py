@@ -14,7 +14,7 @@ from __future__ import annotations
 import os
 
 from gaitjax import config as cfg
-from gaitjax.robot import Robot
+from gaitjax.robot.model import Robot
 
 #: Bytes of a float32 and a float64 (the native backend simulates in float64).
 F32, F64 = 4, 8

@@ -27,7 +27,7 @@ from typing import Any
 
 import orbax.checkpoint as ocp
 
-from gaitjax.rundir import unused_path
+from gaitjax.runs.rundir import unused_path
 
 #: The file orbax writes into every finished step's folder.
 METADATA = "_CHECKPOINT_METADATA"

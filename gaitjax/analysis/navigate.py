@@ -42,7 +42,7 @@ from typing import Protocol
 
 import numpy as np
 
-from gaitjax.cli import (
+from gaitjax.cli.args import (
     OneLineParser,
     ascii_float,
     given_path,
@@ -51,9 +51,9 @@ from gaitjax.cli import (
     run_command,
     video_path,
 )
-from gaitjax.display import choose_gl_for
+from gaitjax.cli.display import choose_gl_for
 from gaitjax.errors import UsageError
-from gaitjax.rundir import (
+from gaitjax.runs.rundir import (
     enclosing_run,
     is_run_directory,
     read_steps,
@@ -61,7 +61,7 @@ from gaitjax.rundir import (
     write_json,
 )
 
-PROG = "python -m gaitjax.navigate"
+PROG = "python -m gaitjax.analysis.navigate"
 #: Beyond this bearing (degrees) the follower backs up, where it can.
 BACKWARD_BEYOND = 135.0
 #: The longest walk, seconds: an hour of joint targets is 450,000 control steps (22 MB).
@@ -241,7 +241,7 @@ def checked_waypoints(points) -> np.ndarray:
 def load_primitives(run: Path, folder: Path) -> tuple[dict[str, Primitive], object]:
     """``forward`` from the run, and every finished primitive run in ``folder``."""
     from gaitjax import config as cfg
-    from gaitjax.primitives import best_legs, source_config
+    from gaitjax.analysis.motion_primitives import best_legs, source_config
 
     _, config = source_config(run)
     startup = config.fitness.startup_steps
@@ -345,8 +345,8 @@ def follow_waypoints(
             simulation diverged.
     """
     from gaitjax import config as cfg
-    from gaitjax.primitives import default_out
-    from gaitjax.provenance import code_version
+    from gaitjax.analysis.motion_primitives import default_out
+    from gaitjax.runs.provenance import code_version
 
     run = Path(run)
     waypoints = (

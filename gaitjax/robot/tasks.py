@@ -4,7 +4,7 @@ The paper scores one task, walking to a point 40 block edges to the north (secti
 5.1).  Its section 6 names the next: motion primitives, "left and right turn and
 forward and backward walking", to be strung together to follow a path.  Each task
 here is one term that takes the place of the paper's distance term; the posture
-penalty and any extra terms (``gaitjax.fitness``) are added to every task alike.
+penalty and any extra terms (``gaitjax.robot.fitness``) are added to every task alike.
 
 - ``reach``: the distance of the final xy from ``FitnessConfig.target`` (the paper's
   task, and the default).

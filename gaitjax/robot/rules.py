@@ -19,11 +19,11 @@ from typing import Any
 import numpy as np
 
 from gaitjax.config import Config
-from gaitjax.families import make_family
+from gaitjax.evolution.families import make_family
+from gaitjax.evolution.registry import ALGORITHMS
+from gaitjax.evolution.sine import PARAMS
 from gaitjax.gp.program import DIV_EPS, DIV_FALLBACK, PI_VALUE
-from gaitjax.grid import ALGORITHMS
-from gaitjax.robot import JOINT_LIMIT, LEG_JOINTS, LEGS, MAX_CADENCE, MIN_CADENCE
-from gaitjax.sine import PARAMS
+from gaitjax.robot.model import JOINT_LIMIT, LEG_JOINTS, LEGS, MAX_CADENCE, MIN_CADENCE
 
 
 def evaluation_rules(config: Config) -> dict[str, Any]:

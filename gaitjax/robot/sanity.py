@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gaitjax.robot import LEGS
+from gaitjax.robot.model import LEGS
 
 #: Joint targets (lift, knee, twist) of one leg that hold the torso up.
 STANDING_LEG = (1.0, -0.6, 0.0)

@@ -1,5 +1,5 @@
 """The run loop as a library function: ``run_experiment(config, out)`` evolves a gait
-and fills a run directory (``gaitjax.rundir``), resumable from its checkpoints.
+and fills a run directory (``gaitjax.runs.rundir``), resumable from its checkpoints.
 
 Per step the loop dispatches the engine's step and reads one ``StepStats`` back,
 appends a history row and calls the callback.  It checkpoints every
@@ -23,15 +23,15 @@ import jax
 import numpy as np
 
 from gaitjax import config as cfg
-from gaitjax import rundir
-from gaitjax.checkpoint import Checkpointer, CheckpointError, finished_steps
-from gaitjax.engine import Engine, RunState, StagingStats, StepStats
 from gaitjax.errors import UsageError
-from gaitjax.genome import GENOME_FILE, save_genome
-from gaitjax.grid import PAPER_NAMES
-from gaitjax.memory import check_fits
-from gaitjax.provenance import resumed_record, run_record
-from gaitjax.rules import evaluation_rules
+from gaitjax.evolution.engine import Engine, RunState, StagingStats, StepStats
+from gaitjax.evolution.registry import PAPER_NAMES
+from gaitjax.robot.rules import evaluation_rules
+from gaitjax.runs import rundir
+from gaitjax.runs.checkpoint import Checkpointer, CheckpointError, finished_steps
+from gaitjax.runs.genome import GENOME_FILE, save_genome
+from gaitjax.runs.memory import check_fits
+from gaitjax.runs.provenance import resumed_record, run_record
 from gaitjax.sim import make_simulator, resolve_backend
 from gaitjax.sim.cache import CacheStats
 

@@ -1,13 +1,13 @@
-"""Re-simulates a finished run's best gait from its genome: ``python -m gaitjax.replay RUN``.
+"""Re-simulates a finished run's best gait from its genome: ``gaitjax replay RUN``.
 
 The gait is rebuilt from ``best_genome.npz`` and ``config.json`` alone
-(``gaitjax.genome``), assembled into joint targets, simulated on the run's own backend (or another,
-``--backend``; on MJX in batches of the size that found it, as MJX's arithmetic
-depends on it) and scored by ``gaitjax.fitness`` exactly as the run scored it.
-The command says in one line whether that reproduces ``result.json``'s fitness, bit
-for bit or within a tolerance, and whether the rebuilt targets equal
+(``gaitjax.runs.genome``), assembled into joint targets, simulated on the run's own
+backend (or another, ``--backend``; on MJX in batches of the size that found it, as
+MJX's arithmetic depends on it) and scored by ``gaitjax.robot.fitness`` exactly as the
+run scored it. The command says in one line whether that reproduces ``result.json``'s
+fitness, bit for bit or within a tolerance, and whether the rebuilt targets equal
 ``best_controls.npy``; it exits 0 if both hold, 1 if not, 2 on bad input.
-``--video PATH`` renders the replay offscreen (``gaitjax.render``), ``--viewer``
+``--video PATH`` renders the replay offscreen (``gaitjax.sim.render``), ``--viewer``
 plays it in MuJoCo's viewer.
 
 The library function is ``replay_run(run) -> ReplayResult``.  MuJoCo is imported in
@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from gaitjax.cli import (
+from gaitjax.cli.args import (
     OneLineParser,
     add_video_arguments,
     check_viewer,
@@ -36,13 +36,13 @@ from gaitjax.cli import (
     present,
     run_command,
 )
-from gaitjax.display import choose_gl_for
+from gaitjax.cli.display import choose_gl_for
 from gaitjax.errors import UsageError
-from gaitjax.rundir import read_steps
+from gaitjax.runs.rundir import read_steps
 
 if TYPE_CHECKING:
     from gaitjax.config import Config
-    from gaitjax.robot import Robot
+    from gaitjax.robot.model import Robot
 
 #: ``--backend`` choices: ``recorded`` is the backend the run recorded in ``config.json``.
 REPLAY_BACKENDS = ("native", "mjx", "recorded")
@@ -167,7 +167,7 @@ def _is_frozen_leg(leg, frozen) -> bool:
 def _load_robot(record: dict, config: Config, run: Path) -> Robot:
     """The run's robot, refused where the model file's bytes changed since the run."""
     from gaitjax.config import robot_of
-    from gaitjax.robot import model_sha256
+    from gaitjax.robot.model import model_sha256
 
     try:
         robot = robot_of(config)
@@ -202,12 +202,12 @@ def replay_run(run: Path, backend: str = "recorded") -> ReplayResult:
             damaged, the model changed since the run, or an unknown backend.
     """
     from gaitjax import config as cfg
-    from gaitjax import rundir
     from gaitjax.algorithms import make_algorithm
     from gaitjax.api import evaluate_gait
-    from gaitjax.engine import gait_template
-    from gaitjax.fitness import check_extra_terms
-    from gaitjax.genome import GENOME_FILE, load_genome
+    from gaitjax.evolution.engine import gait_template
+    from gaitjax.robot.fitness import check_extra_terms
+    from gaitjax.runs import rundir
+    from gaitjax.runs.genome import GENOME_FILE, load_genome
     from gaitjax.sim import make_simulator
 
     run = Path(run)
@@ -290,7 +290,7 @@ def replay_run(run: Path, backend: str = "recorded") -> ReplayResult:
 def _batch_of_best(run: Path, algorithm) -> int | None:
     """The size of the batch that found the run's best gait: that of the phase of the
     first history row at the final best.  None where the history cannot say."""
-    from gaitjax.rundir import read_history
+    from gaitjax.runs.rundir import read_history
 
     try:
         rows = read_history(run / "history.csv", len(algorithm.schedule()))
@@ -333,7 +333,7 @@ def build_parser(prog: str) -> OneLineParser:
     return parser
 
 
-def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.replay") -> int:
+def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.analysis.replay") -> int:
     """Runs the command.
 
     Args:
@@ -369,4 +369,4 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.replay") 
 
 
 if __name__ == "__main__":
-    sys.exit(run_command("python -m gaitjax.replay", main))
+    sys.exit(run_command("python -m gaitjax.analysis.replay", main))

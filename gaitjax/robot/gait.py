@@ -31,9 +31,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from gaitjax.checks import greater_than
-from gaitjax.coordination import N_LEGS, Coordination
-from gaitjax.families import Family, exact_float
-from gaitjax.robot import JOINT_LIMIT, LEG_JOINTS
+from gaitjax.evolution.coordination import N_LEGS, Coordination
+from gaitjax.evolution.families import Family, exact_float
+from gaitjax.robot.model import JOINT_LIMIT, LEG_JOINTS
 
 #: ``joint_values(genome, times)``: a family's joint functions evaluated at their times.
 JointValues = Callable[[Any, jax.Array], jax.Array]

@@ -1,4 +1,4 @@
-"""Simulates the hand-written sanity gait and prints where it went: ``python -m gaitjax.demo``.
+"""Simulates the hand-written sanity gait and prints where it went: ``python -m gaitjax.cli.demo``.
 
 ``--video PATH`` renders it offscreen (.mp4 or .gif), ``--viewer`` plays it in MuJoCo's
 viewer.  MuJoCo is imported in ``main``, after the GL backend is chosen (MuJoCo reads
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import sys
 
-from gaitjax.cli import (
+from gaitjax.cli.args import (
     OneLineParser,
     add_video_arguments,
     check_viewer,
@@ -17,11 +17,11 @@ from gaitjax.cli import (
     present,
     run_command,
 )
-from gaitjax.display import choose_gl_for
+from gaitjax.cli.display import choose_gl_for
 from gaitjax.errors import UsageError
 
 
-def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.demo") -> int:
+def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.cli.demo") -> int:
     """Runs the command.
 
     Args:
@@ -38,9 +38,9 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.demo") ->
         return 2
     import numpy as np
 
-    from gaitjax.fitness import FitnessConfig, score_rollout
-    from gaitjax.robot import load_robot
-    from gaitjax.sanity import sanity_gait
+    from gaitjax.robot.fitness import FitnessConfig, score_rollout
+    from gaitjax.robot.model import load_robot
+    from gaitjax.robot.sanity import sanity_gait
     from gaitjax.sim import BACKENDS, SimulationConfig, make_simulator
 
     parser = OneLineParser(
@@ -75,4 +75,4 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.demo") ->
 
 
 if __name__ == "__main__":
-    sys.exit(run_command("python -m gaitjax.demo", main))
+    sys.exit(run_command("python -m gaitjax.cli.demo", main))

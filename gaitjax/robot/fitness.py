@@ -3,7 +3,7 @@
 The robot starts lying in the centre of a flat arena, gets a start-up period to
 stand up, then walks.  Its fitness is the distance of the central torso block's
 final xy from a target straight to the north (or the term of another task,
-``gaitjax.tasks``, set by ``FitnessConfig.task``), plus a posture penalty: a fixed
+``gaitjax.robot.tasks``, set by ``FitnessConfig.task``), plus a posture penalty: a fixed
 amount for every control step of the walking period in which the central block is
 lower than a minimum height.  Distances are measured in block edges, the paper's unit
 (its target (0, 40), Table 1's 33 to 40).  Our default target is (0, 400), out of
@@ -33,8 +33,8 @@ import jax
 import jax.numpy as jnp
 
 from gaitjax.checks import at_least, at_most, greater_than, one_of
-from gaitjax.robot import BLOCK_EDGE, CONTROL_HZ
-from gaitjax.tasks import TASKS, reach_term, task_term
+from gaitjax.robot.model import BLOCK_EDGE, CONTROL_HZ
+from gaitjax.robot.tasks import TASKS, reach_term, task_term
 
 #: The largest worst fitness: float32 holds every whole number up to 2**24 exactly.
 WORST_FITNESS_MAX = 2**24
@@ -77,14 +77,14 @@ class FitnessConfig:
             commas (empty: the paper's fitness).  A name is one of ``TERMS`` beyond the
             paper's two, or a ``module:function`` to import; weights are at least 0, and
             each term's value is clipped to [0, distance_cap].
-        task: what the gait is asked to do, one of ``gaitjax.tasks.TASKS``: ``reach``
+        task: what the gait is asked to do, one of ``gaitjax.robot.tasks.TASKS``: ``reach``
             (the paper's: walk to ``target``), ``backward``, ``sideways_left`` or
             ``sideways_right`` (walk to ``target`` turned about the start), or
             ``turn_left`` or ``turn_right`` (turn in place; section 6's primitives).
         turn_degrees: the angle of the turning tasks.  90 degrees: the paper's section
             6 names left and right turns without an angle, and a right angle strings
-            into the square paths of ``gaitjax.navigate``.
-        staged_seconds: staged evaluation (``gaitjax.staging``; the paper's section 6):
+            into the square paths of ``gaitjax.analysis.navigate``.
+        staged_seconds: staged evaluation (``gaitjax.robot.staging``; the paper's section 6):
             every candidate is first simulated for the start-up and this much walking,
             and only those that stood through it are simulated whole.  0 (the
             default) turns it off; it needs host-side physics (native or ray).
@@ -187,7 +187,7 @@ class Fitness(NamedTuple):
 
     Attributes:
         total: the fitness, minimised.
-        distance: the task's term (``gaitjax.tasks``): for the paper's task, the distance
+        distance: the task's term (``gaitjax.robot.tasks``): for the paper's task, the distance
             of the final position from the target, block edges.
         penalty: the posture penalty.
         extra: the weighted sum of the extra terms (``FitnessConfig.extra_terms``).
@@ -218,7 +218,7 @@ def posture_term(position: jax.Array, config: FitnessConfig) -> jax.Array:
 def low_steps(position: jax.Array, config: FitnessConfig, steps: int) -> jax.Array:
     """Number of the last ``steps`` steps in which the central block is below
     ``config.min_height``: the posture rule, over any window (a staged evaluation's
-    short walk, ``gaitjax.staging``).
+    short walk, ``gaitjax.robot.staging``).
 
     Args:
         position: tracked positions in metres, (batch, at least ``steps``, 3).
@@ -256,7 +256,7 @@ Term = Callable[[jax.Array, FitnessConfig], jax.Array]
 #: The fitness terms by name.  ``FitnessConfig.scales`` weighs the paper's two; any
 #: other is weighed in by naming it in ``FitnessConfig.extra_terms``.
 TERMS: dict[str, Term] = {
-    "distance": reach_term,  # the reach tasks' term (gaitjax.tasks)
+    "distance": reach_term,  # the reach tasks' term (gaitjax.robot.tasks)
     "posture": posture_term,
     "bounce": bounce_term,
 }

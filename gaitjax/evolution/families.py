@@ -20,10 +20,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from gaitjax import gp, sine
-from gaitjax.coordination import blend_crossover
-from gaitjax.robot import LEG_JOINTS, MAX_CADENCE, MIN_CADENCE
-from gaitjax.selection import tournament
+from gaitjax import gp
+from gaitjax.evolution import sine
+from gaitjax.evolution.coordination import blend_crossover
+from gaitjax.evolution.selection import tournament
+from gaitjax.robot.model import LEG_JOINTS, MAX_CADENCE, MIN_CADENCE
 
 
 class Family(Protocol):
@@ -32,7 +33,7 @@ class Family(Protocol):
     #: Whether coordinations of this family's leg patterns evolve direction bits.
     directions: bool
     #: Whether its joint functions are periodic by construction (sine waves are, GP
-    #: trees are not; see ``gaitjax.gait.GaitConfig.cyclic_time``).
+    #: trees are not; see ``gaitjax.robot.gait.GaitConfig.cyclic_time``).
     periodic: bool
 
     def params(self) -> Any:
@@ -159,7 +160,7 @@ class CadencedGPFamily(GPFamily):
     cadence)``, as fixed-period GP sees ``tau mod gait.period``; a coordination's phase
     shifts a leg by a share of that period (section 3.2.1: "one period of the
     corresponding single-leg motion").  The cadence spans the sine frequencies' range
-    (``gaitjax.robot.MAX_CADENCE``; at least ``MIN_CADENCE``, one cycle per walk), so
+    (``gaitjax.robot.model.MAX_CADENCE``; at least ``MIN_CADENCE``, one cycle per walk), so
     that Table 1's GP-against-sine question compares functions, not cadences.  It is
     bred with its trees: the first child of a pair keeps the first parent's cadence,
     the second the second's, each (with the GP crossover rate) replaced by one of the

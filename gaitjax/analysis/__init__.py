@@ -1,0 +1,2 @@
+"""What is done with finished runs: replay, the reality-gap check, motion primitives
+and navigation."""
