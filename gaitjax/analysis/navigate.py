@@ -106,17 +106,13 @@ class MujocoExecutor:
         guard = self.data.warning[self._mujoco.mjtWarning.mjWARN_BADQACC]
         resets = int(guard.number)
         poses = np.empty((len(controls), 3))
+        from gaitjax.sim.native import hold, quiet_warnings  # MuJoCo: after the GL choice
+
         # Said once below, not printed by MuJoCo (nor logged to MUJOCO_LOG.TXT here).
-        previous = self._mujoco.get_mju_user_warning()
-        self._mujoco.set_mju_user_warning(lambda message: None)
-        try:
+        with quiet_warnings():
             for i, row in enumerate(controls):
-                self.data.ctrl[:] = row
-                for _ in range(self.robot.substeps):
-                    self._mujoco.mj_step(self.robot.model, self.data)
+                hold(self.robot.model, self.data, row, self.robot.substeps)
                 poses[i] = self.pose()
-        finally:
-            self._mujoco.set_mju_user_warning(previous)
         if not np.all(np.isfinite(poses)) or int(guard.number) != resets:
             raise UsageError(f"the simulation diverged while playing {name}")
         return poses

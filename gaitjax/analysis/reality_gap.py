@@ -33,8 +33,8 @@ Progress is the northward (+y) displacement of the tracked site over the whole
 simulation, in block edges; *retained* progress is perturbed over nominal.  A gait
 that does not walk north (nominal progress under ``MIN_PROGRESS``) has nothing to
 retain, and its ratios are NaN.  A perturbed simulation that diverges (non-finite
-state, a tracked speed above ``MAX_SPEED``, or a reset by MuJoCo's instability guard)
-keeps nothing: its retained fraction is 0.
+state, a tracked speed above the run's ``simulation.max_speed``, or a reset by
+MuJoCo's instability guard) keeps nothing: its retained fraction is 0.
 
     python -m gaitjax.analysis.reality_gap RUN [RUN ...]      # a table per run
     python -m gaitjax.analysis.reality_gap RUN --json out.json
@@ -42,7 +42,6 @@ keeps nothing: its retained fraction is 0.
 
 from __future__ import annotations
 
-import contextlib
 import copy
 import dataclasses
 import json
@@ -56,7 +55,6 @@ from typing import Any
 
 import mujoco
 import numpy as np
-from mujoco import rollout as mj_rollout
 
 from gaitjax.cli.args import OneLineParser, given_path
 from gaitjax.robot.model import (
@@ -69,12 +67,11 @@ from gaitjax.robot.model import (
     model_sha256,
 )
 from gaitjax.runs.rundir import read_steps, write_json
+from gaitjax.sim.common import SimulationConfig
+from gaitjax.sim.native import at_rest, rollout_models, slip_share
 
 #: Nominal progress (block edges) below which a gait counts as not walking north.
 MIN_PROGRESS = 1.0
-
-#: A tracked speed above this (m/s) marks a diverged simulation, as in the simulators.
-MAX_SPEED = 20.0
 
 #: The MX-64 datasheet's stall torque at 12 V, the model's ``forcerange`` (N m).  The
 #: two motors below are stated against it.
@@ -281,6 +278,7 @@ def replay(
     control_hz: float,
     perturbations: Sequence[Perturbation] = PERTURBATIONS,
     startup_steps: int = 0,
+    max_speed: float = SimulationConfig.max_speed,
 ) -> Replay:
     """Simulates one gait's joint targets nominally and under each perturbation.
 
@@ -291,6 +289,8 @@ def replay(
         control_hz: control rate, for the filters.
         perturbations: what to vary.
         startup_steps: control steps before the walk, left out of the foot slip.
+        max_speed: a tracked speed above this (m/s) marks a simulation as diverged, as
+            ``simulation.max_speed`` does in a run.
 
     Returns:
         The ``Replay``; sensors are read as the simulators read them, at the last
@@ -304,9 +304,7 @@ def replay(
     position = np.empty((len(cases), controls.shape[0], 3))
     speed = np.empty(len(cases))
     diverged = np.zeros(len(cases), bool)
-    rest = mujoco.MjData(base)
-    mujoco.mj_forward(base, rest)
-    origin = rest.site(TRACKED_SITE).xpos.copy()
+    origin = at_rest(base).site(TRACKED_SITE).xpos.copy()
     slip = math.nan
     datas = [mujoco.MjData(base) for _ in range(min(len(cases), os.cpu_count() or 1))]
     # One rollout call per step size (a call needs one step count for all its models).
@@ -323,14 +321,9 @@ def replay(
             mujoco.mj_setConst(model, mujoco.MjData(model))
             models.append(model)
             inputs.append(np.repeat(cases[i].controls(controls, control_hz), sub, axis=0))
-        with _quiet_mujoco():
-            states, sensors = mj_rollout.rollout(
-                models,
-                datas,
-                np.stack([initial_state(m) for m in models]),
-                control=np.stack(inputs),
-                initial_warmstart=None,
-            )
+        states, sensors = rollout_models(
+            models, datas, np.stack([initial_state(m) for m in models]), np.stack(inputs)
+        )
         position[chosen] = sensors[:, sub - 1 :: sub, position_adr : position_adr + 3]
         # The full-physics state is [time, qpos, qvel, ...]: hinge speeds follow the
         # free joint's 6 velocities.
@@ -342,65 +335,11 @@ def replay(
             np.isfinite(sensors), axis=(1, 2)
         )
         tracked = np.linalg.norm(sensors[:, :, velocity_adr : velocity_adr + 3], axis=-1)
-        diverged[chosen] = ~(clock_runs & finite & np.all(tracked <= MAX_SPEED, axis=1))
+        diverged[chosen] = ~(clock_runs & finite & np.all(tracked <= max_speed, axis=1))
         if refine == 1 and not diverged[0]:  # the nominal case is the first of this call
             walk = states[0, startup_steps * sub :]
-            slip = slip_share(base, walk, inputs[0][startup_steps * sub :])
+            slip = slip_share(base, walk, inputs[0][startup_steps * sub :], SLIP_SPEED)
     return Replay(tuple(c.name for c in cases), origin, position, speed, diverged, slip)
-
-
-@contextlib.contextmanager
-def _quiet_mujoco():
-    """MuJoCo's warnings to the debug log while simulating: a diverging simulation is an
-    outcome to report, not a warning to print.  The process's handler is restored."""
-    mujoco.set_mju_user_warning(lambda message: _log.debug("MuJoCo: %s", message))
-    try:
-        yield
-    finally:
-        mujoco.set_mju_user_warning(None)
-
-
-def slip_share(model: mujoco.MjModel, states: np.ndarray, controls: np.ndarray) -> float:
-    """The share of contact force carried by contacts that slide faster than
-    ``SLIP_SPEED``, over the given physics steps.
-
-    Each recorded state is loaded with its control and ``mj_forward`` finds its
-    contacts and their forces; a contact's slip is the speed at which its two surfaces
-    move past each other in the contact's tangent plane.
-
-    Args:
-        model: the model simulated.
-        states: (steps, size) full physics states (``mjSTATE_FULLPHYSICS``).
-        controls: (steps, nu) the controls applied at those steps.
-
-    Returns:
-        Normal force of sliding contacts over all normal force, summed over the steps;
-        NaN where no contact carried force.
-    """
-    data = mujoco.MjData(model)
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    force = np.zeros(6)
-    jac_a, jac_b = np.zeros((3, model.nv)), np.zeros((3, model.nv))
-    sliding = total = 0.0
-    for state, control in zip(states, controls, strict=True):
-        mujoco.mj_setState(model, data, state, spec)
-        data.ctrl[:] = control
-        mujoco.mj_forward(model, data)
-        for i in range(data.ncon):
-            contact = data.contact[i]
-            mujoco.mj_contactForce(model, data, i, force)
-            if force[0] <= 0:
-                continue
-            bodies = model.geom_bodyid[contact.geom1], model.geom_bodyid[contact.geom2]
-            mujoco.mj_jac(model, data, jac_a, None, contact.pos, bodies[0])
-            mujoco.mj_jac(model, data, jac_b, None, contact.pos, bodies[1])
-            relative = (jac_a - jac_b) @ data.qvel
-            normal = contact.frame[:3]
-            tangential = relative - np.dot(relative, normal) * normal
-            total += force[0]
-            if np.linalg.norm(tangential) > SLIP_SPEED:
-                sliding += force[0]
-    return sliding / total if total > 0 else math.nan
 
 
 def progress_north(position: np.ndarray, origin: np.ndarray) -> np.ndarray:
@@ -526,6 +465,14 @@ def _load_run(run: Path, steps: int | None = None) -> tuple[dict[str, Any], np.n
         raise RunError(str(error)) from None
     if controls.shape[0] < 2 or not np.all(np.isfinite(controls)):
         raise RunError(f"{run / 'best_controls.npy'}: needs at least 2 rows of finite targets")
+    config = record.get("config")
+    simulation = config.get("simulation") if isinstance(config, dict) else None
+    max_speed = (simulation if isinstance(simulation, dict) else {}).get(
+        "max_speed", SimulationConfig.max_speed
+    )
+    if not isinstance(max_speed, int | float) or isinstance(max_speed, bool) or max_speed <= 0:
+        raise RunError(f"{run / 'config.json'}: simulation.max_speed must be a positive number")
+    facts = {**facts, "max_speed": float(max_speed)}
     return facts, controls, _startup_steps(record, control_hz, len(controls))
 
 
@@ -544,6 +491,7 @@ def check_run(run: Path) -> GapReport:
             facts["control_hz"],
             perturbations=PERTURBATIONS + DRAWN,
             startup_steps=startup,
+            max_speed=facts["max_speed"],
         )
     except ValueError as error:  # MuJoCo's XML errors
         raise RunError(f"{run}: {str(error).splitlines()[0] or error}") from None

@@ -32,6 +32,7 @@ from gaitjax.cli.args import VIDEO_SUFFIXES
 from gaitjax.robot.fitness import FitnessConfig
 from gaitjax.robot.model import SENSORS
 from gaitjax.robot.tasks import needs_yaw, task_target
+from gaitjax.sim.native import hold, quiet_warnings
 
 #: Colours of the start and target marks (RGBA), named in every frame's legend.
 START_RGBA = (0.1, 0.8, 0.2, 1.0)
@@ -44,6 +45,10 @@ POLE_HEIGHT = 0.6
 #: Floor kept around the start, the target and the path in an overview, metres: the
 #: robot's reach from its tracked centre, so that it never leaves the picture.
 MARGIN = 0.4
+
+#: An overview frames the target only where it lies within this many times the path's
+#: own reach from the start: a target 40 m away would show a walk of 3 m as a speck.
+TARGET_FRAMING = 3.0
 
 
 def _position_columns(model: mujoco.MjModel) -> slice:
@@ -192,13 +197,16 @@ def overlay(frame: np.ndarray, lines: list[str]) -> np.ndarray:
     return np.asarray(Image.alpha_composite(image, layer).convert("RGB"))
 
 
-def caption(steps: int, position: np.ndarray, fitness: FitnessConfig) -> list[str]:
+def caption(
+    steps: int, position: np.ndarray, fitness: FitnessConfig, target_in_view: bool = True
+) -> list[str]:
     """The text of a frame: time, period, distance to the target, the marks' colours.
 
     Args:
         steps: control steps done.
         position: the tracked site's position in metres.
         fitness: the fitness settings (target, units, start-up period).
+        target_in_view: whether the picture shows the target.
     """
     period = "start-up" if steps <= fitness.startup_steps else "walking"
     xy = np.asarray(position[:2], dtype=float) / fitness.block_edge
@@ -215,7 +223,9 @@ def caption(steps: int, position: np.ndarray, fitness: FitnessConfig) -> list[st
     return [
         f"t = {steps / fitness.control_hz:5.2f} s  {period}",
         f"distance to target: {distance:6.2f} block edges",
-        f"green: start, red: target ({target})",
+        f"green: start, red: target ({target})"
+        if target_in_view
+        else f"green: start; the target ({target}) lies beyond the picture",
     ]
 
 
@@ -227,6 +237,7 @@ def frames(
     fitness: FitnessConfig,
     camera: mujoco.MjvCamera,
     size: tuple[int, int] = (480, 640),
+    target_in_view: bool = True,
 ) -> Iterator[np.ndarray]:
     """Simulates a gait from rest and renders it after the control steps ``at``.
 
@@ -241,6 +252,7 @@ def frames(
         fitness: where the target is, the units and times of the caption.
         camera: the view (``overview_camera``, ``tracking_camera``).
         size: height and width of a frame, pixels.
+        target_in_view: whether the camera shows the target, for the caption.
 
     Yields:
         (height, width, 3) uint8 RGB frames, one per entry of ``at``.
@@ -256,15 +268,15 @@ def frames(
     done = 0
     with mujoco.Renderer(model, height, width) as renderer:
         for steps in at:
-            for row in controls[done:steps]:
-                data.ctrl[:] = row
-                for _ in range(substeps):
-                    mujoco.mj_step(model, data)
+            with quiet_warnings():
+                for row in controls[done:steps]:
+                    hold(model, data, row, substeps)
             done = max(done, steps)
             renderer.update_scene(data, camera=camera)
             add_marks(renderer.scene, start, target)
             image = renderer.render()
-            yield overlay(image, caption(done, data.sensordata[position], fitness))
+            lines = caption(done, data.sensordata[position], fitness, target_in_view)
+            yield overlay(image, lines)
 
 
 def write_video(path: Path, images: Iterable[np.ndarray], fps: int) -> int:
@@ -391,12 +403,23 @@ def _check_video(encoded: Path, path: Path, count: int) -> None:
         )
 
 
+def frames_target(model: mujoco.MjModel, fitness: FitnessConfig, trajectory: np.ndarray) -> bool:
+    """Whether an overview of this simulation frames its target (``TARGET_FRAMING``)."""
+    start = start_metres(model)
+    path = np.asarray(trajectory, dtype=float)[:, :2]
+    reach = max(float(np.linalg.norm(path - start, axis=1).max(initial=0.0)), MARGIN)
+    return float(np.linalg.norm(target_metres(fitness) - start)) <= TARGET_FRAMING * reach
+
+
 def overview_of(
     model: mujoco.MjModel, fitness: FitnessConfig, trajectory: np.ndarray, aspect: float
 ) -> mujoco.MjvCamera:
-    """The ``overview_camera`` of a simulation: its start, its target and its path."""
-    ends = np.stack([start_metres(model), target_metres(fitness)])
-    points = np.concatenate([ends, np.asarray(trajectory)[:, :2]])
+    """The ``overview_camera`` of a simulation: its start, its path and, where it is
+    near enough to be seen with them (``frames_target``), its target."""
+    ends = [start_metres(model)]
+    if frames_target(model, fitness, trajectory):
+        ends.append(target_metres(fitness))
+    points = np.concatenate([np.stack(ends), np.asarray(trajectory)[:, :2]])
     return overview_camera(model, points, aspect)
 
 
@@ -430,7 +453,9 @@ def save_video(
     camera = overview_of(model, fitness, trajectory, size[1] / size[0])
     fps = shown_fps(path, fps)
     at = frame_steps(len(controls), fitness.control_hz, fps)
-    return write_video(path, frames(model, controls, substeps, at, fitness, camera, size), fps)
+    shown = frames_target(model, fitness, trajectory)
+    images = frames(model, controls, substeps, at, fitness, camera, size, target_in_view=shown)
+    return write_video(path, images, fps)
 
 
 def show(
@@ -471,10 +496,10 @@ def show(
         for k, row in enumerate(controls):
             if not viewer.is_running():
                 return
-            data.ctrl[:] = row
-            for _ in range(substeps):
-                mujoco.mj_step(model, data)
-            text = "\n".join(caption(k + 1, data.sensordata[position], fitness))
+            with quiet_warnings():
+                hold(model, data, row, substeps)
+            in_view = frames_target(model, fitness, trajectory)
+            text = "\n".join(caption(k + 1, data.sensordata[position], fitness, in_view))
             viewer.set_texts((None, mujoco.mjtGridPos.mjGRID_TOPLEFT, text, None))
             viewer.sync()
             time.sleep(max(0.0, start + (k + 1) / fitness.control_hz - time.monotonic()))
