@@ -10,7 +10,8 @@ no Python ``if`` on values.  A run names it as ``module:function=weight`` in
 ``custom_fitness_term``, because Python puts the script's folder on its path (for a run
 started elsewhere, put your terms in a module on ``PYTHONPATH``).  The weighted terms
 are added to the paper's fitness, recorded in ``config.json`` and scored again on
-``--resume`` and replay.
+``--resume`` and replay, which therefore need the module importable too:
+``PYTHONPATH=examples gaitjax replay runs/no-drift`` from the repository's root.
 """
 
 import jax

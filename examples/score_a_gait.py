@@ -20,7 +20,7 @@ config = gaitjax.override(config, {"simulation.nthread": 1, "simulation.backend"
 leg = ["sin(pi * t) * 0.6", "0.8", "cos(pi * t) * 0.4"]
 gaits = {
     "trot (diagonal legs together)": {"direction": [0, 1, 0, 1], "phase": [0, 0.5, 0.5, 0]},
-    "pace (all legs in step)": {"direction": [0, 0, 0, 0], "phase": [0, 0, 0, 0]},
+    "pronk (all legs in step)": {"direction": [0, 0, 0, 0], "phase": [0, 0, 0, 0]},
 }
 for name, coordination in gaits.items():
     score = gaitjax.evaluate_gait({"leg": leg, "coordination": coordination}, config)

@@ -16,7 +16,7 @@ SAYS = {
     "custom_fitness_term.py": "+ extra terms ",
     "evolve_and_replay.py": "replayed: fitness ",
     "primitives_and_navigation.py": "closest approach to each waypoint",
-    "score_a_gait.py": "pace (all legs in step): fitness ",
+    "score_a_gait.py": "pronk (all legs in step): fitness ",
 }
 
 

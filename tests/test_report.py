@@ -802,7 +802,7 @@ def walked_run(algo: str, seed: int, north: float, target: float) -> Run:
     return Run(Path(f"{algo}-{seed}"), seed, result, [], {"config": settings})
 
 
-def test_a_variant_with_another_target_is_compared_on_progress_and_ranked():
+def test_a_variant_with_another_target_is_compared_on_progress_and_ranked(monkeypatch):
     from gaitjax.report.stats import table1, variants
 
     far = {
@@ -837,6 +837,16 @@ def test_a_variant_with_another_target_is_compared_on_progress_and_ranked():
     assert by_algo["GP"]["reached"] == 0
     assert by_algo["GP"]["progress_best"] == pytest.approx(41.9)
     assert by_algo["GP"]["speed_mean"] == pytest.approx(41.7 * 0.1 / 12)
+    # An algorithm the paper did not run has no paper figures: n/a, not a KeyError.
+    from gaitjax.report import stats
+    from gaitjax.report.tables import tables_markdown
+
+    paperless = {k: v for k, v in stats.PAPER_TABLE1.items() if k != "gp"}
+    monkeypatch.setattr(stats, "PAPER_TABLE1", paperless)
+    rows = table1(near, gaps)
+    text = tables_markdown(rows, [], [], "quick", [5] * len(rows))
+    (line,) = [line for line in text.splitlines() if line.startswith("| GP |")]
+    assert "| n/a | n/a | n/a / n/a |" in line and "nan" not in text
 
 
 #: Finished runs committed with the project: a folder of them needs no run of its own.

@@ -46,7 +46,12 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.cli.demo"
     parser = OneLineParser(
         prog=prog, description="Simulate the hand-written sanity gait and print where it went."
     )
-    parser.add_argument("--backend", choices=BACKENDS, default="auto")
+    parser.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default="auto",
+        help="physics backend (default: auto, MJX with an accelerator, else native MuJoCo)",
+    )
     add_video_arguments(parser)
     args = parser.parse_args(argv)
     check_viewer(parser, args)

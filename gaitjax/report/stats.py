@@ -144,7 +144,7 @@ def table1(runs: dict[str, list[Run]], gaps: list[dict]) -> list[dict]:
     """
     rows = []
     for algo, algo_runs in runs.items():
-        paper = PAPER_TABLE1[algo]
+        paper = PAPER_TABLE1.get(algo, (NAN, NAN, NAN))  # none for an algorithm of one's own
         mine = [g for g in gaps if g["algorithm"] == PAPER_NAMES[algo]]
         worst = [g["worst"] for g in mine if not np.isnan(g["worst"])]
         north = summary([progress(r) for r in algo_runs])

@@ -140,14 +140,21 @@ def tables_markdown(
             else f"{100 * row['retained_median']:.0f} % ({row['walking_north']} of {row['runs']} "
             "walk north)"
         )
+        # An algorithm beyond the paper's six has no figures of the paper: n/a.
+        paper = (
+            NA
+            if math.isnan(row["paper_mean"])
+            else f"{row['paper_mean']:.2f} ({row['paper_stdev']:.2f})"
+        )
         progress = {"runs": row["runs"], "mean": row["progress_mean"]}
         progress["stdev"] = row["progress_stdev"]
         lines.append(
             f"| {row['algorithm']} | {mean_sd(row)} | {row['best']:.2f} "
             f"| {mean_sd(progress)} | {row['progress_best']:.2f} "
             f"| {row['speed_mean']:.3f} m/s | {row['reached']} of {row['runs']} "
-            f"| {row['paper_mean']:.2f} ({row['paper_stdev']:.2f}) | {row['paper_best']:.2f} "
-            f"| {row['paper_progress_mean']:.2f} / {row['paper_progress_best']:.2f} "
+            f"| {paper} | {number(row['paper_best'], '.2f')} "
+            f"| {number(row['paper_progress_mean'], '.2f')} / "
+            f"{number(row['paper_progress_best'], '.2f')} "
             f"| {row['simulations']:,} | {kept} | {percent(row['drawn_p10_median'])} "
             f"| {percent(row['foot_slip_median'])} | {row['peak_joint_speed']:.1f} rad/s |"
         )
