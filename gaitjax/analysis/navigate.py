@@ -42,7 +42,7 @@ from typing import Protocol
 
 import numpy as np
 
-from gaitjax.cli import (
+from gaitjax.cli.args import (
     OneLineParser,
     ascii_float,
     given_path,
@@ -51,9 +51,9 @@ from gaitjax.cli import (
     run_command,
     video_path,
 )
-from gaitjax.display import choose_gl_for
+from gaitjax.cli.display import choose_gl_for
 from gaitjax.errors import UsageError
-from gaitjax.rundir import (
+from gaitjax.runs.rundir import (
     enclosing_run,
     is_run_directory,
     read_steps,
@@ -61,7 +61,7 @@ from gaitjax.rundir import (
     write_json,
 )
 
-PROG = "python -m gaitjax.navigate"
+PROG = "python -m gaitjax.analysis.navigate"
 #: Beyond this bearing (degrees) the follower backs up, where it can.
 BACKWARD_BEYOND = 135.0
 #: The longest walk, seconds: an hour of joint targets is 450,000 control steps (22 MB).
@@ -106,17 +106,13 @@ class MujocoExecutor:
         guard = self.data.warning[self._mujoco.mjtWarning.mjWARN_BADQACC]
         resets = int(guard.number)
         poses = np.empty((len(controls), 3))
+        from gaitjax.sim.native import hold, quiet_warnings  # MuJoCo: after the GL choice
+
         # Said once below, not printed by MuJoCo (nor logged to MUJOCO_LOG.TXT here).
-        previous = self._mujoco.get_mju_user_warning()
-        self._mujoco.set_mju_user_warning(lambda message: None)
-        try:
+        with quiet_warnings():
             for i, row in enumerate(controls):
-                self.data.ctrl[:] = row
-                for _ in range(self.robot.substeps):
-                    self._mujoco.mj_step(self.robot.model, self.data)
+                hold(self.robot.model, self.data, row, self.robot.substeps)
                 poses[i] = self.pose()
-        finally:
-            self._mujoco.set_mju_user_warning(previous)
         if not np.all(np.isfinite(poses)) or int(guard.number) != resets:
             raise UsageError(f"the simulation diverged while playing {name}")
         return poses
@@ -241,7 +237,7 @@ def checked_waypoints(points) -> np.ndarray:
 def load_primitives(run: Path, folder: Path) -> tuple[dict[str, Primitive], object]:
     """``forward`` from the run, and every finished primitive run in ``folder``."""
     from gaitjax import config as cfg
-    from gaitjax.primitives import best_legs, source_config
+    from gaitjax.analysis.motion_primitives import best_legs, source_config
 
     _, config = source_config(run)
     startup = config.fitness.startup_steps
@@ -345,8 +341,8 @@ def follow_waypoints(
             simulation diverged.
     """
     from gaitjax import config as cfg
-    from gaitjax.primitives import default_out
-    from gaitjax.provenance import code_version
+    from gaitjax.analysis.motion_primitives import default_out
+    from gaitjax.runs.provenance import code_version
 
     run = Path(run)
     waypoints = (
