@@ -1,9 +1,33 @@
-"""Range checks for the settings dataclasses; each raises ``ValueError`` naming the field."""
+"""Range checks for the settings dataclasses; each raises ``ValueError`` naming the field.
+
+And the one way a number is read from text, by the commands' options and by ``--set``
+alike (``read_number``).
+"""
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterable
 from typing import Any
+
+#: Numbers as they are written: ASCII digits, a sign, a point, an exponent.  Python's
+#: ``int`` and ``float`` also read "٣" as 3, "1_0" as 10 and " 3" as 3.
+_WRITTEN = {
+    int: re.compile(r"[+-]?[0-9]+"),
+    float: re.compile(r"[+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?|[+-]?(inf|nan)", re.I),
+}
+
+
+def read_number(text: str, kind: type) -> int | float:
+    """``text`` as an ``int`` or a ``float``, written as numbers are written.
+
+    Raises:
+        ValueError: ``text`` is no such number (non-ASCII digits, underscores, spaces
+            around it).  ``inf`` and ``nan`` read as floats: finiteness is the caller's.
+    """
+    if not _WRITTEN[kind].fullmatch(text):
+        raise ValueError(f"{text!r} is not written as a number")
+    return kind(text)
 
 
 def at_least(section: Any, **minimums: float) -> None:

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from gaitjax.checks import at_least, at_most, greater_than
+from gaitjax.checks import at_least, at_most, greater_than, read_number
 from gaitjax.evolution.coordination import CoordinationConfig
 from gaitjax.evolution.registry import ALGORITHMS
 from gaitjax.evolution.sine import SineConfig
@@ -439,19 +439,17 @@ def _short_type(kind: Any) -> str:
 def parse_value(text: str, kind: Any, key: str) -> Any:
     """Converts override text to a field's type (int, float, bool, str or a tuple of floats)."""
     try:
-        if kind is not str and not text.isascii():
-            raise ValueError  # int("٣") is 3: numbers are written in ASCII digits here
         if kind is bool:
             lowered = text.strip().lower()
             if lowered not in ("true", "false", "1", "0", "yes", "no"):
                 raise ValueError
             return lowered in ("true", "1", "yes")
         if kind is int:
-            return int(text)
+            return read_number(text, int)
         if kind is float:
-            return _finite(float(text))
+            return _finite(read_number(text, float))
         if typing.get_origin(kind) is tuple:
-            parts = [_finite(float(p)) for p in text.strip("()[] ").split(",")]
+            parts = [_finite(read_number(p.strip(), float)) for p in text.strip("()[] ").split(",")]
             if len(parts) != len(typing.get_args(kind)):
                 raise ValueError
             return tuple(parts)

@@ -484,6 +484,7 @@ def test_a_compile_cache_entry_holding_another_program_is_discarded_and_compiled
         (["--set", "fitness.penalty=0", "--set", "fitness.walking_seconds=3600"], "GiB of memory"),
         (["--set", "fitness.walking_seconds=1e308"], "walking_seconds must be at most 3600"),
         (["--set", "evolution.population=\u0663"], "cannot read"),  # an Arabic-Indic 3
+        (["--set", "evolution.population=1_0"], "cannot read"),  # Python's int reads 10
         (["--seed", "\u0663"], "is not a whole number"),
         (["--set", "simulation.terrain=slope:5", "--set", "fitness.target=40,0"], "elsewhere"),
         (["--set", f"fitness.control_hz={10**400}"], "control_hz must be at most"),
@@ -688,7 +689,9 @@ def test_every_number_option_of_every_command_is_read_by_the_shared_readers(monk
     )
 
 
-@pytest.mark.parametrize("text", ["\u0663", "\uff11", "nan", "inf", "-inf", "", "1.5x", "1e999"])
+@pytest.mark.parametrize(
+    "text", ["\u0663", "\uff11", "nan", "inf", "-inf", "", "1.5x", "1e999", "1_0", " 3", "3 "]
+)
 def test_the_number_readers_refuse_non_ascii_digits_and_non_finite_numbers(text):
     import argparse
 

@@ -42,6 +42,7 @@ from typing import Protocol
 
 import numpy as np
 
+from gaitjax.checks import read_number
 from gaitjax.cli.args import (
     OneLineParser,
     ascii_float,
@@ -210,9 +211,11 @@ def parse_waypoints(text: str) -> np.ndarray:
         UsageError: not pairs of finite numbers separated by ``;``.
     """
     try:
-        if not text.isascii():  # float() also reads "٣" and "１"
-            raise ValueError
-        points = [tuple(float(v) for v in p.split(",")) for p in text.split(";") if p.strip()]
+        points = [
+            tuple(read_number(v.strip(), float) for v in p.split(","))
+            for p in text.split(";")
+            if p.strip()
+        ]
     except ValueError:
         points = []
     if not points or any(len(p) != 2 for p in points):

@@ -16,6 +16,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from gaitjax.checks import read_number
 from gaitjax.cli.display import has_display, opens_window
 from gaitjax.errors import UsageError
 
@@ -127,12 +128,10 @@ def os_error_line(error: OSError) -> str:
 
 
 def _ascii_number(convert: type, text: str) -> Any:
-    """``convert(text)`` where ``text`` is ASCII and reads; None otherwise (``int`` and
-    ``float`` also read "٣" as 3)."""
-    if not text.isascii():
-        return None
+    """``text`` read as ``convert`` by ``gaitjax.checks.read_number``; None where it is no
+    number so written ("٣", "1_0", " 3")."""
     try:
-        return convert(text)
+        return read_number(text, convert)
     except ValueError:
         return None
 
