@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
 import subprocess
 import sys
 import warnings
@@ -772,3 +773,21 @@ def test_a_navigation_on_a_full_disk_keeps_the_earlier_one(tmp_path, monkeypatch
     with pytest.raises(OSError, match="No space"):
         write_results(tmp_path, {**record, "mean_error": 9.0}, poses)
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+
+
+@pytest.mark.parametrize("where", [".", "inner"])
+def test_a_run_directory_is_no_folder_for_a_report_or_a_grid(where, tmp_path):
+    run = tmp_path / "run"
+    shutil.copytree(ROOT / "experiments/results/near_target/quick/sine/seed0", run)
+    before = sorted(p.name for p in run.iterdir())
+    folder = run / where
+    for argv in (
+        ["report", "--no-render", str(folder)],
+        ["grid", "--scale", "smoke", "--seeds", "1", "--algos", "sine", "--results", str(folder)],
+    ):
+        done = subprocess.run(
+            [sys.executable, "-m", "gaitjax", *argv], capture_output=True, text=True, timeout=300
+        )
+        assert done.returncode == 2 and done.stderr.count("\n") == 1, done.stderr
+        assert "run directory" in done.stderr and "Traceback" not in done.stderr
+    assert sorted(p.name for p in run.iterdir()) == before  # nothing written there

@@ -9,6 +9,7 @@ from pathlib import Path
 import gaitjax.report
 from gaitjax.cli.args import OneLineParser, given_path, os_error_line, run_command
 from gaitjax.cli.display import choose_gl_for
+from gaitjax.errors import GaitjaxError, cli_line
 
 
 def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.report") -> int:
@@ -57,8 +58,8 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.report") 
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", UserWarning)
             written = report(args.directory, not args.no_render, variant_dirs)["written"]
-    except (FileNotFoundError, ValueError) as error:  # RunError is a ValueError
-        print(f"{parser.prog}: error: {error}", file=sys.stderr)
+    except (FileNotFoundError, ValueError, GaitjaxError) as error:  # RunError: a ValueError
+        print(f"{parser.prog}: error: {cli_line(error)}", file=sys.stderr)
         return 2
     except OSError as error:  # an unwritable folder, a full disk
         print(f"{parser.prog}: error: {os_error_line(error)}", file=sys.stderr)

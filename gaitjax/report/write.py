@@ -31,6 +31,7 @@ from gaitjax.report.tables import (
     tables_markdown,
     variants_markdown,
 )
+from gaitjax.runs import rundir
 from gaitjax.runs.rundir import not_a_file, write_atomic
 
 #: Figure 3's files, which ``figure3`` writes.
@@ -122,8 +123,11 @@ def report(
         FileNotFoundError: ``directory``, or a variant's folder, holds no finished run.
         ValueError: a run directory cannot be read, or the runs cannot be sorted into
             one table (``gaitjax.report.groups``).
+        UsageError: ``directory`` is a run directory or lies inside one.
     """
     directory = Path(directory)
+    # Its outputs would sit among a run's files, and later be removed by name.
+    rundir.refuse_run_directory(directory, "the report's folder")
     experiment = load_experiment(directory)
     runs = experiment.runs
     if not runs:

@@ -261,6 +261,7 @@ def _main(argv: list[str] | None, prog: str, default_results: Path) -> int:
         parser.error(str(error))
     try:
         rundir.check_path(args.results)  # before any run writes its first files
+        rundir.refuse_run_directory(args.results, "--results")
     except UsageError as error:
         parser.error(str(error))
     threads = max(1, (os.cpu_count() or 1) // args.jobs)

@@ -427,6 +427,21 @@ def enclosing_run(path: Path) -> Path | None:
     return next((p for p in Path(path).resolve().parents if is_run_directory(p)), None)
 
 
+def refuse_run_directory(path: Path, role: str) -> None:
+    """Refuses ``path`` as a folder of runs (``role``: what it was given as) where it is
+    a run directory or lies inside one: files written there would sit among a run's.
+
+    Raises:
+        UsageError: naming the run and the folder that holds it.
+    """
+    run = Path(path) if is_run_directory(path) else enclosing_run(path)
+    if run is not None:
+        where = "is the run directory" if run == Path(path) else "lies inside the run directory"
+        raise UsageError(
+            f"{role} {path} {where} {run}; give the folder that holds runs, such as {run.parent}"
+        )
+
+
 def is_run_directory(directory: Path) -> bool:
     """Whether ``directory`` is a run's (its ``config.json`` and ``history.csv``): a folder
     merely holding some ``config.json`` is not."""
