@@ -486,6 +486,7 @@ def test_a_compile_cache_entry_holding_another_program_is_discarded_and_compiled
         (["--set", "fitness.walking_seconds=1e308"], "walking_seconds must be at most 3600"),
         (["--set", "evolution.population=\u0663"], "cannot read"),  # an Arabic-Indic 3
         (["--set", "evolution.population=1_0"], "cannot read"),  # Python's int reads 10
+        (["--set", "sine.eta=5", "--set", "sine.eta=6"], "given twice"),
         (["--seed", "\u0663"], "is not a whole number"),
         (["--set", "simulation.terrain=slope:5", "--set", "fitness.target=40,0"], "elsewhere"),
         (["--set", f"fitness.control_hz={10**400}"], "control_hz must be at most"),
@@ -791,3 +792,12 @@ def test_a_run_directory_is_no_folder_for_a_report_or_a_grid(where, tmp_path):
         assert done.returncode == 2 and done.stderr.count("\n") == 1, done.stderr
         assert "run directory" in done.stderr and "Traceback" not in done.stderr
     assert sorted(p.name for p in run.iterdir()) == before  # nothing written there
+
+
+def test_the_grid_gives_each_run_one_thread_setting():
+    from gaitjax.runs.grid import command
+
+    mine = command(Path("r"), "sine", "smoke", 0, 2, ["--set=simulation.nthread=1"])
+    chosen = command(Path("r"), "sine", "smoke", 0, 2, ["--set=sine.eta=7"])
+    assert sum("simulation.nthread" in arg for arg in mine) == 1  # the user's, once
+    assert "simulation.nthread=2" in chosen

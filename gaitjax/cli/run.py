@@ -147,6 +147,8 @@ def resolve_config(args: argparse.Namespace) -> cfg.Config:
         key, sep, value = item.partition("=")
         if not sep or not key.strip():
             raise cfg.ConfigError(f"--set takes KEY=VALUE, got {item!r}")
+        if key.strip() in overrides:  # the last would win silently
+            raise UsageError(f"--set {key.strip()}= is given twice; give it once")
         overrides[key.strip()] = value.strip()
     for flag, key in (("seed", "seed"), ("backend", "simulation.backend")):
         if getattr(args, flag) is not None and key in overrides:

@@ -64,10 +64,13 @@ def command(run: Path, algo: str, scale: str, seed: int, threads: int, extra: li
     out = str(where_runs_start(run))
     if (run / "config.json").exists():
         return [*base, "--resume", out]
+    # The grid shares the cores among its runs unless the user set the threads.
+    chosen = any(item.startswith("--set=simulation.nthread=") for item in extra)
+    threading = [] if chosen else ["--set", f"simulation.nthread={threads}"]
     return [
         *base,
         *("--algo", algo, "--scale", scale, "--seed", str(seed), "--out", out),
-        *("--set", f"simulation.nthread={threads}"),
+        *threading,
         *extra,
     ]
 
