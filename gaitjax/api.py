@@ -88,6 +88,13 @@ def evaluate_gait(
     config = cfg.default_config() if config is None else config
     if not isinstance(config, cfg.Config):
         raise ValueError(f"config must be a gaitjax Config, got {type(config).__name__}")
+    if simulator is not None and not all(
+        hasattr(simulator, a) for a in ("pure", "physics", "decode")
+    ):
+        raise ValueError(
+            f"simulator must be a gaitjax Simulator (gaitjax.make_simulator), got "
+            f"{type(simulator).__name__}"
+        )
     check_extra_terms(config.fitness)
     builder = make_builder(config)
     algorithm = make_algorithm(config)

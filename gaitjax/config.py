@@ -357,9 +357,12 @@ def default_config(algo: str = "gp_coevolution", scale: str = "quick", seed: int
     Raises:
         ConfigError: unknown algorithm or scale.
     """
+    for name, value in (("algo", algo), ("scale", scale)):
+        if not isinstance(value, str):
+            raise ConfigError(f"{name} is a name, got {value!r}")
     try:
         config = Config(algo=algo, scale=scale, seed=seed)
-    except ValueError as error:
+    except (TypeError, ValueError) as error:
         raise ConfigError(str(error)) from None
     preset = SCALES[scale]
     kind = "coevolution" if config.decomposition == "coevolution" else "single"
@@ -513,8 +516,22 @@ def override(config: Any, overrides: Mapping[str, Any]) -> Any:
         ConfigError: unknown key (with the nearest known one), unreadable value, a
             value out of range, or a change of ``algo`` or ``scale``.
     """
+    return _override(config, overrides, parse_text=True)
+
+
+def _override(config: Any, overrides: Mapping[str, Any], parse_text: bool) -> Any:
+    """``override``; with ``parse_text`` False a text value of a number or flag field is
+    refused rather than read (a recorded config holds numbers as numbers)."""
+    if not dataclasses.is_dataclass(config) or isinstance(config, type):
+        raise ConfigError(f"config must be a gaitjax Config, got {type(config).__name__}")
+    if not isinstance(overrides, Mapping):
+        raise ConfigError(
+            f"overrides must map dotted keys to values, got {type(overrides).__name__}"
+        )
     changes: dict[str, Any] = {}
     for key, value in overrides.items():
+        if not isinstance(key, str):
+            raise ConfigError(f"a setting's key is dotted text, got {key!r}")
         if key in PRESET_KEYS and value != getattr(config, key):
             # Relabelling would leave the old preset's sizes under the new name.
             raise ConfigError(
@@ -536,7 +553,7 @@ def override(config: Any, overrides: Mapping[str, Any]) -> Any:
         kind = _field_types(type(section))[leaf]
         node[leaf] = (
             parse_value(value, kind, key)
-            if isinstance(value, str) and kind is not str
+            if isinstance(value, str) and kind is not str and parse_text
             else _typed(value, kind, key)
         )
     return _apply(config, changes, "")
@@ -670,7 +687,14 @@ def normalised(data: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def from_dict(data: Mapping[str, Any]) -> Config:
-    """Rebuilds a ``Config`` from ``as_dict`` output (e.g. a run's ``config.json``)."""
+    """Rebuilds a ``Config`` from ``as_dict`` output (e.g. a run's ``config.json``).
+
+    Raises:
+        ConfigError: ``data`` is no mapping, or holds an unknown key or a value of the
+            wrong type (``"8"`` for a population) or out of range.
+    """
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"a config is a mapping of sections, got {type(data).__name__}")
     flat: dict[str, Any] = {}
 
     def walk(node: Mapping[str, Any], prefix: str) -> None:
@@ -685,4 +709,4 @@ def from_dict(data: Mapping[str, Any]) -> Config:
         base = Config(**{k: flat.pop(k) for k in PRESET_KEYS if k in flat})
     except (TypeError, ValueError) as error:
         raise ConfigError(f"config: {error}") from None
-    return override(base, flat)
+    return _override(base, flat, parse_text=False)

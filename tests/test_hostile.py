@@ -801,3 +801,31 @@ def test_the_grid_gives_each_run_one_thread_setting():
     chosen = command(Path("r"), "sine", "smoke", 0, 2, ["--set=sine.eta=7"])
     assert sum("simulation.nthread" in arg for arg in mine) == 1  # the user's, once
     assert "simulation.nthread=2" in chosen
+
+
+@pytest.mark.parametrize(
+    ("call", "error", "needle"),
+    [
+        (lambda c: cfg.from_dict(None), cfg.ConfigError, "mapping of sections"),
+        (lambda c: cfg.override(c, [("seed", 1)]), cfg.ConfigError, "map dotted keys"),
+        (lambda c: cfg.default_config(algo=5), cfg.ConfigError, "algo is a name"),
+        (lambda c: run_experiment(cfg.as_dict(c), Path("x")), TypeError, "from_dict"),
+        (
+            lambda c: cfg.from_dict(cfg.as_dict(c) | {"seed": "3"}),
+            cfg.ConfigError,
+            "'3' is not a whole number",  # a recorded number is a number, not its text
+        ),
+    ],
+)
+def test_the_library_refuses_wrong_types_by_name(call, error, needle):
+    with pytest.raises(error, match=needle):
+        call(cfg.default_config("sine", "smoke"))
+
+
+def test_evaluate_gait_refuses_a_simulator_that_is_no_simulator():
+    import gaitjax
+
+    config = cfg.default_config("sine", "smoke")
+    gait = {"leg": [], "coordination": {}}
+    with pytest.raises(ValueError, match="gaitjax Simulator"):
+        gaitjax.evaluate_gait(gait, config, simulator="native")

@@ -327,6 +327,11 @@ def run_experiment(
         ConfigError: the settings cannot fit in this machine's memory.
         KeyboardInterrupt: interrupted; the last finished step is checkpointed first.
     """
+    if not isinstance(config, cfg.Config):
+        raise TypeError(
+            f"config must be a gaitjax Config (gaitjax.default_config, or config.from_dict "
+            f"for a dict), got {type(config).__name__}"
+        )
     out = Path(out)
     if resume not in (True, False, "auto"):
         raise UsageError(f"resume must be True, False or 'auto', got {resume!r}")
