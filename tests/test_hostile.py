@@ -829,3 +829,16 @@ def test_evaluate_gait_refuses_a_simulator_that_is_no_simulator():
     gait = {"leg": [], "coordination": {}}
     with pytest.raises(ValueError, match="gaitjax Simulator"):
         gaitjax.evaluate_gait(gait, config, simulator="native")
+
+
+def test_a_grid_on_a_file_is_refused_before_it_plans(capsys):
+    from gaitjax.runs.grid import main as grid_main
+
+    try:
+        code = grid_main(
+            ["--scale", "smoke", "--seeds", "1", "--algos", "sine", "--results", "/dev/null"]
+        )
+    except SystemExit as exit_info:
+        code = exit_info.code
+    captured = capsys.readouterr()
+    assert code == 2 and "is no folder" in captured.err and not captured.out

@@ -265,6 +265,8 @@ def _main(argv: list[str] | None, prog: str, default_results: Path) -> int:
     try:
         rundir.check_path(args.results)  # before any run writes its first files
         rundir.refuse_run_directory(args.results, "--results")
+        if args.results.exists() and not args.results.is_dir():
+            raise UsageError(f"--results {args.results} is no folder")
     except UsageError as error:
         parser.error(str(error))
     threads = max(1, (os.cpu_count() or 1) // args.jobs)
