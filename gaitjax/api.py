@@ -8,7 +8,7 @@ Everything else a user needs is a function of its own module, exported by
 from __future__ import annotations
 
 import dataclasses
-import json
+import os
 from pathlib import Path
 from typing import Any
 
@@ -188,24 +188,26 @@ def read_run(path: str | Path) -> RunFiles:
         ValueError: ``path`` holds no run, or a file of it is unreadable.
     """
     path = Path(path)
-    if not (path / rundir.CONFIG).is_file():
+    if not os.path.lexists(path / rundir.CONFIG):
         raise ValueError(f"{path} holds no run (no {rundir.CONFIG})")
     try:
         record = rundir.read_record(path / rundir.CONFIG)
         config = cfg.from_dict(record["config"])
+        # A file that is there but no regular one (a fifo, a device) is refused, not
+        # taken for one the run has not written yet: only a missing one is absent.
         history = (
             rundir.read_history(path / "history.csv", config.most_steps)
-            if (path / "history.csv").is_file()
+            if os.path.lexists(path / "history.csv")
             else []
         )
-        finished = (path / "result.json").is_file()
-        result = json.loads((path / "result.json").read_text()) if finished else None
-        gait = run_gait(path)[1] if (path / GENOME_FILE).is_file() else None
+        finished = os.path.lexists(path / "result.json")
+        result = rundir.read_json(path / "result.json") if finished else None
+        gait = run_gait(path)[1] if os.path.lexists(path / GENOME_FILE) else None
         arrays = {
-            name: np.load(path / f"best_{name}.npy")
-            if (path / f"best_{name}.npy").is_file()
+            name: rundir.read_steps(path / f"best_{name}.npy", columns, finite=name == "controls")
+            if os.path.lexists(path / f"best_{name}.npy")
             else None
-            for name in ("controls", "trajectory")
+            for name, columns in (("controls", 12), ("trajectory", 3))
         }
     except (OSError, ValueError, KeyError, TypeError, UsageError) as error:
         raise ValueError(f"{path}: unreadable run ({error})") from None

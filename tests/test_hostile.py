@@ -769,3 +769,174 @@ def test_a_navigation_on_a_full_disk_keeps_the_earlier_one(tmp_path, monkeypatch
     with pytest.raises(OSError, match="No space"):
         write_results(tmp_path, {**record, "mean_error": 9.0}, poses)
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+
+
+#: A finished run committed with the code (sine, quick scale): damaged copies of it
+#: test the readers of a run's files without a new run.
+COMMITTED = ROOT / "experiments" / "results" / "near_target" / "quick" / "sine" / "seed0"
+
+
+@pytest.fixture
+def no_hang():
+    """Fails a test that blocks for 30 s (a fifo opened for reading, say) instead of
+    hanging the suite: the alarm's exception interrupts a blocking system call."""
+    import signal
+
+    def hung(*_):
+        raise TimeoutError("blocked for 30 s")
+
+    previous = signal.signal(signal.SIGALRM, hung)
+    signal.alarm(30)
+    yield
+    signal.alarm(0)
+    signal.signal(signal.SIGALRM, previous)
+
+
+def _fifo(path: Path) -> None:
+    path.unlink(missing_ok=True)
+    os.mkfifo(path)
+
+
+def _zero(path: Path) -> None:
+    path.unlink(missing_ok=True)
+    path.symlink_to("/dev/zero")
+
+
+def _huge_array(file) -> None:
+    """An .npy of 64 bytes of data whose header claims 10**12 floats (3.6 TiB)."""
+    header = {"descr": "<f4", "fortran_order": False, "shape": (10**12,)}
+    np.lib.format.write_array_header_1_0(file, header)
+    file.write(bytes(64))
+
+
+def _huge_header(path: Path) -> None:
+    with open(path, "wb") as file:
+        _huge_array(file)
+
+
+def _nan(path: Path) -> None:
+    array = np.load(path)
+    array[3, 2] = np.nan
+    np.save(path, array)
+
+
+def _deep(path: Path) -> None:
+    path.write_text("[" * 100_000 + "]" * 100_000)
+
+
+def _sparse_17_mib(path: Path) -> None:
+    with open(path, "r+b") as file:
+        file.truncate(17 * 2**20)  # a hole: no disk, no time
+
+
+def _member(name: str, write):
+    """A damage that replaces ``best_genome.npz`` by an archive of one member."""
+
+    def damage(path: Path) -> None:
+        import io
+        import zipfile
+
+        buffer = io.BytesIO()
+        write(buffer)
+        with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as archive:
+            archive.writestr(name, buffer.getvalue())
+
+    return damage
+
+
+def _extra_member(path: Path) -> None:
+    import zipfile
+
+    with zipfile.ZipFile(path, "a") as archive:
+        archive.writestr("extra.npy", b"")
+
+
+#: (file, damage, what the one-line refusal says)
+DAMAGED_FILES = [
+    ("best_controls.npy", _fifo, "is not a regular file (a fifo)"),
+    ("best_controls.npy", _zero, "is not a regular file (a device)"),
+    ("best_controls.npy", _huge_header, "float32[1000000000000], which its 64 bytes"),
+    ("best_controls.npy", _nan, "holds non-finite values"),
+    ("best_trajectory.npy", _fifo, "is not a regular file (a fifo)"),
+    ("best_trajectory.npy", _huge_header, "which its 64 bytes of data do not hold"),
+    ("best_genome.npz", _fifo, "is not a regular file (a fifo)"),
+    ("best_genome.npz", _member(".npy", _huge_array), "which its 64 bytes of data do not"),
+    # 64 MiB of zeros deflate to 64 KiB: refused by its listed size, never inflated.
+    ("best_genome.npz", _member(".npy", lambda f: f.write(bytes(2**26))), "takes 67,108,864"),
+    ("best_genome.npz", _extra_member, "holds ['', 'extra']"),
+    ("config.json", _fifo, "is not a regular file (a fifo)"),
+    ("config.json", _deep, "nested too deeply"),
+    ("config.json", _sparse_17_mib, "longer than the 16,777,216 bytes"),
+    ("result.json", _deep, "nested too deeply"),
+    ("result.json", _zero, "is not a regular file (a device)"),
+    ("history.csv", _fifo, "is not a regular file (a fifo)"),
+]
+
+
+@pytest.mark.parametrize(("name", "damage", "needle"), DAMAGED_FILES)
+def test_a_damaged_run_file_is_refused_in_one_line_by_read_run(
+    tmp_path, no_hang, name, damage, needle
+):
+    import gaitjax
+
+    run = copy_of(COMMITTED, tmp_path)
+    damage(run / name)
+    with pytest.raises(ValueError) as refused:
+        gaitjax.read_run(run)
+    message = str(refused.value)
+    assert needle in message and name in message and "\n" not in message, message
+
+
+@pytest.mark.parametrize(
+    ("argv", "name", "damage", "needle"),
+    [
+        (["-m", "gaitjax", "replay", "{run}"], "best_controls.npy", _fifo, "(a fifo)"),
+        (["-m", "gaitjax", "replay", "{run}"], "best_controls.npy", _nan, "non-finite"),
+        (
+            ["-m", "gaitjax", "replay", "{run}"],
+            "best_genome.npz",
+            _member(".npy", _huge_array),
+            "64 bytes",
+        ),
+        (["-m", "gaitjax", "replay", "{run}"], "result.json", _deep, "nested too deeply"),
+        (
+            ["-m", "gaitjax", "report", "--no-render", "{folder}"],
+            "best_trajectory.npy",
+            _fifo,
+            "(a fifo)",
+        ),
+        (
+            ["-m", "gaitjax.experiment", "--resume", "{run}", "--quiet"],
+            ".lock",
+            _fifo,
+            ".lock is not a regular file (a fifo)",
+        ),
+        (
+            ["-m", "gaitjax.experiment", "--resume", "{run}", "--quiet"],
+            "config.json",
+            _deep,
+            "nested too deeply",
+        ),
+    ],
+)
+def test_damaged_run_files_end_the_commands_in_one_line_never_a_hang(
+    tmp_path, argv, name, damage, needle
+):
+    folder = tmp_path / "results"
+    run = folder / "sine" / "seed0"  # as the report expects its runs
+    run.parent.mkdir(parents=True)
+    subprocess.run(["cp", "-r", str(COMMITTED), str(run)], check=True)
+    damage(run / name)
+    argv = [a.format(run=run, folder=folder) for a in argv]
+    done = subprocess.run(
+        [sys.executable, *argv], capture_output=True, text=True, timeout=60, cwd=ROOT
+    )
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.count("\n") == 1 and needle in done.stderr, done.stderr
+
+
+def test_a_lock_file_that_is_a_fifo_is_refused_not_waited_on(tmp_path, no_hang):
+    _fifo(tmp_path / rundir.LOCK)
+    assert not rundir.in_use(tmp_path)
+    with pytest.raises(UsageError, match=r"\.lock is not a regular file \(a fifo\)"):
+        rundir.RunLock(tmp_path).__enter__()

@@ -28,6 +28,7 @@ from gaitjax import config as cfg
 from gaitjax.cli.args import OneLineParser, ascii_int, given_path
 from gaitjax.errors import UsageError
 from gaitjax.robot.tasks import TASKS
+from gaitjax.runs.rundir import read_json
 
 PROG = "python -m gaitjax.analysis.motion_primitives"
 #: Settings of the source run that say how it ran, not what: left to today's defaults.
@@ -75,7 +76,7 @@ def source_config(run: Path) -> tuple[dict, cfg.Config]:
         if not (run / name).is_file():
             raise UsageError(f"{run}: no {name}; give a finished run directory")
     try:
-        recorded = cfg.normalised(json.loads((run / "config.json").read_text())["config"])
+        recorded = cfg.normalised(read_json(run / "config.json")["config"])
         config = cfg.from_dict(recorded)
     except (ValueError, KeyError, TypeError, AttributeError) as error:
         raise UsageError(f"{run / 'config.json'}: not a run's config ({error})") from None
@@ -97,7 +98,7 @@ def best_legs(run: Path, config: cfg.Config, k: int) -> list:
     best one's equals left out.
     """
     try:
-        result = json.loads((run / "result.json").read_text())
+        result = read_json(run / "result.json")
         best = result["gait"]["leg"]
     except (OSError, ValueError, KeyError, TypeError) as error:
         raise UsageError(f"{run / 'result.json'}: no readable best leg ({error})") from None
@@ -172,7 +173,7 @@ def primitive_settings(config: cfg.Config, legs: list, task: str, run: Path) -> 
 def _check_same(folder: Path, config: cfg.Config) -> None:
     """Refuses a folder that holds another run than the primitive ``config`` makes."""
     try:
-        recorded = cfg.normalised(json.loads((folder / "config.json").read_text())["config"])
+        recorded = cfg.normalised(read_json(folder / "config.json")["config"])
     except (OSError, ValueError, KeyError, TypeError, AttributeError) as error:
         raise UsageError(
             f"{folder / 'config.json'}: unreadable ({error}); give another --out"
@@ -186,7 +187,7 @@ def _check_same(folder: Path, config: cfg.Config) -> None:
         )
     if (folder / "result.json").is_file():
         try:
-            json.loads((folder / "result.json").read_text())["fitness"]
+            read_json(folder / "result.json")["fitness"]
         except (OSError, ValueError, KeyError, TypeError) as error:
             raise UsageError(f"{folder / 'result.json'}: damaged ({error}); move it away") from None
 

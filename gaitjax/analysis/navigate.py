@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import argparse
 import io
-import json
 import math
 import os
 import sys
@@ -56,6 +55,7 @@ from gaitjax.errors import UsageError
 from gaitjax.runs.rundir import (
     enclosing_run,
     is_run_directory,
+    read_json,
     read_steps,
     write_atomic,
     write_json,
@@ -252,7 +252,7 @@ def load_primitives(run: Path, folder: Path) -> tuple[dict[str, Primitive], obje
     for name, where in found.items():
         try:
             controls = read_steps(where / "best_controls.npy", 12)
-            other = cfg.from_dict(json.loads((where / "config.json").read_text())["config"])
+            other = cfg.from_dict(read_json(where / "config.json")["config"])
         except (OSError, ValueError, KeyError) as error:
             raise UsageError(f"{where}: not a finished run ({error})") from None
         if name != "forward" and other.fitness.task != name:

@@ -44,7 +44,6 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import json
 import logging
 import math
 import os
@@ -66,7 +65,7 @@ from gaitjax.robot.model import (
     model_path,
     model_sha256,
 )
-from gaitjax.runs.rundir import read_steps, write_json
+from gaitjax.runs.rundir import read_json, read_steps, write_json
 from gaitjax.sim.common import SimulationConfig
 from gaitjax.sim.native import at_rest, rollout_models, slip_share
 
@@ -433,7 +432,7 @@ def _load_run(run: Path, steps: int | None = None) -> tuple[dict[str, Any], np.n
         if not (run / name).is_file():
             raise RunError(f"{run} is no finished run (no {name})")
     try:
-        record = json.loads((run / "config.json").read_text())
+        record = read_json(run / "config.json")
     except (OSError, UnicodeDecodeError, ValueError) as error:
         raise RunError(f"{run / 'config.json'}: unreadable ({error})") from None
     facts = record.get("replay") if isinstance(record, dict) else None
@@ -516,7 +515,7 @@ def _check_replays_to_result(run: Path, result: Replay) -> None:
     """The nominal replay must end where the run's ``result.json`` says its best gait
     ended: controls, substeps or timestep edited since would replay another gait."""
     try:
-        recorded = json.loads((run / "result.json").read_text())["final_xy"]
+        recorded = read_json(run / "result.json")["final_xy"]
         recorded = np.asarray(recorded, dtype=float).reshape(2)
     except (OSError, ValueError, KeyError, TypeError) as error:
         raise RunError(f"{run / 'result.json'}: no readable final_xy ({error})") from None

@@ -18,7 +18,6 @@ the functions, not at the top: ``main`` must choose the GL backend first (MuJoCo
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import sys
 from pathlib import Path
@@ -38,7 +37,7 @@ from gaitjax.cli.args import (
 )
 from gaitjax.cli.display import choose_gl_for
 from gaitjax.errors import UsageError
-from gaitjax.runs.rundir import read_steps
+from gaitjax.runs.rundir import read_json, read_steps
 
 if TYPE_CHECKING:
     from gaitjax.config import Config
@@ -123,11 +122,11 @@ class ReplayResult:
 def _read_fitness(path: Path) -> float:
     """``result.json``'s fitness, a finite number."""
     try:
-        result = json.loads(path.read_text())
+        result = read_json(path)
     except OSError as error:
         raise UsageError(f"cannot read {path}: {os_error_line(error)}") from None
-    except ValueError:
-        raise UsageError(f"{path}: not a run's result.json (unreadable)") from None
+    except ValueError as error:  # no regular file, too long, not JSON
+        raise UsageError(str(error)) from None
     fitness = result.get("fitness") if isinstance(result, dict) else None
     if (
         isinstance(fitness, bool)
@@ -142,7 +141,7 @@ def _read_fitness(path: Path) -> float:
 def _read_controls(path: Path, shape: tuple[int, ...]) -> np.ndarray:
     """``best_controls.npy``, which must hold ``shape`` numbers."""
     try:
-        controls = read_steps(path, shape[1])
+        controls = read_steps(path, shape[1], finite=True)
     except ValueError as error:
         raise UsageError(str(error)) from None
     if controls.shape != shape:

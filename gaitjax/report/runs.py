@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import json
 import math
 import os
 import re
@@ -32,6 +31,7 @@ from gaitjax.runs.rundir import (
     is_run_directory,
     not_a_file,
     read_history,
+    read_json,
     read_steps,
 )
 
@@ -85,7 +85,7 @@ class Run:
     @property
     def controls(self) -> np.ndarray:
         """The best gait's joint targets per control step (``best_controls.npy``)."""
-        return np.load(self.path / "best_controls.npy")
+        return read_steps(self.path / "best_controls.npy", 12, finite=True)
 
 
 #: The entries of ``result.json`` the report reads, with their types.
@@ -177,8 +177,8 @@ def load_run(path: Path) -> Run:
             states another algorithm, scale or seed than its ``config.json``.
     """
     try:
-        result = json.loads((path / "result.json").read_text())
-        record = json.loads((path / "config.json").read_text())
+        result = read_json(path / "result.json")
+        record = read_json(path / "config.json")
     except (OSError, UnicodeDecodeError, ValueError) as error:
         raise ValueError(f"{path}: unreadable run ({error})") from None
     if not isinstance(result, dict) or not isinstance(record, dict):

@@ -9,8 +9,6 @@ targets it was simulated with, varied or re-used (``load_genome``, ``run_control
 
 from __future__ import annotations
 
-import json
-import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -53,24 +51,19 @@ def load_genome(path: Path, like: Any) -> Any:
     leaves, treedef = jax.tree_util.tree_flatten_with_path(like)
     # A genome that is one array (sine, no decomposition) is stored under "".
     names = [jax.tree_util.keystr(key) for key, _ in leaves]
+    wanted = {
+        name: (template.shape, template.dtype)
+        for name, (_, template) in zip(names, leaves, strict=True)
+    }
     try:
-        data = np.load(path, allow_pickle=False)
-        if not isinstance(data, np.lib.npyio.NpzFile):  # one .npy array, not an archive
-            raise ValueError("not an .npz archive of arrays")
-        with data:
-            stored = {name: data[name] for name in data.files}
-    except (OSError, EOFError, ValueError, zipfile.BadZipFile) as error:
-        raise ValueError(f"{path}: unreadable genome ({error})") from None
-    if sorted(stored) != sorted(names):
-        raise ValueError(f"{path}: holds {sorted(stored)}, the algorithm needs {names}")
+        stored = rundir.read_npz(path, wanted)
+    except OSError as error:
+        raise ValueError(f"{path}: unreadable genome ({error.strerror or error})") from None
+    except ValueError as error:
+        raise ValueError(f"{error} (an unreadable genome)") from None
     values = []
-    for name, (_, template) in zip(names, leaves, strict=True):
+    for name in names:
         value = stored[name]
-        if value.shape != template.shape or value.dtype != template.dtype:
-            raise ValueError(
-                f"{path}: {name or 'the genome'} is {value.dtype}{list(value.shape)}, the "
-                f"algorithm needs {template.dtype}{list(template.shape)}"
-            )
         problem = _out_of_range(name, value)
         if problem is not None:
             raise ValueError(f"{path}: {name or 'the genome'} {problem}; the file is damaged")
@@ -105,9 +98,14 @@ def _out_of_range(name: str, value: np.ndarray) -> str | None:
 
 
 def run_gait(run: Path) -> tuple[cfg.Config, Any]:
-    """A finished run's config and best gait, read from its directory."""
+    """A finished run's config and best gait, read from its directory.
+
+    Raises:
+        UsageError: its ``config.json`` is unreadable (``rundir.read_record``).
+        ValueError: its config or genome is unreadable or damaged (``load_genome``).
+    """
     run = Path(run)
-    config = cfg.from_dict(json.loads((run / "config.json").read_text())["config"])
+    config = cfg.from_dict(rundir.read_record(run / rundir.CONFIG)["config"])
     return config, load_genome(run / GENOME_FILE, gait_template(make_algorithm(config)))
 
 

@@ -135,7 +135,7 @@ def recorded_commits(folder: Path) -> set[str]:
     commits = set()
     for record in folder.glob("*/seed*/config.json"):
         try:
-            commits.add(json.loads(record.read_text())["code"]["commit"])
+            commits.add(rundir.read_json(record)["code"]["commit"])
         except (OSError, ValueError, KeyError, TypeError):
             commits.add("unknown")
     return commits
@@ -174,7 +174,7 @@ def mixed_settings(folder: Path, settings: dict[str, dict]) -> str | None:
     """Why the planned runs cannot join the runs in ``folder``; None if they can."""
     for record in sorted(folder.glob("*/seed*/config.json")):
         try:
-            theirs = cfg.normalised(json.loads(record.read_text())["config"])
+            theirs = cfg.normalised(rundir.read_json(record)["config"])
         except (OSError, ValueError, KeyError, TypeError, AttributeError):
             return f"{record} is unreadable; move that run out of {folder} first"
         if not isinstance(theirs, dict):

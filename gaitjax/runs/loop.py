@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import json
 import math
 import time
 import warnings
@@ -246,7 +245,7 @@ def _restart_warning(out: Path, steps: int) -> None:
 def _finished_result(out: Path) -> dict | None:
     """A finished run's ``result.json``; None if it has none that reads (it is rewritten)."""
     try:
-        result = json.loads((out / "result.json").read_text())
+        result = rundir.read_json(out / "result.json")
     except (OSError, ValueError):
         return None
     if not isinstance(result, dict) or not isinstance(result.get("paper_name"), str):

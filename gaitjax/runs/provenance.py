@@ -7,7 +7,6 @@ in plain MuJoCo and to tell whether a checkout can resume it.
 from __future__ import annotations
 
 import importlib.metadata
-import json
 import subprocess
 from pathlib import Path
 from typing import Any
@@ -15,6 +14,7 @@ from typing import Any
 from gaitjax import config as cfg
 from gaitjax.errors import UsageError
 from gaitjax.robot.model import SENSORS, TRACKED_SITE, Robot, model_sha256
+from gaitjax.runs.rundir import read_json
 
 PACKAGES = ("gaitjax", "jax", "jaxlib", "mujoco", "mujoco-mjx", "numpy", "orbax-checkpoint")
 
@@ -99,7 +99,7 @@ def resumed_record(saved: Path, record: dict[str, Any]) -> dict[str, Any]:
     a resume from another commit is listed under ``resumed_code``.
     """
     try:
-        old = json.loads(saved.read_text())
+        old = read_json(saved)
     except (OSError, ValueError) as error:
         raise UsageError(f"{saved}: unreadable ({error})") from None
     replay = old.get("replay") if isinstance(old, dict) else None

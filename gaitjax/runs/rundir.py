@@ -16,14 +16,17 @@ run cuts it back to its checkpoint's step (``History``).
 from __future__ import annotations
 
 import csv
+import errno
 import fcntl
 import io
 import json
+import math
 import os
 import re
 import stat
 import tempfile
 import time
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -271,18 +274,14 @@ def _history_rows(path: Path, steps: int | None) -> list[list[str]]:
             to /dev/zero, is never read, nor waited on), too long, not UTF-8 or not CSV;
             the message is one line that names it.
     """
-    # O_NONBLOCK: a fifo opens at once instead of waiting for a writer, and is refused.
-    handle = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
-    with os.fdopen(handle, "rb") as file:
-        if not stat.S_ISREG(os.fstat(handle).st_mode):
-            raise ValueError(f"{path} is not a regular file")
-        most = None if steps is None else (steps + 1) * HISTORY_LINE_BYTES
-        data = file.read() if most is None else file.read(most + 1)  # +1: tells a longer one
-    if most is not None and len(data) > most:
-        raise ValueError(
-            f"{path}: longer than the {most:,} bytes that a history of at most {steps:,} "
-            "steps (its run's schedule) can take; not a run's history"
-        )
+    most = None if steps is None else (steps + 1) * HISTORY_LINE_BYTES
+    data = read_bytes(
+        path,
+        most,
+        most
+        and f"the {most:,} bytes that a history of at most {steps:,} steps (its run's "
+        "schedule) can take; not a run's history",
+    )
     try:
         return list(csv.reader(io.StringIO(data.decode(), newline="")))
     except UnicodeDecodeError:
@@ -291,22 +290,25 @@ def _history_rows(path: Path, steps: int | None) -> list[list[str]]:
         raise ValueError(f"{path}: not a run's history ({error})") from None
 
 
-def read_steps(path: Path, columns: int) -> np.ndarray:
+def read_steps(path: Path, columns: int, finite: bool = False) -> np.ndarray:
     """A run's array of one row per control step: ``best_controls.npy`` (12 columns)
     or ``best_trajectory.npy`` (3), at least one row of float32 or float64.
 
+    Args:
+        path: the file.
+        columns: the columns it must have.
+        finite: refuse NaN and infinities (joint targets are finite; the positions of
+            diverged physics may be NaN).
+
     Raises:
-        ValueError: the file is missing, unreadable or of another kind or shape; the
-            message is one line that names it.
+        ValueError: the file is missing, unreadable, no regular file, or of another kind
+            or shape; the message is one line that names it.
     """
     try:
-        array = np.load(path, allow_pickle=False)
-    except (OSError, ValueError, EOFError) as error:  # EOFError: an empty file
-        reason = getattr(error, "strerror", None) or error
-        raise ValueError(f"{path}: unreadable ({reason})") from None
-    if not isinstance(array, np.ndarray):  # an .npz archive under the .npy name
-        array.close()
-        raise ValueError(f"{path}: not one array (an .npz archive?)")
+        with os.fdopen(open_regular(path), "rb") as file:
+            array = _read_npy(file, os.fstat(file.fileno()).st_size, path)
+    except OSError as error:
+        raise ValueError(f"{path}: unreadable ({error.strerror or error})") from None
     if (
         array.dtype not in (np.float32, np.float64)
         or array.ndim != 2
@@ -316,7 +318,101 @@ def read_steps(path: Path, columns: int) -> np.ndarray:
             f"{path}: expected floats shaped (steps, {columns}), got "
             f"{array.dtype}{list(array.shape)}"
         )
+    if finite and not np.isfinite(array).all():
+        raise ValueError(f"{path}: holds non-finite values; the file is damaged")
     return array
+
+
+class _RefusedError(ValueError):
+    """A file refused by ``_read_npy`` itself, its message complete."""
+
+
+def _read_npy(file: Any, size: int, path: Path | str) -> np.ndarray:
+    """One ``.npy`` array from ``file`` (at its start, ``size`` bytes long).
+
+    Its header is read first: an array that its bytes do not hold exactly (a header
+    claiming shape (10**12,) in a file of 100 bytes would make numpy allocate TiBs) or
+    one of Python objects (pickles) is refused before any of its data is read.
+
+    Raises:
+        ValueError: naming ``path``, in one line.
+    """
+    start = file.tell()
+    try:
+        if file.read(4) == b"PK\x03\x04":
+            raise _RefusedError(f"{path}: not one array (an .npz archive?)")
+        file.seek(start)
+        version = np.lib.format.read_magic(file)
+        read_header = {
+            (1, 0): np.lib.format.read_array_header_1_0,
+            (2, 0): np.lib.format.read_array_header_2_0,
+        }.get(version)
+        if read_header is None:
+            raise _RefusedError(f"{path}: .npy format {version}, which gaitjax never writes")
+        shape, _, dtype = read_header(file)
+        data = size - (file.tell() - start)
+        if dtype.hasobject:
+            raise _RefusedError(f"{path}: holds Python objects (pickled data), never loaded")
+        if math.prod(shape) * dtype.itemsize != data:
+            raise _RefusedError(
+                f"{path}: its header claims {dtype}{list(shape)}, which its {data:,} bytes "
+                "of data do not hold; the file is damaged"
+            )
+        file.seek(start)
+        return np.lib.format.read_array(file, allow_pickle=False)
+    except _RefusedError:
+        raise
+    except (ValueError, EOFError, SyntaxError, TypeError) as error:  # EOFError: empty
+        reason = str(error).splitlines()[0] if str(error) else type(error).__name__
+        raise ValueError(f"{path}: unreadable ({reason})") from None
+
+
+def read_npz(path: Path, wanted: dict[str, tuple[tuple[int, ...], np.dtype]]) -> dict:
+    """The arrays of an ``.npz`` archive (``best_genome.npz``), which must be ``wanted``:
+    exactly those names, each of that shape and dtype.
+
+    Names, shapes and dtypes are checked from the archive's listing and each member's
+    ``.npy`` header before any member is read: an extra member of 300 MB, or a zip bomb,
+    costs nothing.  A member never yields more than its listed size.
+
+    Raises:
+        OSError: it cannot be opened.
+        ValueError: anything else, in one line naming ``path``.
+    """
+    with os.fdopen(open_regular(path), "rb") as file:
+        try:
+            archive = zipfile.ZipFile(file)
+        except zipfile.BadZipFile:
+            file.seek(0)
+            kind = "one .npy array" if file.read(6) == b"\x93NUMPY" else "no zip archive"
+            raise ValueError(f"{path}: not an .npz archive of arrays ({kind})") from None
+        with archive:
+            listed = {i.filename.removesuffix(".npy"): i for i in archive.infolist()}
+            if sorted(listed) != sorted(wanted) or len(listed) != len(archive.infolist()):
+                raise ValueError(
+                    f"{path}: holds {sorted(n for n in listed)}, expected {sorted(wanted)}"
+                )
+            arrays = {}
+            for name, (shape, dtype) in wanted.items():
+                info = listed[name]
+                expected = math.prod(shape) * np.dtype(dtype).itemsize
+                if info.file_size > expected + 65536:  # a header is far shorter than 64 KiB
+                    raise ValueError(
+                        f"{path}: {name or 'its array'} takes {info.file_size:,} bytes, "
+                        f"{np.dtype(dtype)}{list(shape)} takes {expected:,}"
+                    )
+                try:
+                    with archive.open(info) as member:
+                        array = _read_npy(member, info.file_size, f"{path}: {name or 'its array'}")
+                except (OSError, zipfile.BadZipFile, RuntimeError) as error:  # CRC, encrypted
+                    raise ValueError(f"{path}: {name!r} unreadable ({error})") from None
+                if array.shape != tuple(shape) or array.dtype != dtype:
+                    raise ValueError(
+                        f"{path}: {name or 'its array'} is {array.dtype}{list(array.shape)}, "
+                        f"expected {np.dtype(dtype)}{list(shape)}"
+                    )
+                arrays[name] = array
+    return arrays
 
 
 def read_history(path: Path, steps: int | None = None) -> list[dict[str, str]]:
@@ -361,6 +457,10 @@ def not_a_file(path: Path) -> str | None:
         return "a link to nothing" if os.path.islink(path) else "missing"
     except OSError as error:  # a loop of links, a folder it may not look into
         return error.strerror or str(error)
+    return _kind(mode)
+
+
+def _kind(mode: int) -> str | None:
     if stat.S_ISREG(mode):
         return None
     if stat.S_ISDIR(mode):
@@ -368,6 +468,82 @@ def not_a_file(path: Path) -> str | None:
     if stat.S_ISFIFO(mode):
         return "a fifo"
     return "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "not a regular file"
+
+
+def open_regular(path: Path, flags: int = os.O_RDONLY) -> int:
+    """A file descriptor of ``path``, opened only where it is a regular file.
+
+    The one way gaitjax opens a run's files: a fifo in their place would block a plain
+    ``open`` until some writer came (for ever, and deaf to SIGTERM), a device such as
+    /dev/zero reads without end.  Checked before opening (opening a device may do
+    something) and again on the open file (O_NONBLOCK: a fifo put in its place between
+    the two opens at once, or fails, and is refused).
+
+    Args:
+        path: the file.
+        flags: ``os.open``'s flags (O_CREAT makes a missing file).
+
+    Raises:
+        OSError: it cannot be opened (missing, a folder opened for writing, no access).
+        ValueError: it is no regular file: "<path> is not a regular file (a fifo)".
+    """
+    try:
+        kind = _kind(os.stat(path).st_mode)
+    except FileNotFoundError:
+        kind = None  # os.open says so, or makes it
+    if kind is None:
+        try:
+            handle = os.open(path, flags | os.O_NONBLOCK | os.O_NOCTTY, 0o666)
+        except OSError as error:
+            if error.errno != errno.ENXIO:  # ENXIO: a fifo for writing, with no reader
+                raise
+            kind = "a fifo"
+        else:
+            kind = _kind(os.fstat(handle).st_mode)
+            if kind is None:
+                return handle
+            os.close(handle)
+    raise ValueError(f"{path} is not a regular file ({kind})")
+
+
+#: The most bytes of a ``config.json`` or ``result.json``: they take a few KB (a GP
+#: gait's formulas at most some tens); a longer one is refused before it is read.
+JSON_BYTES = 16 * 2**20
+
+
+def read_bytes(path: Path, most: int | None, what: str | None = None) -> bytes:
+    """A regular file's bytes, refused unread where it is longer than ``most``
+    (None: no bound); ``what`` says what it may not be longer than.
+
+    Raises:
+        OSError: as ``open_regular``.
+        ValueError: it is no regular file, or too long.
+    """
+    with os.fdopen(open_regular(path), "rb") as file:
+        data = file.read() if most is None else file.read(most + 1)  # +1: tells a longer one
+    if most is not None and len(data) > most:
+        raise ValueError(f"{path}: longer than {what or f'{most:,} bytes'}")
+    return data
+
+
+def read_json(path: Path, most: int = JSON_BYTES) -> Any:
+    """The JSON value in ``path`` (a run's ``config.json`` or ``result.json``).
+
+    Raises:
+        OSError: it cannot be opened.
+        ValueError: it is no regular file, longer than ``most`` bytes, not UTF-8, not
+            JSON or nested too deeply for Python (``[`` * 100000); one line naming it.
+    """
+    data = read_bytes(path, most, f"the {most:,} bytes that a run's JSON file takes at most")
+    try:
+        return json.loads(data.decode())
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not UTF-8 text (not a run's JSON file)") from None
+    except RecursionError:
+        raise ValueError(f"{path}: nested too deeply to read (not a run's JSON file)") from None
+    except ValueError as error:  # JSONDecodeError, an integer of over 4300 digits
+        reason = str(error).splitlines()[0]
+        raise ValueError(f"{path}: not JSON ({reason}; not a run's JSON file)") from None
 
 
 def check_path(path: Path) -> None:
@@ -450,11 +626,14 @@ class RunLock:
 
     def __enter__(self) -> RunLock:
         try:
-            file = open(self.path, "a")  # noqa: SIM115 - held until __exit__
+            handle = open_regular(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT)
         except OSError as error:
             raise UsageError(
                 f"cannot lock the run directory {self.path.parent}: {error.strerror}"
             ) from None
+        except ValueError as error:  # a fifo would block the open, for ever
+            raise UsageError(f"cannot lock the run directory: {error}") from None
+        file = os.fdopen(handle, "a")
         try:
             fcntl.flock(file.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
@@ -476,8 +655,10 @@ def in_use(directory: Path) -> bool:
     """Whether some process holds ``directory``'s ``RunLock`` now; the lock file is not
     made where there is none."""
     try:
-        handle = os.open(Path(directory) / LOCK, os.O_RDONLY)
+        handle = open_regular(Path(directory) / LOCK)
     except OSError:  # no lock file: no run ever held it
+        return False
+    except ValueError:  # a fifo or a device: no run can hold it, and none will start
         return False
     try:
         fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -526,11 +707,11 @@ def read_record(path: Path) -> dict:
         UsageError: it cannot be read, or is no run's record.
     """
     try:
-        record = json.loads(Path(path).read_text())
+        record = read_json(path)
     except OSError as error:
         raise UsageError(f"cannot read {path}: {error.strerror}") from None
-    except ValueError:  # also UnicodeDecodeError and JSONDecodeError
-        raise UsageError(f"{path}: not a run's config.json (unreadable)") from None
+    except ValueError as error:
+        raise UsageError(str(error)) from None
     if not isinstance(record, dict) or not isinstance(record.get("config"), dict):
         raise UsageError(f"{path}: not a run's config.json (unreadable)")
     return record
