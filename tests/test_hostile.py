@@ -227,12 +227,12 @@ def test_the_library_names_its_arguments_and_resumes_when_asked_to(stopped_run, 
 @pytest.mark.parametrize(
     ("content", "needle"),
     [
-        ("{not json", "unreadable"),
+        ("{not json", "not JSON"),
         ('{"config": {"algo": "sine", "fitness": {"penalty": NaN}}}', "penalty"),
         ('{"config": {"algo": "nope"}}', "unknown algo"),
         ("[1, 2]", "unreadable"),
         ('{"config": {"algo": "sine", "evolution": {"population": 8.0}}}', "not a whole number"),
-        (b"\xff\xfe", "unreadable"),
+        (b"\xff\xfe", "not UTF-8"),
     ],
 )
 def test_a_damaged_config_json_is_one_line(stopped_run, tmp_path, capsys, content, needle):
