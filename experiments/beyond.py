@@ -47,6 +47,7 @@ from gaitjax.report.groups import is_default  # noqa: E402
 from gaitjax.report.runs import Run, find_runs, load_run  # noqa: E402
 from gaitjax.report.stats import rank_test, with_holm  # noqa: E402
 from gaitjax.report.tables import number  # noqa: E402
+from gaitjax.runs.rundir import write_atomic  # noqa: E402
 
 RESULTS = ROOT / "experiments" / "results"
 #: Every experiment here was made at the paper's target (0, 40), before the default
@@ -398,7 +399,16 @@ def main() -> None:
     args = parser.parse_args()
     if not args.results.is_dir():
         fail(f"{args.results}: {'not a folder' if args.results.exists() else 'no such folder'}")
-    made = tables(args.results, SCALE, args.simulate)
+    # The page and the README are read before the tables (minutes of simulation) are made.
+    for path in (args.page, args.readme):
+        try:
+            path.read_text()
+        except (OSError, UnicodeDecodeError) as error:
+            fail(f"{path}: cannot be read ({getattr(error, 'strerror', None) or error})")
+    try:
+        made = tables(args.results, SCALE, args.simulate)
+    except ValueError as error:  # a damaged run: the report's one line
+        fail(str(error))
     try:
         page = into_page(args.page.read_text(), made)
     except (OSError, ValueError) as error:
@@ -411,7 +421,7 @@ def main() -> None:
     written = ((args.out, document(SCALE, made)), (args.page, page), (args.readme, readme))
     for path, text in written:
         try:
-            path.write_text(text)
+            write_atomic(path, text.encode())  # a full disk leaves each file whole
         except OSError as error:
             fail(f"{path}: cannot be written ({error.strerror or error})")
     print(document(SCALE, made))

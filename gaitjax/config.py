@@ -458,7 +458,12 @@ def parse_value(text: str, kind: Any, key: str) -> Any:
             return tuple(parts)
         return str(text)
     except ValueError:
-        raise ConfigError(f"{key}: cannot read {text!r} as {_type_name(kind)}") from None
+        raise ConfigError(f"{key}: cannot read {_shown(text)} as {_type_name(kind)}") from None
+
+
+def _shown(text: str, most: int = 60) -> str:
+    """``text`` quoted for a one-line error, cut short where it is long."""
+    return repr(text) if len(text) <= most else f"{text[:most]!r}... ({len(text):,} characters)"
 
 
 def _typed(value: Any, kind: Any, key: str) -> Any:

@@ -487,6 +487,7 @@ def test_a_compile_cache_entry_holding_another_program_is_discarded_and_compiled
         (["--set", "evolution.population=\u0663"], "cannot read"),  # an Arabic-Indic 3
         (["--set", "evolution.population=1_0"], "cannot read"),  # Python's int reads 10
         (["--set", "sine.eta=5", "--set", "sine.eta=6"], "given twice"),
+        (["--set", "evolution.population=" + "9" * 5000 + "x"], "(5,001 characters)"),
         (["--seed", "\u0663"], "is not a whole number"),
         (["--set", "simulation.terrain=slope:5", "--set", "fitness.target=40,0"], "elsewhere"),
         (["--set", f"fitness.control_hz={10**400}"], "control_hz must be at most"),
@@ -1013,3 +1014,19 @@ def test_a_lock_file_that_is_a_fifo_is_refused_not_waited_on(tmp_path, no_hang):
     assert not rundir.in_use(tmp_path)
     with pytest.raises(UsageError, match=r"\.lock is not a regular file \(a fifo\)"):
         rundir.RunLock(tmp_path).__enter__()
+
+
+@pytest.mark.parametrize("target", ["/dev/full", "folder"])
+def test_an_atomic_write_never_replaces_a_device_or_a_folder(target, tmp_path):
+    path = Path(target) if target.startswith("/") else tmp_path
+    with pytest.raises(OSError, match="not a file to write"):
+        rundir.write_json(path, {"a": 1})
+    assert Path("/dev/full").is_char_device() and tmp_path.is_dir()
+
+
+def test_an_atomic_write_writes_through_a_link(tmp_path):
+    (tmp_path / "real.json").write_text("old")
+    (tmp_path / "link.json").symlink_to("real.json")
+    rundir.write_json(tmp_path / "link.json", {"a": 1})
+    assert (tmp_path / "link.json").is_symlink()
+    assert json.loads((tmp_path / "real.json").read_text()) == {"a": 1}

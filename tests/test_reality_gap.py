@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import json
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -152,10 +153,16 @@ def test_the_command_reports_a_run_and_refuses_a_non_run(tmp_path, capsys):
     assert set(json.loads(out.read_text())[str(run)]) >= {"retained", "worst_retained"}
     assert gap.main([str(tmp_path / "nothing")]) == 2
     assert "no finished run" in capsys.readouterr().err
-    # --json must not overwrite the run's own files, nor be a folder
-    for bad in (run / "config.json", tmp_path):
-        assert gap.main([str(run), "--json", str(bad)]) == 2
+    # --json must not overwrite the run's own files, nor be a folder or a device (the
+    # rename of an atomic write would replace /dev/full with a file)
+    for bad in (run / "config.json", tmp_path, Path("/dev/full")):
+        try:
+            code = gap.main([str(run), "--json", str(bad)])
+        except SystemExit as exit_info:  # refused by the parser
+            code = exit_info.code
+        assert code == 2
         assert len(capsys.readouterr().err.strip().splitlines()) == 1
+    assert Path("/dev/full").is_char_device()
     assert "replay" in json.loads((run / "config.json").read_text())
 
 

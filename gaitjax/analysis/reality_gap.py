@@ -55,7 +55,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from gaitjax.cli.args import OneLineParser, given_path
+from gaitjax.cli.args import OneLineParser, given_path, output_file
 from gaitjax.robot.model import (
     BLOCK_EDGE,
     SENSORS,
@@ -560,18 +560,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("runs", nargs="+", type=given_path, help="finished run directories")
     parser.add_argument(
-        "--json", type=given_path, metavar="FILE", help="also write the figures here"
+        "--json", type=output_file, metavar="FILE", help="also write the figures here"
     )
     args = parser.parse_args(argv)
     prog = parser.prog
     if args.json is not None:
         target = args.json.resolve()
-        if args.json.is_dir() or not target.parent.is_dir():
-            print(
-                f"{prog}: error: --json {args.json}: not a file in an existing folder",
-                file=sys.stderr,
-            )
-            return 2
         if any(target.is_relative_to(run.resolve()) for run in args.runs):
             print(f"{prog}: error: --json {args.json} lies inside a run directory", file=sys.stderr)
             return 2

@@ -62,8 +62,21 @@ TEMPORARY_SUFFIX = ".gaitjax-tmp"
 
 
 def write_atomic(path: Path, data: bytes) -> None:
-    """Writes ``data`` to ``path`` through a temporary file and a rename."""
+    """Writes ``data`` to ``path`` through a temporary file and a rename.
+
+    A symbolic link is written through (its target replaced, the link kept); a path
+    that is no regular file (a device, a fifo, a folder) is refused, since the rename
+    would replace it: ``--json /dev/null`` must never replace the machine's /dev/null.
+
+    Raises:
+        OSError: ``path`` is no regular file to write, or the system refused.
+    """
     path = Path(path)
+    if os.path.lexists(path):
+        why = not_a_file(path)
+        if why not in (None, "missing", "a link to nothing"):
+            raise OSError(errno.EINVAL, f"{why}, not a file to write", str(path))
+        path = Path(os.path.realpath(path))
     handle, temporary = tempfile.mkstemp(
         dir=path.parent, prefix=f".{path.name}.", suffix=TEMPORARY_SUFFIX
     )
