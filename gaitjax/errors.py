@@ -8,6 +8,9 @@ DIR``), which the commands print instead (``cli_line``).
 
 from __future__ import annotations
 
+import shlex
+from pathlib import Path
+
 
 class GaitjaxError(Exception):
     """Bad input or a refused request: reported in one line, exit status 2, nothing lost.
@@ -29,3 +32,10 @@ class UsageError(GaitjaxError):
 def cli_line(error: BaseException) -> str:
     """What a command prints for ``error``: its command-line wording where it has one."""
     return getattr(error, "cli", None) or str(error)
+
+
+def shell_path(path: Path | str) -> str:
+    """``path`` as a shell takes it in a hint to paste: quoted where it holds a space or
+    other shell characters, and ``./``-led where it starts with a dash (an option)."""
+    text = str(path)
+    return shlex.quote(f"./{text}" if text.startswith("-") else text)

@@ -32,7 +32,7 @@ from gaitjax.cli.args import (
     positive_int,
     reader_gone,
 )
-from gaitjax.errors import UsageError, cli_line
+from gaitjax.errors import UsageError, cli_line, shell_path
 from gaitjax.evolution.registry import ALGORITHMS
 from gaitjax.runs import compile_cache as jit_cache
 from gaitjax.runs import rundir
@@ -414,6 +414,6 @@ def _run_recompiling(
 
 def _interrupted(prog: str, out: Path | None, signum: int) -> int:
     resumable = out is not None and (out / "config.json").is_file()
-    hint = f"; continue with --resume {out}" if resumable else "; nothing was kept"
+    hint = f"; continue with --resume {shell_path(out)}" if resumable else "; nothing was kept"
     print(f"{prog}: interrupted{hint}", file=sys.stderr)
     return 128 + signum

@@ -22,7 +22,7 @@ import jax
 import numpy as np
 
 from gaitjax import config as cfg
-from gaitjax.errors import UsageError
+from gaitjax.errors import UsageError, shell_path
 from gaitjax.evolution.engine import Engine, RunState, StagingStats, StepStats
 from gaitjax.evolution.registry import PAPER_NAMES
 from gaitjax.robot.rules import evaluation_rules
@@ -187,7 +187,7 @@ def _check_directory(out: Path, resume: bool) -> None:
     if not resume and rundir.holds_run(out):
         raise UsageError(
             f"{out} already holds a run; pass resume=True to continue it",
-            cli=f"{out} already holds a run; use --resume {out} to continue it",
+            cli=f"{out} already holds a run; use --resume {shell_path(out)} to continue it",
         )
     if not resume and (foreign := rundir.foreign_entries(out)):
         shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
