@@ -153,7 +153,7 @@ def test_a_gif_that_does_not_fit_on_the_disk_is_one_error_and_replaces_nothing(t
     old = tmp_path / "x.gif"
     old.write_bytes(b"the earlier video")
     script = (
-        "import resource, signal, sys, numpy as np; from gaitjax import render\n"
+        "import resource, signal, sys, numpy as np; from gaitjax.sim import render\n"
         "signal.signal(signal.SIGXFSZ, signal.SIG_IGN)\n"
         "resource.setrlimit(resource.RLIMIT_FSIZE, (4096, 4096))\n"
         "frames = [np.random.default_rng(i).integers(0, 255, (64, 64, 3), np.uint8)"
