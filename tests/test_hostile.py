@@ -777,16 +777,14 @@ def test_a_navigation_on_a_full_disk_keeps_the_earlier_one(tmp_path, monkeypatch
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
 
 
-@pytest.mark.parametrize("where", [".", "inner"])
-def test_a_run_directory_is_no_folder_for_a_report_or_a_grid(where, tmp_path):
+def test_a_folder_inside_a_run_is_no_folder_for_a_report_nor_a_run_for_a_grid(tmp_path):
     run = tmp_path / "run"
     shutil.copytree(ROOT / "experiments/results/near_target/quick/sine/seed0", run)
     before = sorted(p.name for p in run.iterdir())
-    folder = run / where
-    for argv in (
-        ["report", "--no-render", str(folder)],
-        ["grid", "--scale", "smoke", "--seeds", "1", "--algos", "sine", "--results", str(folder)],
-    ):
+    grid = ["grid", "--scale", "smoke", "--seeds", "1", "--algos", "sine", "--results"]
+    # A run directory is a folder of one run for a report (that is allowed), but a
+    # grid's results there, or a report of a folder inside it, would sit among its files.
+    for argv in (["report", "--no-render", str(run / "inner")], [*grid, str(run)]):
         done = subprocess.run(
             [sys.executable, "-m", "gaitjax", *argv], capture_output=True, text=True, timeout=300
         )

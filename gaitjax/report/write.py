@@ -123,11 +123,13 @@ def report(
         FileNotFoundError: ``directory``, or a variant's folder, holds no finished run.
         ValueError: a run directory cannot be read, or the runs cannot be sorted into
             one table (``gaitjax.report.groups``).
-        UsageError: ``directory`` is a run directory or lies inside one.
+        UsageError: ``directory`` lies inside a run directory.
     """
     directory = Path(directory)
-    # Its outputs would sit among a run's files, and later be removed by name.
-    rundir.refuse_run_directory(directory, "the report's folder")
+    # A run directory is a folder of one run; a folder inside one (its checkpoints/, say)
+    # would get outputs among a run's files.
+    if not rundir.is_run_directory(directory):
+        rundir.refuse_run_directory(directory, "the report's folder")
     experiment = load_experiment(directory)
     runs = experiment.runs
     if not runs:
