@@ -127,15 +127,6 @@ def os_error_line(error: OSError) -> str:
     return f"{error.strerror or error}{where}"
 
 
-def _ascii_number(convert: type, text: str) -> Any:
-    """``text`` read as ``convert`` by ``gaitjax.checks.read_number``; None where it is no
-    number so written ("٣", "1_0", " 3")."""
-    try:
-        return read_number(text, convert)
-    except ValueError:
-        return None
-
-
 #: Every reader of a number argument (an argparse ``type=``): the one way numbers are
 #: read, so that each option refuses "٣", "nan" and the like alike.  A test walks every
 #: command's options and asserts that each number option uses one of these.
@@ -149,8 +140,11 @@ def _number_reader(
     the one-line error "'TEXT' is not WHAT"."""
 
     def read(text: str) -> Any:
-        value = _ascii_number(kind, text)
-        if value is None or not accepts(value):
+        try:
+            value = read_number(text, kind)  # refuses "٣", "1_0" and " 3"
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not {what}") from None
+        if not accepts(value):
             raise argparse.ArgumentTypeError(f"{text!r} is not {what}")
         return value
 

@@ -569,12 +569,10 @@ def check_path(path: Path) -> None:
     Raises:
         UsageError: ``path`` is no UTF-8 text or loops.
     """
-    try:
-        os.fsencode(path).decode("utf-8")
-    except UnicodeDecodeError:
+    if not _is_utf8(os.fspath(path)):
         raise UsageError(
             f"{os.fsencode(path)!r} is not UTF-8 text, which orbax and XLA need; rename it"
-        ) from None
+        )
     try:
         Path(path).resolve()
     except (RuntimeError, OSError):  # Python 3.11 raises RuntimeError("Symlink loop ...")

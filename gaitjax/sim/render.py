@@ -412,12 +412,16 @@ def frames_target(model: mujoco.MjModel, fitness: FitnessConfig, trajectory: np.
 
 
 def overview_of(
-    model: mujoco.MjModel, fitness: FitnessConfig, trajectory: np.ndarray, aspect: float
+    model: mujoco.MjModel,
+    fitness: FitnessConfig,
+    trajectory: np.ndarray,
+    aspect: float,
+    with_target: bool,
 ) -> mujoco.MjvCamera:
-    """The ``overview_camera`` of a simulation: its start, its path and, where it is
-    near enough to be seen with them (``frames_target``), its target."""
+    """The ``overview_camera`` of a simulation: its start, its path and, ``with_target``
+    (where it is near enough to be seen with them: ``frames_target``), its target."""
     ends = [start_metres(model)]
-    if frames_target(model, fitness, trajectory):
+    if with_target:
         ends.append(target_metres(fitness))
     points = np.concatenate([np.stack(ends), np.asarray(trajectory)[:, :2]])
     return overview_camera(model, points, aspect)
@@ -450,10 +454,10 @@ def save_video(
     Returns:
         The number of frames written.
     """
-    camera = overview_of(model, fitness, trajectory, size[1] / size[0])
+    shown = frames_target(model, fitness, trajectory)
+    camera = overview_of(model, fitness, trajectory, size[1] / size[0], shown)
     fps = shown_fps(path, fps)
     at = frame_steps(len(controls), fitness.control_hz, fps)
-    shown = frames_target(model, fitness, trajectory)
     images = frames(model, controls, substeps, at, fitness, camera, size, target_in_view=shown)
     return write_video(path, images, fps)
 
@@ -482,13 +486,14 @@ def show(
     data = mujoco.MjData(model)
     position = _position_columns(model)
     start, target = start_metres(model), target_metres(fitness)
+    in_view = frames_target(model, fitness, trajectory)
     # The side panels hidden (Tab and Shift+Tab show them): the walk gets the window.
     with mujoco.viewer.launch_passive(
         model, data, show_left_ui=False, show_right_ui=False
     ) as viewer:
         with viewer.lock():
             add_marks(viewer.user_scn, start, target)
-            overview = overview_of(model, fitness, trajectory, 4 / 3)
+            overview = overview_of(model, fitness, trajectory, 4 / 3, in_view)
             viewer.cam.lookat[:] = overview.lookat
             viewer.cam.distance = overview.distance
             viewer.cam.azimuth, viewer.cam.elevation = overview.azimuth, overview.elevation
@@ -498,7 +503,6 @@ def show(
                 return
             with quiet_warnings():
                 hold(model, data, row, substeps)
-            in_view = frames_target(model, fitness, trajectory)
             text = "\n".join(caption(k + 1, data.sensordata[position], fitness, in_view))
             viewer.set_texts((None, mujoco.mjtGridPos.mjGRID_TOPLEFT, text, None))
             viewer.sync()
