@@ -21,7 +21,9 @@ then every file of it is what this checkout writes (columns and entries that lat
 code added, its commit in ``config.json``), and the log says so; what else its folder
 holds moves along.  A swap cut short by a kill is put right at the next start.  A
 rerun killed by a signal is not logged, so the next call reruns it; a run the log
-records as different keeps the exit status 1.
+records as different keeps the exit status 1.  SIGTERM or Ctrl-C stops the reruns under
+way (their scratch folders are removed) and exits 130 or 143, with what was checked in
+the log.
 
 It runs the code of this checkout, whatever commit made the runs: that is the point,
 a change that alters results shows here.
@@ -34,9 +36,11 @@ import csv
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -71,6 +75,56 @@ CLOCK_RESULT_KEYS = ("wall_seconds",)
 #: compared only where the committed run has them.
 ADDED_RESULT_KEYS = ("evaluation", "extra")
 CLOCK_HISTORY_COLUMNS = ("elapsed_s",)
+
+
+class StopSignal(Exception):  # noqa: N818 (a signal, not an error)
+    """A signal asked the check to stop: the reruns under way were terminated."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+class Reruns:
+    """The rerun children under way, so that a signal to this script stops them too.
+
+    Without it, a ``kill`` of the script alone (SIGTERM, not the terminal's Ctrl-C to
+    the whole process group) left its children running, orphaned, and their scratch
+    runs half made, since the temporary folders are removed only when ``check`` returns.
+    """
+
+    def __init__(self):
+        self._lock = threading.Lock()
+        self._running: set[subprocess.Popen] = set()
+        self.signum: int | None = None
+
+    def run(self, cmd: list[str]) -> tuple[int, str, str]:
+        """Runs ``cmd`` to its end; raises ``StopSignal`` once a signal came."""
+        with self._lock:
+            if self.signum is not None:
+                raise StopSignal(self.signum)
+            proc = subprocess.Popen(
+                cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+            )
+            self._running.add(proc)
+        try:
+            out, err = proc.communicate()
+        finally:
+            with self._lock:
+                self._running.discard(proc)
+        if self.signum is not None:  # its exit says only that it was stopped
+            raise StopSignal(self.signum)
+        return proc.returncode, out, err
+
+    def stop(self, signum: int, frame=None) -> None:
+        """The signal handler: terminate every child (each checkpoints and exits)."""
+        with self._lock:
+            self.signum = signum
+            for proc in self._running:
+                proc.terminate()
+
+
+RERUNS = Reruns()
 
 
 def finished_runs(paths: list[Path]) -> list[Path]:
@@ -207,12 +261,12 @@ def check(run: Path, scratch: Path, threads: int, replace: bool = False) -> dict
     with tempfile.TemporaryDirectory(dir=scratch) as work:
         out = Path(work) / "run"
         cmd = [*rerun_command(run, out), "--set", f"simulation.nthread={threads}"]
-        proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
-        if proc.returncode < 0:  # killed by a signal: no finding, so not logged
-            return {"run": _name(run), "killed": f"killed by signal {-proc.returncode}"}
-        if proc.returncode != 0:
-            tail = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or ["?"]
-            found = [f"exit {proc.returncode}: {tail[0]}"]
+        returncode, stdout, stderr = RERUNS.run(cmd)
+        if returncode < 0:  # killed by a signal: no finding, so not logged
+            return {"run": _name(run), "killed": f"killed by signal {-returncode}"}
+        if returncode != 0:
+            tail = (stderr or stdout).strip().splitlines()[-1:] or ["?"]
+            found = [f"exit {returncode}: {tail[0]}"]
         else:
             found = differences(run, out)
         replaced = replace and not found
@@ -301,6 +355,8 @@ def main(argv: list[str] | None = None) -> int:
     scratch = args.scratch or Path(tempfile.gettempdir())
     scratch.mkdir(parents=True, exist_ok=True)
     threads = max(1, (os.cpu_count() or 1) // args.jobs)
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, RERUNS.stop)
     with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
         for row in pool.map(lambda r: check(r, scratch, threads, args.replace), todo):
             if "killed" in row:  # rerun next time
@@ -325,5 +381,7 @@ if __name__ == "__main__":
         sys.exit(main())
     except OSError as error:  # a log on a full disk, a vanished scratch folder
         sys.exit(print(f"reproduce.py: error: {os_error_line(error)}", file=sys.stderr) or 2)
-    except KeyboardInterrupt:  # what was checked is in the log; a cut swap is put right
+    except StopSignal as stop:  # what was checked is in the log; a cut swap is put right
+        sys.exit(print("reproduce.py: interrupted", file=sys.stderr) or 128 + stop.signum)
+    except KeyboardInterrupt:  # a Ctrl-C before the reruns began
         sys.exit(print("reproduce.py: interrupted", file=sys.stderr) or 130)

@@ -533,6 +533,45 @@ def test_reproduce_refuses_an_unreadable_run_before_any_rerun(results, tmp_path)
         assert done.returncode == 2 and needle in done.stderr, done.stderr
 
 
+def test_reproduce_stopped_by_sigterm_stops_its_rerun_and_leaves_no_scratch(results, tmp_path):
+    """A ``kill`` of the script alone (not of its process group) stops the rerun child
+    too, removes its half-made scratch run and logs nothing."""
+    import signal
+    import time
+
+    scratch, log = tmp_path / "scratch", tmp_path / "log.csv"
+    scratch.mkdir()
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "experiments/reproduce.py",
+            str(results / "gp" / "seed1"),
+            "--scratch",
+            str(scratch),
+            "--log",
+            str(log),
+        ],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,  # so that the test's signal reaches the script alone
+    )
+    deadline = time.monotonic() + 120
+    while not list(scratch.glob("*/run/config.json")) and time.monotonic() < deadline:
+        time.sleep(0.2)  # the rerun has made its run directory
+    assert list(scratch.glob("*/run/config.json")), proc.communicate(timeout=60)
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert err.strip().splitlines()[-1] == "reproduce.py: interrupted"
+    assert list(scratch.iterdir()) == []
+    assert not log.exists() or "gp/seed1" not in log.read_text()
+    # No rerun child was left behind in the script's session.
+    left = subprocess.run(["pgrep", "-s", str(proc.pid)], capture_output=True, text=True)
+    assert left.stdout.strip() == "", left.stdout
+
+
 # The report of any folder: the runs/ of gaitjax.experiment, single runs, reruns,
 # settings grouped into variants; Holm's adjustment; warnings; n/a.
 
