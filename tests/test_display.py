@@ -82,6 +82,27 @@ def test_demo_and_replay_say_so_in_one_line_and_exit_2_where_nothing_renders(
     assert not (tmp_path / "x.mp4").exists()
 
 
+@pytest.mark.parametrize(
+    "command, argv",
+    [
+        ("demo", ["--video", "x.avi"]),
+        ("demo", ["--fps", "0", "--video", "x.mp4"]),
+        ("report", ["/no/such/folder"]),
+        ("report", [".", "--variant", "a=/no/such/folder"]),
+    ],
+)
+def test_bad_arguments_are_refused_before_any_platform_is_probed(platforms, command, argv, capsys):
+    from gaitjax.cli.demo import main as demo
+    from gaitjax.report.__main__ import main as report
+
+    tried = platforms("egl")
+    with pytest.raises(SystemExit) as exit:
+        {"demo": demo, "report": report}[command](argv)
+    assert exit.value.code == 2 and tried == []
+    out, err = capsys.readouterr()
+    assert out == "" and len(err.strip().splitlines()) == 1, err
+
+
 @pytest.mark.parametrize("suffix", [".mp4", ".gif"])
 def test_a_video_that_does_not_read_back_whole_replaces_nothing(tmp_path, suffix):
     frames = [np.full((16, 16, 3), 20 * i, np.uint8) for i in range(6)]

@@ -21,6 +21,21 @@ from gaitjax.cli.display import choose_gl_for
 from gaitjax.errors import UsageError
 
 
+def build_parser(prog: str, backends: tuple[str, ...] | None = None) -> OneLineParser:
+    """The demo's parser; ``--backend`` is checked against ``backends`` where given."""
+    parser = OneLineParser(
+        prog=prog, description="Simulate the hand-written sanity gait and print where it went."
+    )
+    parser.add_argument(
+        "--backend",
+        choices=backends,
+        default="auto",
+        help="physics backend (default: auto, MJX with an accelerator, else native MuJoCo)",
+    )
+    add_video_arguments(parser)
+    return parser
+
+
 def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.cli.demo") -> int:
     """Runs the command.
 
@@ -32,10 +47,15 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.cli.demo"
         The exit status: 0, or 2 on bad input (one line on stderr).
     """
     argv = sys.argv[1:] if argv is None else list(argv)
-    # Before MuJoCo's first import (the parser's choices import it): a video renders.
-    video = any(a == "--video" or a.startswith("--video=") for a in argv)
-    if not choose_gl_for(prog, render=video and "-h" not in argv and "--help" not in argv):
-        return 2
+    if "-h" not in argv and "--help" not in argv:
+        # Every argument but --backend's name is read before GL is chosen (a probe in a
+        # child process, and a line): MuJoCo reads MUJOCO_GL once, at its first import,
+        # and the backends' names come from gaitjax.sim, which imports it.
+        parser = build_parser(prog)
+        args = parser.parse_args(argv)
+        check_viewer(parser, args)
+        if not choose_gl_for(prog, render=args.video is not None):
+            return 2
     import numpy as np
 
     from gaitjax.robot.fitness import FitnessConfig, score_rollout
@@ -43,18 +63,8 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.cli.demo"
     from gaitjax.robot.sanity import sanity_gait
     from gaitjax.sim import BACKENDS, SimulationConfig, make_simulator
 
-    parser = OneLineParser(
-        prog=prog, description="Simulate the hand-written sanity gait and print where it went."
-    )
-    parser.add_argument(
-        "--backend",
-        choices=BACKENDS,
-        default="auto",
-        help="physics backend (default: auto, MJX with an accelerator, else native MuJoCo)",
-    )
-    add_video_arguments(parser)
+    parser = build_parser(prog, BACKENDS)
     args = parser.parse_args(argv)
-    check_viewer(parser, args)
 
     fitness_config = FitnessConfig()
     robot = load_robot()

@@ -10,6 +10,7 @@ import gaitjax.report
 from gaitjax.cli.args import OneLineParser, given_path, os_error_line, run_command
 from gaitjax.cli.display import choose_gl_for
 from gaitjax.errors import GaitjaxError, cli_line
+from gaitjax.runs import rundir
 
 
 def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.report") -> int:
@@ -49,6 +50,18 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.report") 
         if "|" in label or label in variant_dirs:
             parser.error(f"--variant label {label!r} is repeated or holds '|'")
         variant_dirs[label] = Path(folder)
+    # The folders are checked before GL is chosen (a probe in a child process, and a
+    # line): a mistyped path is refused at once, alone.
+    for role, folder in [("DIRECTORY", args.directory)] + [
+        (f"--variant {label}", folder) for label, folder in variant_dirs.items()
+    ]:
+        if not folder.is_dir():
+            parser.error(f"{role} {folder}: no such folder")
+    if not rundir.is_run_directory(args.directory):  # a folder inside a run
+        try:
+            rundir.refuse_run_directory(args.directory, "the report's folder")
+        except GaitjaxError as error:
+            parser.error(cli_line(error))
     hint = "or give --no-render for everything but Figure 3"
     if not choose_gl_for(parser.prog, render=not args.no_render, hint=hint):
         return 2
