@@ -8,6 +8,7 @@ Everything else a user needs is a function of its own module, exported by
 from __future__ import annotations
 
 import dataclasses
+import numbers
 import os
 from pathlib import Path
 from typing import Any
@@ -19,7 +20,7 @@ from gaitjax.algorithms import make_algorithm, make_builder
 from gaitjax.errors import UsageError
 from gaitjax.evolution.engine import gait_template
 from gaitjax.robot.fitness import check_extra_terms, score_rollout
-from gaitjax.runs import rundir
+from gaitjax.runs import memory, rundir
 from gaitjax.runs.genome import GENOME_FILE, controls_of, run_gait
 from gaitjax.sim import Simulator, make_simulator
 
@@ -89,7 +90,7 @@ def evaluate_gait(
     if not isinstance(config, cfg.Config):
         raise ValueError(f"config must be a gaitjax Config, got {type(config).__name__}")
     if simulator is not None and not all(
-        hasattr(simulator, a) for a in ("pure", "physics", "decode")
+        hasattr(simulator, a) for a in ("pure", "physics", "decode", "robot")
     ):
         raise ValueError(
             f"simulator must be a gaitjax Simulator (gaitjax.make_simulator), got "
@@ -102,17 +103,27 @@ def evaluate_gait(
         gait = builder.from_description(gait)
     _check_gait(gait, gait_template(algorithm), config.algo)
     controls = controls_of(builder, gait)
-    own = simulator is None
-    if own:
-        robot = cfg.robot_of(config)
-        simulator = make_simulator(robot, dataclasses.replace(config.simulation, nthread=1))
     # A batch of one compiles to another program than a run's batches, whose distance
     # can differ in the last bit (see CHANGELOG.md), while a batch of two or more scores
     # as the run did.  So the one simulation is scored repeated to the size of a run's
     # batch, decoded and scored in one jitted function as in the run's step.
-    batch = algorithm.phases[algorithm.schedule()[0]].batch if batch is None else batch
-    if batch < 1:
-        raise ValueError(f"batch must be at least 1, got {batch}")
+    own = simulator is None
+    robot = cfg.robot_of(config) if own else simulator.robot
+    first = algorithm.phases[algorithm.schedule()[0]].batch
+    batch = first if batch is None else batch
+    if isinstance(batch, bool) or not isinstance(batch, numbers.Integral) or batch < 1:
+        raise ValueError(f"batch must be a whole number of at least 1, got {batch!r}")
+    # The gait is repeated to the batch's rows: more than the machine holds would end in
+    # an allocation failure deep in XLA.
+    need, available = memory.batch_bytes(config, robot, batch), memory.physical_memory()
+    if available is not None and need > available:
+        raise ValueError(
+            f"batch={batch:,} needs at least {need / 2**30:,.1f} GiB of memory and this "
+            f"machine has {available / 2**30:,.1f} GiB; give a smaller batch (this "
+            f"config's runs simulate their first step in batches of {first:,})"
+        )
+    if own:
+        simulator = make_simulator(robot, dataclasses.replace(config.simulation, nthread=1))
     try:
         if simulator.pure:  # MJX: simulated in the run's chunks, as the run did
             raw = jax.jit(simulator.physics)(jnp.repeat(controls[None], batch, axis=0))

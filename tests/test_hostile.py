@@ -830,6 +830,19 @@ def test_evaluate_gait_refuses_a_simulator_that_is_no_simulator():
         gaitjax.evaluate_gait(gait, config, simulator="native")
 
 
+@pytest.mark.parametrize(
+    "batch, needle",
+    [(10**7, r"batch=10,000,000 needs at least .* GiB"), (2.0, "whole number"), (0, "at least 1")],
+)
+def test_evaluate_gait_refuses_a_batch_it_cannot_hold_before_it_simulates(batch, needle):
+    import gaitjax
+
+    run = ROOT / "experiments" / "results" / "quick" / "sine" / "seed0"
+    gait = json.loads((run / "result.json").read_text())["gait"]
+    with pytest.raises(ValueError, match=needle):
+        gaitjax.evaluate_gait(gait, cfg.default_config("sine", "smoke"), batch=batch)
+
+
 def test_a_grid_on_a_file_is_refused_before_it_plans(capsys):
     from gaitjax.runs.grid import main as grid_main
 

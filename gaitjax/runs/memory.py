@@ -30,6 +30,24 @@ def simulations_per_step(config: cfg.Config) -> int:
     return e.population
 
 
+def batch_bytes(config: cfg.Config, robot: Robot, batch: int) -> int:
+    """A lower bound on the bytes of ``batch`` simulations' joint targets and records.
+
+    Args:
+        config: the run's config (its walk's control steps).
+        robot: its robot (the sensor record's width).
+        batch: simulations at once.
+
+    Returns:
+        The estimate in bytes.
+    """
+    steps = config.fitness.total_steps
+    width = robot.model.nsensordata
+    targets = batch * steps * JOINTS * (2 * F32 + F64)  # leg outputs, targets, host copy
+    records = batch * steps * (width * F64 + 3 * F32)  # sensor rows, tracked positions
+    return targets + records
+
+
 def estimate_bytes(config: cfg.Config, robot: Robot) -> int:
     """A lower bound on the bytes a run holds at once.
 
@@ -44,8 +62,6 @@ def estimate_bytes(config: cfg.Config, robot: Robot) -> int:
     steps = config.fitness.total_steps
     width = robot.model.nsensordata
     chunk = min(config.simulation.chunk or batch, batch)
-    targets = batch * steps * JOINTS * (2 * F32 + F64)  # leg outputs, targets, host copy
-    records = batch * steps * (width * F64 + 3 * F32)  # sensor rows, tracked positions
     rollout = chunk * steps * robot.substeps * (JOINTS + width) * F64  # per rollout call
     e = config.evolution
     trees = JOINTS if config.decomposition == "none" else 3
@@ -64,7 +80,8 @@ def estimate_bytes(config: cfg.Config, robot: Robot) -> int:
     # The native backend's simulation cache, once full (gaitjax.sim.cache).
     cache = 0 if config.simulation.backend == "mjx" else config.run.cache_simulations
     cache *= steps * width * F64
-    return targets + records + rollout + population + tournaments + datas + cache
+    held = population + tournaments + datas + cache
+    return batch_bytes(config, robot, batch) + rollout + held
 
 
 def physical_memory() -> int | None:
