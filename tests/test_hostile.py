@@ -9,7 +9,6 @@ import os
 import shutil
 import subprocess
 import sys
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -132,10 +131,8 @@ def test_a_start_cut_short_before_config_json_can_be_started_again(tmp_path, cap
     (out / "checkpoints" / "1").mkdir(parents=True)
     (out / "history.csv").write_text("step\n1\n")
     fails_cleanly(["--resume", str(out), "--quiet"], capsys, "holds no run to resume")
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        assert main([*SINE, "--out", str(out)]) == 0
-    assert any("moved them to orphaned-" in str(w.message) for w in caught)
+    assert main([*SINE, "--out", str(out)]) == 0
+    assert "warning: " in (err := capsys.readouterr().err) and "moved them to orphaned-" in err
     (aside,) = out.glob("orphaned-*")
     assert (aside / "checkpoints" / "1").is_dir() and (aside / "history.csv").is_file()
     assert (out / "result.json").is_file()
@@ -277,8 +274,12 @@ def test_a_resume_without_checkpoints_is_refused_when_finished_and_said_when_not
 ):
     killed = copy_of(stopped_run, tmp_path)
     subprocess.run(["rm", "-rf", str(killed / "checkpoints")], check=True)
-    with pytest.warns(UserWarning, match="the 2 steps in its history.csv are redone"):
-        assert main(["--resume", str(killed), "--quiet"]) == 0
+    assert main(["--resume", str(killed), "--quiet"]) == 0
+    err = capsys.readouterr().err.splitlines()  # one line, named by the command
+    assert [line for line in err if "warning:" in line] == [
+        f"python -m gaitjax.experiment: warning: {killed} has no checkpoint: the run starts "
+        "again from its first step (the 2 steps in its history.csv are redone)"
+    ]
     # Now finished: without its checkpoints there is nothing to resume, and it stays.
     subprocess.run(["rm", "-rf", str(killed / "checkpoints")], check=True)
     before = listing(killed)
@@ -311,6 +312,46 @@ def test_a_finished_runs_damaged_result_is_written_again_on_resume(
     assert main(["--resume", str(run), "--quiet"]) == 0
     assert f"best fitness {good['fitness']:.3f}" in capsys.readouterr().out
     assert json.loads((run / "result.json").read_text())["fitness"] == good["fitness"]
+
+
+def test_a_result_dropped_into_an_unfinished_run_is_set_aside_and_the_run_ends_itself(
+    stopped_run, tmp_path, capsys
+):
+    (tmp_path / "a").mkdir(), (tmp_path / "b").mkdir()
+    finished = copy_of(stopped_run, tmp_path / "a")
+    assert main(["--resume", str(finished), "--quiet"]) == 0
+    capsys.readouterr()
+    run = copy_of(stopped_run, tmp_path / "b")
+    foreign = (finished / "result.json").read_text().replace('"fitness": ', '"fitness": 1')
+    (run / "result.json").write_text(foreign)
+    assert main(["--resume", str(run), "--quiet"]) == 0
+    err = capsys.readouterr().err
+    assert "is no result of this run" in err and "step 2 of 4" in err, err
+    (aside,) = run.glob("orphaned-*")
+    assert (aside / "result.json").read_text() == foreign  # nothing is lost
+    ours, theirs = (json.loads((r / "result.json").read_text()) for r in (run, finished))
+    assert ours.pop("wall_seconds") and theirs.pop("wall_seconds") and ours == theirs
+
+
+@pytest.mark.parametrize(
+    "edit",
+    [
+        lambda r: r.pop("code"),
+        lambda r: r.pop("versions"),
+        lambda r: r.update(code={"dirty": False}),
+        lambda r: r.update(resumed_code="abc"),
+    ],
+)
+def test_a_config_json_without_where_the_run_comes_from_is_refused(
+    stopped_run, tmp_path, capsys, edit
+):
+    run = copy_of(stopped_run, tmp_path)
+    record = json.loads((run / "config.json").read_text())
+    edit(record)
+    (run / "config.json").write_text(json.dumps(record))
+    before = listing(run)
+    fails_cleanly(["--resume", str(run), "--quiet"], capsys, "config.json: its", "restore it")
+    assert listing(run) == before
 
 
 def test_a_history_that_is_a_device_is_refused_not_read_without_end(stopped_run, tmp_path, capsys):
@@ -1041,3 +1082,76 @@ def test_an_atomic_write_writes_through_a_link(tmp_path):
     rundir.write_json(tmp_path / "link.json", {"a": 1})
     assert (tmp_path / "link.json").is_symlink()
     assert json.loads((tmp_path / "real.json").read_text()) == {"a": 1}
+
+
+# -- folders that refuse writes ---------------------------------------------------------
+
+
+@pytest.fixture
+def read_only(tmp_path):
+    """``read_only(fill)``: a folder that ``fill(folder)`` fills, then made read-only: by
+    its mode for a user, by a read-only bind mount for root (whom modes do not stop)."""
+    folders = []
+
+    def make(fill):
+        folder = tmp_path / "read-only"
+        folder.mkdir()
+        fill(folder)
+        if os.geteuid() != 0:
+            folder.chmod(0o555)
+        else:
+            mounts = [["mount", "--bind", str(folder), str(folder)]]
+            mounts.append(["mount", "-o", "remount,bind,ro", str(folder)])
+            for cmd in mounts:
+                if subprocess.run(cmd, capture_output=True).returncode != 0:
+                    subprocess.run(["umount", str(folder)], capture_output=True)
+                    pytest.skip("root, and no read-only bind mount here")
+        folders.append(folder)
+        assert rundir.cannot_write_in(folder) is not None
+        return folder
+
+    yield make
+    for folder in folders:
+        if os.geteuid() == 0:
+            subprocess.run(["umount", str(folder)], check=True)
+        else:
+            folder.chmod(0o755)
+
+
+def test_a_read_only_run_is_refused_in_one_line_by_every_command(read_only, stopped_run, capsys):
+    from gaitjax.analysis.navigate import main as navigate
+    from gaitjax.analysis.reality_gap import main as reality_gap
+    from gaitjax.analysis.replay import main as replay
+    from gaitjax.report.__main__ import main as report
+
+    committed = ROOT / "experiments" / "results" / "quick" / "gp_coevolution" / "seed0"
+
+    def fill(folder):
+        subprocess.run(["cp", "-r", str(stopped_run), str(folder / "stopped")], check=True)
+        for name in ("config.json", "history.csv", "result.json", *rundir.RUN_FILES):
+            if (committed / name).is_file():
+                (folder / "done").mkdir(exist_ok=True)
+                shutil.copy(committed / name, folder / "done" / name)
+
+    folder = read_only(fill)
+    before = listing(folder)
+    fails_cleanly(["--resume", str(folder / "stopped"), "--quiet"], capsys, "stopped")
+    fails_cleanly(["--algo", "sine", "--out", str(folder / "new"), "--quiet"], capsys, "new")
+    for command, argv, needle in [
+        (report, [str(folder), "--no-render"], "cannot write the report in"),
+        (replay, [str(folder / "done"), "--video", str(folder / "v.mp4")], "cannot write in"),
+        (reality_gap, [str(folder / "done"), "--json", str(folder / "g.json")], "cannot write in"),
+        (
+            navigate,
+            [str(folder / "done"), "--waypoints", "0,5", "--out", str(folder / "n")],
+            "cannot write in",
+        ),
+    ]:
+        try:  # refused before any simulation: nothing printed but the error
+            code = command(argv)
+        except SystemExit as exit_info:
+            code = exit_info.code
+        out, err = capsys.readouterr()
+        assert code == 2 and out == "" and err.count("\n") == 1, (argv, out, err)
+        assert needle in err and "Traceback" not in err
+    assert listing(folder) == before

@@ -54,6 +54,7 @@ from gaitjax.cli.args import (
 from gaitjax.cli.display import choose_gl_for
 from gaitjax.errors import UsageError
 from gaitjax.runs.rundir import (
+    cannot_write_in,
     enclosing_run,
     is_run_directory,
     read_json,
@@ -438,6 +439,9 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
         inside = out if is_run_directory(out) else enclosing_run(out)
         if inside is not None:
             raise UsageError(f"--out {out} lies in the run directory {inside}; choose another")
+        made = next(p for p in (out, *out.parents) if p.exists())  # what mkdir starts from
+        if (why := cannot_write_in(made)) is not None:
+            raise UsageError(f"--out {out}: cannot write in {made}: {why}")
         result = follow_waypoints(
             args.run,
             parse_waypoints(args.waypoints),

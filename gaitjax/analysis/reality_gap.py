@@ -582,7 +582,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             write_json(args.json, out)
         except OSError as error:
-            print(f"{prog}: error: cannot write {args.json}: {error}", file=sys.stderr)
+            print(f"{prog}: error: cannot write {args.json}: {error.strerror}", file=sys.stderr)
             return 2
     return 0
 

@@ -19,6 +19,7 @@ from typing import Any
 from gaitjax.checks import read_number
 from gaitjax.cli.display import has_display, opens_window
 from gaitjax.errors import UsageError
+from gaitjax.runs import rundir
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -190,6 +191,8 @@ def output_file(text: str) -> Path:
         raise argparse.ArgumentTypeError(f"{text!r}: no folder {str(path.parent)!r} to write in")
     if path.exists() and not path.is_file():
         raise argparse.ArgumentTypeError(f"{text!r} is a folder or a device, not a file to write")
+    if (why := rundir.cannot_write_in(path.parent)) is not None:  # read-only, say
+        raise argparse.ArgumentTypeError(f"{text!r}: cannot write in {str(path.parent)!r}: {why}")
     return path
 
 

@@ -17,6 +17,7 @@ import signal
 import sys
 import textwrap
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -303,7 +304,12 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
     for logger in ("absl", "asyncio"):
         logging.getLogger(logger).setLevel(logging.CRITICAL)
     out: Path | None = None
-    with StopRequest() as stop:
+    with StopRequest() as stop, warnings.catch_warnings():
+        # A run's warnings (a restart, a result set aside) as one line each, named by
+        # the command, not Python's two lines of file, line and source.
+        warnings.showwarning = lambda message, *_, **__: print(
+            f"{parser.prog}: warning: {message}", file=sys.stderr
+        )
         try:
             if args.out is not None and args.resume is not None and args.out != args.resume:
                 raise UsageError("give either --out or --resume, not both")

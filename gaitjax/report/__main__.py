@@ -52,16 +52,18 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.report") 
         variant_dirs[label] = Path(folder)
     # The folders are checked before GL is chosen (a probe in a child process, and a
     # line): a mistyped path is refused at once, alone.
-    for role, folder in [("DIRECTORY", args.directory)] + [
-        (f"--variant {label}", folder) for label, folder in variant_dirs.items()
-    ]:
-        if not folder.is_dir():
-            parser.error(f"{role} {folder}: no such folder")
     if not rundir.is_run_directory(args.directory):  # a folder inside a run
         try:
             rundir.refuse_run_directory(args.directory, "the report's folder")
         except GaitjaxError as error:
             parser.error(cli_line(error))
+    for role, folder in [("DIRECTORY", args.directory)] + [
+        (f"--variant {label}", folder) for label, folder in variant_dirs.items()
+    ]:
+        if not folder.is_dir():
+            parser.error(f"{role} {folder}: no such folder")
+    if (why := rundir.cannot_write_in(args.directory)) is not None:
+        parser.error(f"cannot write the report in {args.directory}: {why}")
     hint = "or give --no-render for everything but Figure 3"
     if not choose_gl_for(parser.prog, render=not args.no_render, hint=hint):
         return 2

@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import math
+import os
 import time
 import warnings
 from collections.abc import Callable
@@ -242,6 +243,30 @@ def _restart_warning(out: Path, steps: int) -> None:
         )
 
 
+def _set_aside_result(out: Path, done: int, steps: int) -> None:
+    """Moves a ``result.json`` that a run resuming at step ``done`` holds into
+    ``orphaned-<time>/``, with a warning.
+
+    The last checkpoint is saved before ``result.json`` is written, so such a file is a
+    copy dropped in, or the result of a run whose last checkpoint was damaged and set
+    aside; either way the run writes its own when it ends, and a report must not take
+    the run for finished before then.  Nothing is deleted.
+    """
+    if not os.path.lexists(out / "result.json"):
+        return
+    aside = rundir.unused_path(out, "orphaned")
+    try:
+        aside.mkdir()
+        os.replace(out / "result.json", aside / "result.json")
+    except OSError as error:
+        raise UsageError(f"cannot move {out / 'result.json'} aside: {error.strerror}") from None
+    warnings.warn(
+        f"{out / 'result.json'} is no result of this run, whose checkpoints end at step "
+        f"{done} of {steps}: moved to {aside}; the run writes its own when it ends",
+        stacklevel=5,
+    )
+
+
 def _finished_result(out: Path) -> dict | None:
     """A finished run's ``result.json``; None if it has none that reads (it is rewritten)."""
     try:
@@ -404,6 +429,8 @@ def _run(
             finished = _finished_result(out) if done == engine.total_steps else None
             if finished is not None:  # its files stand as they are
                 return RunResult(out, finished=True, steps=done, result=finished)
+            if primary and done < engine.total_steps:
+                _set_aside_result(out, done, engine.total_steps)
         else:
             state = engine.init(config.seed)
         history = None

@@ -111,7 +111,19 @@ def resumed_record(saved: Path, record: dict[str, Any]) -> dict[str, Any]:
             f"{saved.parent}: the model file changed since the run started (sha256 "
             f"{recorded[:12]}... then, {record['replay']['model_sha256'][:12]}... now)"
         )
-    code = old.get("code", record["code"])
+    # Where the run comes from is part of its result: a record without it (deleted, or
+    # another program's) would be given today's commit and packages, silently.
+    for key, kind in (("code", dict), ("versions", dict), ("resumed_code", list)):
+        if key == "resumed_code" and key not in old:
+            continue
+        if not isinstance(old.get(key), kind):
+            raise UsageError(
+                f"{saved}: its {key!r} record (where the run comes from) is missing or "
+                f"damaged; restore it from a copy of the run to resume"
+            )
+    if not isinstance(old["code"].get("commit"), str):
+        raise UsageError(f"{saved}: its 'code' record names no commit; restore it to resume")
+    code = old["code"]
     resumed = list(old.get("resumed_code", []))
     if record["code"] != code and record["code"] not in resumed:
         resumed.append(record["code"])

@@ -461,6 +461,20 @@ RUN_FILES = (
 )
 
 
+def cannot_write_in(folder: Path) -> str | None:
+    """Why no file can be made in ``folder`` (``Read-only file system``, ``Permission
+    denied``, ``No space left on device``), or None where one can: a temporary file of
+    ours is made and removed.  For outputs written at the end of a long computation,
+    which would otherwise be lost to a folder that refuses them."""
+    try:
+        handle, temporary = tempfile.mkstemp(dir=folder, prefix=".probe.", suffix=TEMPORARY_SUFFIX)
+    except OSError as error:
+        return error.strerror or str(error)
+    os.close(handle)
+    os.unlink(temporary)
+    return None
+
+
 def not_a_file(path: Path) -> str | None:
     """Why ``path`` is no regular file to read, in a few words, or None where it is one:
     ``missing``, ``a folder``, ``a link to nothing``, ``a fifo``, ``a device``."""
