@@ -47,6 +47,7 @@ from gaitjax.report.groups import is_default  # noqa: E402
 from gaitjax.report.runs import Run, find_runs, load_run  # noqa: E402
 from gaitjax.report.stats import rank_test, with_holm  # noqa: E402
 from gaitjax.report.tables import number  # noqa: E402
+from gaitjax.runs.reader import RunDir  # noqa: E402
 from gaitjax.runs.rundir import write_atomic  # noqa: E402
 
 RESULTS = ROOT / "experiments" / "results"
@@ -184,7 +185,7 @@ def navigations(results: Path, scale: str) -> list[tuple[Path, dict]]:
         try:
             record = json.loads(path.read_text())
             source = path.parent / record["run"]  # relative to the record's folder
-            config = json.loads((source / "config.json").read_text())["config"]
+            config = RunDir(source).record["config"]
         except (OSError, ValueError, KeyError, TypeError) as error:
             fail(f"{path}: not a navigation of a readable run ({error})")
         if config["scale"] == scale:

@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import concurrent.futures
 import csv
-import json
 import os
 import shutil
 import signal
@@ -52,6 +51,7 @@ sys.path.insert(0, str(ROOT))
 from gaitjax import config as cfg  # noqa: E402
 from gaitjax.cli.args import OneLineParser, os_error_line, positive_int  # noqa: E402
 from gaitjax.runs.provenance import code_version  # noqa: E402
+from gaitjax.runs.reader import RunDir  # noqa: E402
 
 #: Settings that say how to run, not what: checkpoints and threads change no result
 #: (tests/test_reliability.py and tests/test_simulation.py check this).
@@ -172,7 +172,7 @@ def rerun_command(run: Path, out: Path) -> list[str]:
     """The experiment command that remakes ``run`` into ``out``."""
     # Refuses what the experiment would refuse (ConfigError); keys added since get
     # their defaults, which the run had without naming them.
-    recorded = cfg.normalised(json.loads((run / "config.json").read_text())["config"])
+    recorded = cfg.normalised(RunDir(run).record["config"])
     settings = cfg.command_settings(recorded, skip=HOW_TO_RUN)
     return [
         sys.executable,
@@ -194,7 +194,7 @@ def rerun_command(run: Path, out: Path) -> list[str]:
 def differences(committed: Path, rerun: Path) -> list[str]:
     """What differs between two run directories, apart from the clock; empty if nothing."""
     found = []
-    a, b = (json.loads((d / "result.json").read_text()) for d in (committed, rerun))
+    a, b = (RunDir(d, needs=("result.json",)).result for d in (committed, rerun))
     for key in CLOCK_RESULT_KEYS:
         a.pop(key, None)
         b.pop(key, None)
@@ -257,7 +257,7 @@ def check(run: Path, scratch: Path, threads: int, replace: bool = False) -> dict
 
     With ``replace``, an identical rerun takes the committed run's place."""
     start = time.perf_counter()
-    recorded = json.loads((run / "config.json").read_text()).get("code", {}).get("commit", "")
+    recorded = RunDir(run).record.get("code", {}).get("commit", "")
     with tempfile.TemporaryDirectory(dir=scratch) as work:
         out = Path(work) / "run"
         cmd = [*rerun_command(run, out), "--set", f"simulation.nthread={threads}"]

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import statistics
 import sys
 from pathlib import Path
@@ -28,10 +27,11 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from gaitjax import config as cfg  # noqa: E402
+from gaitjax.errors import RunError  # noqa: E402
 from gaitjax.evolution.registry import PAPER_NAMES  # noqa: E402
 from gaitjax.robot.fitness import score_rollout  # noqa: E402
 from gaitjax.robot.model import load_robot  # noqa: E402
+from gaitjax.runs.reader import RunDir  # noqa: E402
 from gaitjax.sim.native import NativeSimulator  # noqa: E402
 
 TERRAINS = ("flat", "slope:5", "slope:10", "slope:-5", "slope:-10",
@@ -56,10 +56,11 @@ def finished(folder: Path) -> tuple[list[Path], list[Path]]:
         if any(part.startswith(".") for part in run.relative_to(folder).parts):
             continue
         try:
-            config = cfg.from_dict(json.loads((run / "config.json").read_text())["config"])
-            json.loads(result.read_text())["fitness"]
-            readable = (run / "best_controls.npy").is_file()
-        except (OSError, ValueError, KeyError, TypeError, AttributeError):
+            opened = RunDir(run, needs=("best_controls.npy",))
+            config = opened.config
+            opened.number("fitness")
+            readable = True
+        except RunError:
             readable = False
         own = readable and (
             config.fitness.task == "reach"
@@ -72,11 +73,12 @@ def finished(folder: Path) -> tuple[list[Path], list[Path]]:
 
 def transfer(runs: list[Path]) -> list[dict]:
     """One row per run and terrain (``FIELDS``)."""
-    configs = [cfg.from_dict(json.loads((r / "config.json").read_text())["config"]) for r in runs]
+    opened = [RunDir(r) for r in runs]
+    configs = [r.config for r in opened]
     lengths = {c.fitness.total_steps for c in configs}
     if len(lengths) > 1:
         fail(f"the runs simulate {sorted(lengths)} control steps; give runs of one scale")
-    controls = np.stack([np.load(r / "best_controls.npy") for r in runs])
+    controls = np.stack([r.controls for r in opened])
     rows = []
     for terrain in TERRAINS:
         robot = load_robot(terrain=terrain)
@@ -91,7 +93,7 @@ def transfer(runs: list[Path]) -> list[dict]:
             # Scored as in a run: jitted, on a batch (of two: see gaitjax.api).
             two = jax.tree.map(lambda x: np.repeat(np.asarray(x), 2, axis=0), one)
             fitness = jax.jit(score_rollout, static_argnums=1)(two, config.fitness)
-            recorded = json.loads((run / "result.json").read_text())["fitness"]
+            recorded = opened[i].number("fitness")
             rows.append(
                 {
                     "run": str(run.relative_to(ROOT) if run.is_relative_to(ROOT) else run),

@@ -27,7 +27,11 @@ _EXPORTS = {
     "Config": "gaitjax.config",
     "default_config": "gaitjax.config",
     "override": "gaitjax.config",
-    "ConfigError": "gaitjax.config",
+    # Errors: every refusal of bad input is a GaitjaxError, one line for the user.
+    "GaitjaxError": "gaitjax.errors",
+    "UsageError": "gaitjax.errors",
+    "ConfigError": "gaitjax.errors",
+    "RunError": "gaitjax.errors",
     "ALGORITHMS": "gaitjax.evolution.registry",
     # Evolution: a whole run, or the pieces of one.
     "run_experiment": "gaitjax.runs.loop",
@@ -40,7 +44,7 @@ _EXPORTS = {
     "evaluate_gait": "gaitjax.api",
     "Score": "gaitjax.api",
     "read_run": "gaitjax.api",
-    "RunFiles": "gaitjax.api",
+    "RunDir": "gaitjax.runs.reader",
     "FitnessConfig": "gaitjax.robot.fitness",
     "evaluate_fitness": "gaitjax.robot.fitness",
     # Beyond the paper (its section 6): tasks and terrains are settings
@@ -56,12 +60,15 @@ __all__ = [
     "ConfigError",
     "Engine",
     "FitnessConfig",
+    "GaitjaxError",
     "Progress",
     "Robot",
-    "RunFiles",
+    "RunDir",
+    "RunError",
     "RunResult",
     "Score",
     "SimulationConfig",
+    "UsageError",
     "default_config",
     "evaluate_fitness",
     "evaluate_gait",
@@ -93,11 +100,13 @@ if TYPE_CHECKING:  # what type checkers and IDEs see
     from gaitjax.algorithms import make_algorithm, make_builder
     from gaitjax.analysis.motion_primitives import primitive_config
     from gaitjax.analysis.navigate import follow_waypoints
-    from gaitjax.api import RunFiles, Score, evaluate_gait, read_run
-    from gaitjax.config import Config, ConfigError, default_config, override
+    from gaitjax.api import Score, evaluate_gait, read_run
+    from gaitjax.config import Config, default_config, override
+    from gaitjax.errors import ConfigError, GaitjaxError, RunError, UsageError
     from gaitjax.evolution.engine import Engine
     from gaitjax.evolution.registry import ALGORITHMS
     from gaitjax.robot.fitness import FitnessConfig, evaluate_fitness
     from gaitjax.robot.model import Robot, load_robot
     from gaitjax.runs.loop import Progress, RunResult, run_experiment
+    from gaitjax.runs.reader import RunDir
     from gaitjax.sim import SimulationConfig, make_simulator

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import dataclasses
 import numbers
-import os
 from pathlib import Path
 from typing import Any
 
@@ -17,11 +16,11 @@ import numpy as np
 
 from gaitjax import config as cfg
 from gaitjax.algorithms import make_algorithm, make_builder
-from gaitjax.errors import UsageError
 from gaitjax.evolution.engine import gait_template
 from gaitjax.robot.fitness import check_extra_terms, score_rollout
-from gaitjax.runs import memory, rundir
-from gaitjax.runs.genome import GENOME_FILE, controls_of, run_gait
+from gaitjax.runs import memory
+from gaitjax.runs.genome import controls_of
+from gaitjax.runs.reader import RunDir
 from gaitjax.sim import Simulator, make_simulator
 
 
@@ -170,63 +169,17 @@ def _check_gait(gait: Any, template: Any, algo: str) -> None:
             raise ValueError("the gait holds non-finite numbers")
 
 
-@dataclasses.dataclass(frozen=True)
-class RunFiles:
-    """A run directory's contents, read (``read_run``).
-
-    Attributes:
-        path: the run directory.
-        config: its settings.
-        record: ``config.json`` as a whole (versions, code commit, model sha256).
-        history: ``history.csv``, one dict of text per step.
-        result: ``result.json`` where the run finished, else None.
-        gait: the best gait at full precision (``best_genome.npz``), else None.
-        controls: the best gait's joint targets (``best_controls.npy``), else None.
-        trajectory: its tracked positions in metres (``best_trajectory.npy``), else None.
-    """
-
-    path: Path
-    config: cfg.Config
-    record: dict
-    history: list[dict]
-    result: dict | None
-    gait: Any
-    controls: np.ndarray | None
-    trajectory: np.ndarray | None
-
-    @property
-    def finished(self) -> bool:
-        return self.result is not None
-
-
-def read_run(path: str | Path) -> RunFiles:
+def read_run(path: str | Path) -> RunDir:
     """Reads a run directory (finished or not) made by ``gaitjax run``.
 
+    Returns:
+        The ``RunDir``, every file it holds read: ``config``, ``record`` (``config.json``
+        as a whole), ``history`` (one dict of text per step), ``result`` (None until the
+        run finishes), ``gait`` (the best gait at full precision), ``controls`` and
+        ``trajectory`` (the best gait's joint targets and tracked positions, metres),
+        each None where the run has not written it yet.
+
     Raises:
-        ValueError: ``path`` holds no run, or a file of it is unreadable.
+        RunError: ``path`` holds no run, or a file of it is unreadable (a ``ValueError``).
     """
-    path = Path(path)
-    if not os.path.lexists(path / rundir.CONFIG):
-        raise ValueError(f"{path} holds no run (no {rundir.CONFIG})")
-    try:
-        record = rundir.read_record(path / rundir.CONFIG)
-        config = cfg.from_dict(record["config"])
-        # A file that is there but no regular one (a fifo, a device) is refused, not
-        # taken for one the run has not written yet: only a missing one is absent.
-        history = (
-            rundir.read_history(path / "history.csv", config.most_steps)
-            if os.path.lexists(path / "history.csv")
-            else []
-        )
-        finished = os.path.lexists(path / "result.json")
-        result = rundir.read_json(path / "result.json") if finished else None
-        gait = run_gait(path)[1] if os.path.lexists(path / GENOME_FILE) else None
-        arrays = {
-            name: rundir.read_steps(path / f"best_{name}.npy", columns, finite=name == "controls")
-            if os.path.lexists(path / f"best_{name}.npy")
-            else None
-            for name, columns in (("controls", 12), ("trajectory", 3))
-        }
-    except (OSError, ValueError, KeyError, TypeError, UsageError) as error:
-        raise ValueError(f"{path}: unreadable run ({error})") from None
-    return RunFiles(path, config, record, history, result, gait, **arrays)
+    return RunDir(path).read_all()

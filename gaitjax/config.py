@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from gaitjax.checks import at_least, at_most, greater_than, read_number
+from gaitjax.errors import ConfigError
 from gaitjax.evolution.coordination import CoordinationConfig
 from gaitjax.evolution.registry import ALGORITHMS
 from gaitjax.evolution.sine import SineConfig
@@ -36,10 +37,6 @@ from gaitjax.sim.common import SimulationConfig
 
 #: The most steps (generations, GA phases) a run's schedule may list.
 MAX_STEPS = 1_000_000
-
-
-class ConfigError(ValueError):
-    """A config key or value that cannot be used; the message is one line for the user."""
 
 
 @dataclasses.dataclass(frozen=True)

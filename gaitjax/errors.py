@@ -1,6 +1,9 @@
 """Errors that reach the user as one line and exit status 2.
 
-Every error gaitjax raises for bad input derives from ``GaitjaxError``.  Its message
+Every error gaitjax raises for bad input derives from ``GaitjaxError``:
+``UsageError`` (an argument or path), ``ConfigError`` (settings), ``RunError`` (a run
+directory), ``CheckpointError`` and ``NoOffscreenGLError``.  The ones a caller may
+take for a bad value are also ``ValueError``s.  Its message
 speaks Python (``resume=True``), as the library is called from Python; a message that
 would name an argument also carries the command line's words for it (``--resume
 DIR``), which the commands print instead (``cli_line``).
@@ -26,7 +29,24 @@ class GaitjaxError(Exception):
 
 
 class UsageError(GaitjaxError):
-    """Bad input from the user: an argument, a path or a run directory that cannot serve."""
+    """Bad input from the user: an argument or a path that cannot serve."""
+
+
+class ConfigError(GaitjaxError, ValueError):
+    """Settings that are unknown, of the wrong type or out of range, named by key."""
+
+
+class RunError(GaitjaxError, ValueError):
+    """A run directory that cannot be read: a file missing, damaged or contradicting
+    another, or a model that changed since the run; the message names the file."""
+
+
+class CheckpointError(GaitjaxError, RuntimeError):
+    """A checkpoint that cannot be saved or restored."""
+
+
+class NoOffscreenGLError(GaitjaxError, RuntimeError):
+    """No OpenGL platform renders offscreen here."""
 
 
 def cli_line(error: BaseException) -> str:

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from conftest import REFERENCE
 
+from gaitjax import config as cfg
 from gaitjax.analysis import reality_gap as gap
 from gaitjax.robot.model import (
     BLOCK_EDGE,
@@ -134,7 +135,8 @@ def make_run(folder, controls, recorded_controls=None, **replay):
     sha = model_sha256(model_path(DEFAULT_MODEL))
     facts = {"model_file": DEFAULT_MODEL, "substeps": 2, "control_hz": 125, "model_sha256": sha}
     facts.update(replay)
-    (folder / "config.json").write_text(json.dumps({"replay": facts}))
+    config = cfg.as_dict(cfg.default_config("sine", "smoke"))
+    (folder / "config.json").write_text(json.dumps({"config": config, "replay": facts}))
     np.save(folder / "best_controls.npy", controls)
     recorded = controls if recorded_controls is None else recorded_controls
     final_xy = [0.0, 0.0]
@@ -152,7 +154,7 @@ def test_the_command_reports_a_run_and_refuses_a_non_run(tmp_path, capsys):
     assert "worst case retained" in capsys.readouterr().out
     assert set(json.loads(out.read_text())[str(run)]) >= {"retained", "worst_retained"}
     assert gap.main([str(tmp_path / "nothing")]) == 2
-    assert "no finished run" in capsys.readouterr().err
+    assert "no such run directory" in capsys.readouterr().err
     # --json must not overwrite the run's own files, nor be a folder or a device (the
     # rename of an atomic write would replace /dev/full with a file)
     for bad in (run / "config.json", tmp_path, Path("/dev/full")):
@@ -188,6 +190,7 @@ GOOD = shuffle_gait()[:250]
         (GOOD, {}, "[1, 2]"),  # no record
         (GOOD, {}, "{oops"),  # no JSON
         (GOOD, {}, '{"replay": null}'),
+        (GOOD, {}, '{"config": {"algo": "nope"}, "replay": {}}'),  # no run's config
     ],
 )
 def test_the_command_refuses_a_damaged_run_in_one_line(

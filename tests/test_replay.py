@@ -102,7 +102,7 @@ def test_a_tampered_genome_or_result_does_not_reproduce(smoke_run, tmp_path, cap
 
 def test_damaged_runs_and_bad_arguments_give_one_line_and_status_2(smoke_run, tmp_path, capsys):
     one_line_error([str(tmp_path / "none")], capsys, "no such run directory")
-    one_line_error([str(tmp_path)], capsys, "holds no finished run's result.json")
+    one_line_error([str(tmp_path)], capsys, "holds no run (no config.json)")
     one_line_error([str(smoke_run), "--video", str(tmp_path / "x.avi")], capsys, ".mp4 or .gif")
     one_line_error([str(smoke_run), "--size", "641x480"], capsys, "even")
     (tmp_path / "a.mp4").mkdir()

@@ -26,9 +26,9 @@ from pathlib import Path
 
 from gaitjax import config as cfg
 from gaitjax.cli.args import OneLineParser, ascii_int, given_path
-from gaitjax.errors import UsageError
+from gaitjax.errors import GaitjaxError, RunError, UsageError, cli_line
 from gaitjax.robot.tasks import TASKS
-from gaitjax.runs.rundir import read_json
+from gaitjax.runs.reader import RunDir
 
 PROG = "python -m gaitjax.analysis.motion_primitives"
 #: Settings of the source run that say how it ran, not what: left to today's defaults.
@@ -72,14 +72,9 @@ def source_config(run: Path) -> tuple[dict, cfg.Config]:
     Raises:
         UsageError: ``run`` is no finished co-evolution run, or not one of a paper task.
     """
-    for name in ("config.json", "result.json"):
-        if not (run / name).is_file():
-            raise UsageError(f"{run}: no {name}; give a finished run directory")
-    try:
-        recorded = cfg.normalised(read_json(run / "config.json")["config"])
-        config = cfg.from_dict(recorded)
-    except (ValueError, KeyError, TypeError, AttributeError) as error:
-        raise UsageError(f"{run / 'config.json'}: not a run's config ({error})") from None
+    opened = RunDir(run, needs=("result.json",))
+    config = opened.config
+    recorded = cfg.normalised(opened.record["config"])
     if config.decomposition != "coevolution":
         raise UsageError(
             f"{run}: a {config.algo} run; primitives freeze the legs of a co-evolution run "
@@ -98,10 +93,9 @@ def best_legs(run: Path, config: cfg.Config, k: int) -> list:
     best one's equals left out.
     """
     try:
-        result = read_json(run / "result.json")
-        best = result["gait"]["leg"]
-    except (OSError, ValueError, KeyError, TypeError) as error:
-        raise UsageError(f"{run / 'result.json'}: no readable best leg ({error})") from None
+        best = RunDir(run, needs=("result.json",)).result["gait"]["leg"]
+    except (KeyError, TypeError) as error:
+        raise RunError(f"{run / 'result.json'}: no readable best leg ({error})") from None
     if not isinstance(best, list):
         raise UsageError(f"{run / 'result.json'}: no readable best leg (gait.leg)")
     if k == 1:
@@ -116,7 +110,8 @@ def best_legs(run: Path, config: cfg.Config, k: int) -> list:
 
     folder = run / "checkpoints"
     if not folder.is_dir():
-        raise UsageError(f"{run}: --legs {k} reads the run's last checkpoint, and it has none")
+        what = "reads the run's last checkpoint, and it has none"
+        raise UsageError(f"{run}: legs={k} {what}", cli=f"{run}: --legs {k} {what}")
     # For the state's shapes only: without staging or extra terms, which change none.
     shapes = cfg.override(config, {"fitness.staged_seconds": 0.0, "fitness.extra_terms": ""})
     engine = Engine.from_config(shapes, StandInSimulator())
@@ -127,10 +122,12 @@ def best_legs(run: Path, config: cfg.Config, k: int) -> list:
         finally:
             checkpointer.close()
     except CheckpointError as error:
-        raise UsageError(f"{run}: --legs {k} reads the run's last checkpoint: {error}") from None
+        what = f"reads the run's last checkpoint: {error}"
+        raise UsageError(f"{run}: legs={k} {what}", cli=f"{run}: --legs {k} {what}") from None
     legs, fitness = state.algo.legs, np.asarray(state.algo.leg_fitness)
     if k > fitness.shape[0]:
-        raise UsageError(f"--legs {k}: the run's population has {fitness.shape[0]} legs")
+        what = f"the run's population has {fitness.shape[0]} legs"
+        raise UsageError(f"legs={k}: {what}", cli=f"--legs {k}: {what}")
     family = make_builder(config).family
     chosen = [best]
     for i in np.argsort(fitness, kind="stable"):
@@ -139,7 +136,8 @@ def best_legs(run: Path, config: cfg.Config, k: int) -> list:
             chosen.append(leg)
         if len(chosen) == k:
             return chosen
-    raise UsageError(f"--legs {k}: the run's final population has {len(chosen)} distinct legs")
+    what = f"the run's final population has {len(chosen)} distinct legs"
+    raise UsageError(f"legs={k}: {what}", cli=f"--legs {k}: {what}")
 
 
 def budget(config: cfg.Config) -> int:
@@ -172,10 +170,11 @@ def primitive_settings(config: cfg.Config, legs: list, task: str, run: Path) -> 
 
 def _check_same(folder: Path, config: cfg.Config) -> None:
     """Refuses a folder that holds another run than the primitive ``config`` makes."""
+    opened = RunDir(folder)
     try:
-        recorded = cfg.normalised(read_json(folder / "config.json")["config"])
-    except (OSError, ValueError, KeyError, TypeError, AttributeError) as error:
-        raise UsageError(
+        recorded = cfg.normalised(opened.record["config"])
+    except (ValueError, KeyError, TypeError, AttributeError) as error:
+        raise RunError(
             f"{folder / 'config.json'}: unreadable ({error}); give another --out"
         ) from None
     wanted = json.loads(json.dumps(cfg.as_dict(config)))
@@ -185,11 +184,11 @@ def _check_same(folder: Path, config: cfg.Config) -> None:
             f"{folder} holds another run than this primitive ({', '.join(differing[:3])} "
             "differ); give another --out"
         )
-    if (folder / "result.json").is_file():
+    if opened.finished:
         try:
-            read_json(folder / "result.json")["fitness"]
-        except (OSError, ValueError, KeyError, TypeError) as error:
-            raise UsageError(f"{folder / 'result.json'}: damaged ({error}); move it away") from None
+            opened.number("fitness")
+        except RunError as error:
+            raise RunError(f"{error}; move it away") from None
 
 
 def default_out(run: Path) -> Path:
@@ -236,8 +235,8 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
     try:
         tasks = parse_tasks(args.tasks)
         configs = {t: primitive_config(args.run, t, args.legs, args.seed) for t in tasks}
-    except UsageError as error:
-        print(f"{prog}: error: {error}", file=sys.stderr)
+    except GaitjaxError as error:
+        print(f"{prog}: error: {cli_line(error)}", file=sys.stderr)
         return 2
     out = args.out if args.out is not None else default_out(args.run)
     quiet = ["--quiet"] if args.quiet else []
@@ -246,8 +245,8 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
         try:
             if (folder / "config.json").is_file():
                 _check_same(folder, config)
-        except UsageError as error:
-            print(f"{prog}: error: {error}", file=sys.stderr)
+        except GaitjaxError as error:
+            print(f"{prog}: error: {cli_line(error)}", file=sys.stderr)
             return 2
         if (folder / "result.json").is_file():
             print(f"{task}: already finished in {folder}")

@@ -52,13 +52,12 @@ from gaitjax.cli.args import (
     video_path,
 )
 from gaitjax.cli.display import choose_gl_for
-from gaitjax.errors import UsageError
+from gaitjax.errors import GaitjaxError, UsageError, cli_line
+from gaitjax.runs.reader import RunDir
 from gaitjax.runs.rundir import (
     cannot_write_in,
     enclosing_run,
     is_run_directory,
-    read_json,
-    read_steps,
     write_atomic,
     write_json,
 )
@@ -240,7 +239,6 @@ def checked_waypoints(points) -> np.ndarray:
 
 def load_primitives(run: Path, folder: Path) -> tuple[dict[str, Primitive], object]:
     """``forward`` from the run, and every finished primitive run in ``folder``."""
-    from gaitjax import config as cfg
     from gaitjax.analysis.motion_primitives import best_legs, source_config
 
     _, config = source_config(run)
@@ -254,11 +252,8 @@ def load_primitives(run: Path, folder: Path) -> tuple[dict[str, Primitive], obje
                 found[sub.name] = sub
     primitives = {}
     for name, where in found.items():
-        try:
-            controls = read_steps(where / "best_controls.npy", 12)
-            other = cfg.from_dict(read_json(where / "config.json")["config"])
-        except (OSError, ValueError, KeyError) as error:
-            raise UsageError(f"{where}: not a finished run ({error})") from None
+        opened = RunDir(where, needs=("result.json", "best_controls.npy"))
+        controls, other = opened.controls, opened.config
         if name != "forward" and other.fitness.task != name:
             raise UsageError(f"{where}: a run of task {other.fitness.task}, not {name}")
         if name != "forward":
@@ -454,8 +449,8 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
         out.mkdir(parents=True, exist_ok=True)
         write_results(out, relative_paths(result.record, out), np.concatenate(result.walk.poses))
         filmed = save_walk_video(args.video, result) if args.video is not None else None
-    except (UsageError, OSError) as error:  # OSError: a full disk, an unwritable folder
-        line = os_error_line(error) if isinstance(error, OSError) else error
+    except (GaitjaxError, OSError) as error:  # OSError: a full disk, an unwritable folder
+        line = os_error_line(error) if isinstance(error, OSError) else cli_line(error)
         print(f"{prog}: error: {line}", file=sys.stderr)
         return 2
     r = result.record

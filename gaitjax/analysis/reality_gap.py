@@ -56,6 +56,7 @@ import mujoco
 import numpy as np
 
 from gaitjax.cli.args import OneLineParser, given_path, output_file
+from gaitjax.errors import RunError
 from gaitjax.robot.model import (
     BLOCK_EDGE,
     SENSORS,
@@ -63,9 +64,9 @@ from gaitjax.robot.model import (
     TRACKED_SITE,
     initial_state,
     model_path,
-    model_sha256,
 )
-from gaitjax.runs.rundir import read_json, read_steps, write_json
+from gaitjax.runs.reader import RunDir
+from gaitjax.runs.rundir import write_json
 from gaitjax.sim.common import SimulationConfig
 from gaitjax.sim.native import at_rest, rollout_models, slip_share
 
@@ -416,63 +417,35 @@ def is_draw(name: str) -> bool:
     return name.startswith("draw ")
 
 
-class RunError(ValueError):
-    """A run directory the check cannot read; the message is one line for the user."""
-
-
-def _load_run(run: Path, steps: int | None = None) -> tuple[dict[str, Any], np.ndarray, int]:
-    """A run's replay facts, best controls and start-up in control steps, checked.
+def _load_run(run: Path) -> tuple[RunDir, dict[str, Any], np.ndarray, int]:
+    """A run, its replay facts, best controls and start-up in control steps, checked.
 
     Raises:
         RunError: a missing or unreadable file, a fact of the wrong type, controls that
             are not finite numbers shaped (steps, 12), or a model that is not the one
             the run was made with.
     """
-    for name in ("config.json", "best_controls.npy", "result.json"):
-        if not (run / name).is_file():
-            raise RunError(f"{run} is no finished run (no {name})")
-    try:
-        record = read_json(run / "config.json")
-    except (OSError, UnicodeDecodeError, ValueError) as error:
-        raise RunError(f"{run / 'config.json'}: unreadable ({error})") from None
-    facts = record.get("replay") if isinstance(record, dict) else None
+    opened = RunDir(run, needs=("best_controls.npy", "result.json"))
+    facts = opened.record.get("replay")
     if not isinstance(facts, dict):
-        raise RunError(f"{run / 'config.json'}: no replay section")
-    model_file, substeps = facts.get("model_file"), facts.get("substeps")
-    control_hz = facts.get("control_hz")
-    if not isinstance(model_file, str) or not model_file:
-        raise RunError(f"{run / 'config.json'}: replay.model_file must name a model")
+        raise RunError(f"{opened.file('config.json')}: no replay section")
+    substeps, control_hz = facts.get("substeps"), facts.get("control_hz")
     if not isinstance(substeps, int) or isinstance(substeps, bool) or substeps < 1:
-        raise RunError(f"{run / 'config.json'}: replay.substeps must be a whole number >= 1")
+        raise RunError(f"{opened.file('config.json')}: replay.substeps must be a whole number >= 1")
     if (
         not isinstance(control_hz, int | float)
         or isinstance(control_hz, bool)
         or not 0 < control_hz < math.inf
     ):
-        raise RunError(f"{run / 'config.json'}: replay.control_hz must be a positive number")
-    path = model_path(model_file)
-    if not path.is_file():
-        raise RunError(f"{run}: its model {model_file} is not found")
-    recorded = facts.get("model_sha256")
-    if not isinstance(recorded, str):
-        raise RunError(f"{run / 'config.json'}: no replay.model_sha256, so no model to trust")
-    if recorded != model_sha256(path):
-        raise RunError(f"{run}: {path} is not the model the run was made with (sha256 differs)")
-    try:
-        controls = read_steps(run / "best_controls.npy", 12)
-    except ValueError as error:
-        raise RunError(str(error)) from None
-    if controls.shape[0] < 2 or not np.all(np.isfinite(controls)):
-        raise RunError(f"{run / 'best_controls.npy'}: needs at least 2 rows of finite targets")
-    config = record.get("config")
-    simulation = config.get("simulation") if isinstance(config, dict) else None
-    max_speed = (simulation if isinstance(simulation, dict) else {}).get(
-        "max_speed", SimulationConfig.max_speed
-    )
-    if not isinstance(max_speed, int | float) or isinstance(max_speed, bool) or max_speed <= 0:
-        raise RunError(f"{run / 'config.json'}: simulation.max_speed must be a positive number")
-    facts = {**facts, "max_speed": float(max_speed)}
-    return facts, controls, _startup_steps(record, control_hz, len(controls))
+        raise RunError(f"{opened.file('config.json')}: replay.control_hz must be a positive number")
+    opened.model_file  # noqa: B018 (the model's sha256 check)
+    controls = opened.controls
+    if controls.shape[0] < 2:
+        raise RunError(f"{opened.file('best_controls.npy')}: needs at least 2 rows of targets")
+    config = opened.config
+    # The start-up, which the foot slip leaves out, as the run's fitness does.
+    startup = min(max(0, round(config.fitness.startup_seconds * control_hz)), len(controls) - 1)
+    return opened, {**facts, "max_speed": config.simulation.max_speed}, controls, startup
 
 
 def check_run(run: Path) -> GapReport:
@@ -481,7 +454,7 @@ def check_run(run: Path) -> GapReport:
     Raises:
         RunError: the run directory cannot be read (see ``_load_run``).
     """
-    facts, controls, startup = _load_run(Path(run))
+    opened, facts, controls, startup = _load_run(Path(run))
     try:
         result = replay(
             facts["model_file"],
@@ -494,37 +467,23 @@ def check_run(run: Path) -> GapReport:
         )
     except ValueError as error:  # MuJoCo's XML errors
         raise RunError(f"{run}: {str(error).splitlines()[0] or error}") from None
-    _check_replays_to_result(Path(run), result)
+    _check_replays_to_result(opened, result)
     return gap_report(result)
 
 
-def _startup_steps(record: dict, control_hz: float, steps: int) -> int:
-    """The start-up in control steps (``fitness.startup_seconds``) of a run's
-    ``config.json``, which the foot slip leaves out; a run that records none is
-    measured over its whole simulation."""
-    try:
-        seconds = record["config"]["fitness"]["startup_seconds"]
-    except (KeyError, TypeError):
-        return 0
-    if not isinstance(seconds, int | float) or isinstance(seconds, bool):
-        return 0
-    return min(max(0, round(seconds * control_hz)), steps - 1)
-
-
-def _check_replays_to_result(run: Path, result: Replay) -> None:
+def _check_replays_to_result(run: RunDir, result: Replay) -> None:
     """The nominal replay must end where the run's ``result.json`` says its best gait
     ended: controls, substeps or timestep edited since would replay another gait."""
     try:
-        recorded = read_json(run / "result.json")["final_xy"]
-        recorded = np.asarray(recorded, dtype=float).reshape(2)
-    except (OSError, ValueError, KeyError, TypeError) as error:
-        raise RunError(f"{run / 'result.json'}: no readable final_xy ({error})") from None
+        recorded = np.asarray(run.result["final_xy"], dtype=float).reshape(2)
+    except (ValueError, KeyError, TypeError) as error:
+        raise RunError(f"{run.file('result.json')}: no readable final_xy ({error})") from None
     replayed = result.position[0, -1, :2] / BLOCK_EDGE
     # A best gait that diverged (a run where every gait did) replays to the same end:
     # its worst fitness is the run's finding, not a disagreement of its files.
     if not np.allclose(replayed, recorded, atol=REPLAY_TOLERANCE, equal_nan=True):
         raise RunError(
-            f"{run}: best_controls.npy does not replay to result.json's final position "
+            f"{run.path}: best_controls.npy does not replay to result.json's final position "
             f"({replayed.round(3).tolist()} against {recorded.round(3).tolist()} block edges); "
             f"the run's files disagree"
         )

@@ -18,7 +18,6 @@ the functions, not at the top: ``main`` must choose the GL backend first (MuJoCo
 from __future__ import annotations
 
 import dataclasses
-import math
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -36,8 +35,9 @@ from gaitjax.cli.args import (
     run_command,
 )
 from gaitjax.cli.display import choose_gl_for
-from gaitjax.errors import UsageError
-from gaitjax.runs.rundir import read_json, read_steps
+from gaitjax.errors import GaitjaxError, RunError, UsageError, cli_line
+from gaitjax.runs import rundir
+from gaitjax.runs.reader import GENOME_FILE, RunDir
 
 if TYPE_CHECKING:
     from gaitjax.config import Config
@@ -119,35 +119,13 @@ class ReplayResult:
         return f"{self.run}: {verdict}, {controls} ({self.backend})"
 
 
-def _read_fitness(path: Path) -> float:
-    """``result.json``'s fitness, a finite number."""
-    try:
-        result = read_json(path)
-    except OSError as error:
-        raise UsageError(f"cannot read {path}: {os_error_line(error)}") from None
-    except ValueError as error:  # no regular file, too long, not JSON
-        raise UsageError(str(error)) from None
-    fitness = result.get("fitness") if isinstance(result, dict) else None
-    if (
-        isinstance(fitness, bool)
-        or not isinstance(fitness, int | float)
-        or not math.isfinite(float(min(max(fitness, -1e300), 1e300)))
-        or abs(fitness) > 1e300
-    ):
-        raise UsageError(f"{path}: holds no fitness (a finite number) to compare with")
-    return float(fitness)
-
-
-def _read_controls(path: Path, shape: tuple[int, ...]) -> np.ndarray:
+def _check_controls(run: RunDir, shape: tuple[int, ...]) -> np.ndarray:
     """``best_controls.npy``, which must hold ``shape`` numbers."""
-    try:
-        controls = read_steps(path, shape[1], finite=True)
-    except ValueError as error:
-        raise UsageError(str(error)) from None
+    controls = run.controls
     if controls.shape != shape:
-        raise UsageError(
-            f"{path}: holds {controls.dtype}{list(controls.shape)}, the run's gait has "
-            f"float{list(shape)}"
+        raise RunError(
+            f"{run.file('best_controls.npy')}: holds {controls.dtype}{list(controls.shape)}, "
+            f"the run's gait has float{list(shape)}"
         )
     return controls
 
@@ -163,27 +141,6 @@ def _is_frozen_leg(leg, frozen) -> bool:
     )
 
 
-def _load_robot(record: dict, config: Config, run: Path) -> Robot:
-    """The run's robot, refused where the model file's bytes changed since the run."""
-    from gaitjax.config import robot_of
-    from gaitjax.robot.model import model_sha256
-
-    try:
-        robot = robot_of(config)
-    except (FileNotFoundError, ValueError) as error:
-        raise UsageError(f"{run}: {error}") from None
-    replay = record.get("replay")
-    recorded = replay.get("model_sha256") if isinstance(replay, dict) else None
-    if not isinstance(recorded, str):
-        raise UsageError(f"{run / 'config.json'}: records no model sha256 to check the model by")
-    if recorded != model_sha256(robot.model_file):
-        raise UsageError(
-            f"{run}: the model file {robot.model_file} changed since the run (sha256 "
-            f"{recorded[:12]}... then, {model_sha256(robot.model_file)[:12]}... now)"
-        )
-    return robot
-
-
 def replay_run(run: Path, backend: str = "recorded") -> ReplayResult:
     """Re-simulates a finished run's best gait from its genome and scores it.
 
@@ -197,77 +154,52 @@ def replay_run(run: Path, backend: str = "recorded") -> ReplayResult:
         The ``ReplayResult``.
 
     Raises:
-        UsageError: the directory holds no finished run, a file is missing or
-            damaged, the model changed since the run, or an unknown backend.
+        RunError: the directory holds no finished run, a file is missing or damaged,
+            or the model changed since the run.
+        UsageError: an unknown backend.
+        ConfigError: a Warp run replayed where warp-lang is missing.
     """
-    from gaitjax import config as cfg
-    from gaitjax.algorithms import make_algorithm
     from gaitjax.api import evaluate_gait
-    from gaitjax.evolution.engine import gait_template
     from gaitjax.robot.fitness import check_extra_terms
-    from gaitjax.runs import rundir
-    from gaitjax.runs.genome import GENOME_FILE, load_genome
     from gaitjax.sim import make_simulator
 
-    run = Path(run)
-    if not run.is_dir():
-        raise UsageError(
-            f"{run}: no such run directory" if not run.exists() else f"{run} is not a folder"
-        )
-    for name in ("result.json", rundir.CONFIG, GENOME_FILE):
-        if not (run / name).is_file():
-            raise UsageError(f"{run}: holds no finished run's {name}")
-    record = rundir.read_record(run / rundir.CONFIG)
-    try:
-        config = cfg.from_dict(record["config"])
-    except cfg.ConfigError as error:
-        raise UsageError(f"{run / rundir.CONFIG}: {error}") from None
+    opened = RunDir(run, needs=("result.json", GENOME_FILE, "best_controls.npy"))
+    config, record = opened.config, opened.record
     try:
         check_extra_terms(config.fitness)
     except ValueError as error:
-        raise UsageError(f"{run / rundir.CONFIG}: {error}") from None
+        raise RunError(f"{opened.file(rundir.CONFIG)}: {error}") from None
     if backend == "recorded":
         backend = record.get("backend")
         # A ray run's physics is the native backend's, on actors: it replays natively.
         backend = "native" if backend == "ray" else backend
         if backend not in ("native", "mjx"):
-            raise UsageError(
-                f"{run / rundir.CONFIG}: records no backend (native or mjx) to replay on"
+            raise RunError(
+                f"{opened.file(rundir.CONFIG)}: records no backend (native or mjx) to replay on"
             )
     elif backend not in REPLAY_BACKENDS:
         raise UsageError(f"unknown backend {backend!r}; choose one of {', '.join(REPLAY_BACKENDS)}")
-    recorded = _read_fitness(run / "result.json")
-    robot = _load_robot(record, config, run)
-    try:
-        algorithm = make_algorithm(config)
-    except ValueError as error:  # a primitive's frozen legs, edited unreadable
-        raise UsageError(f"{run / rundir.CONFIG}: {error}") from None
-    try:
-        gait = load_genome(run / GENOME_FILE, gait_template(algorithm))
-    except ValueError as error:
-        raise UsageError(str(error)) from None
+    recorded = opened.number("fitness")
+    robot, algorithm, gait = opened.robot, opened.algorithm, opened.gait
     if config.primitive.legs and not _is_frozen_leg(gait.leg, algorithm.legs):
-        raise UsageError(
+        raise RunError(
             f"{run}: the genome's leg is none of the frozen legs config.json records "
             "(primitive.legs was edited, or the genome replaced)"
         )
     # One gait: one thread; the other simulation settings (max_speed) as in the run,
     # and MJX's implementation where it replays on MJX.
     impl = config.simulation.mjx_impl if backend == "mjx" else "jax"
+    # (A Warp run replayed where warp-lang is missing: a ConfigError.)
+    simulator = make_simulator(
+        robot, dataclasses.replace(config.simulation, backend=backend, nthread=1, mjx_impl=impl)
+    )
     try:
-        simulator = make_simulator(
-            robot,
-            dataclasses.replace(config.simulation, backend=backend, nthread=1, mjx_impl=impl),
-        )
-    except cfg.ConfigError as error:  # a Warp run replayed where warp-lang is missing
-        raise UsageError(str(error)) from None
-    try:
-        score = evaluate_gait(gait, config, simulator, batch=_batch_of_best(run, algorithm))
+        score = evaluate_gait(gait, config, simulator, batch=_batch_of_best(opened))
     finally:
         if hasattr(simulator, "close"):
             simulator.close()
     controls, trajectory = score.controls, score.trajectory
-    stored = _read_controls(run / "best_controls.npy", controls.shape)
+    stored = _check_controls(opened, controls.shape)
     difference = np.abs(controls.astype(np.float64) - stored.astype(np.float64))
     return ReplayResult(
         run=run,
@@ -286,17 +218,15 @@ def replay_run(run: Path, backend: str = "recorded") -> ReplayResult:
     )
 
 
-def _batch_of_best(run: Path, algorithm) -> int | None:
+def _batch_of_best(run: RunDir) -> int | None:
     """The size of the batch that found the run's best gait: that of the phase of the
     first history row at the final best.  None where the history cannot say."""
-    from gaitjax.runs.rundir import read_history
-
     try:
-        rows = read_history(run / "history.csv", len(algorithm.schedule()))
+        rows = run.history
         row = next(r for r in rows if r["best"] == rows[-1]["best"])
-        return algorithm.phases[row["phase"]].batch
-    except (OSError, ValueError, IndexError, KeyError, StopIteration, TypeError):
-        return None  # UnicodeDecodeError is a ValueError
+        return run.algorithm.phases[row["phase"]].batch
+    except (RunError, IndexError, KeyError, StopIteration, TypeError):
+        return None
 
 
 def build_parser(prog: str) -> OneLineParser:
@@ -355,8 +285,8 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.analysis.
             result = replay_run(run, args.backend)
             print(result.line(args.tolerance), flush=True)
             present(args, result.robot, result.controls, result.config.fitness, result.trajectory)
-        except UsageError as error:
-            print(f"{prog}: error: {error}", file=sys.stderr)
+        except GaitjaxError as error:
+            print(f"{prog}: error: {cli_line(error)}", file=sys.stderr)
             errors += 1
             continue
         except OSError as error:

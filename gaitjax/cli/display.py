@@ -13,6 +13,8 @@ import platform
 import subprocess
 import sys
 
+from gaitjax.errors import NoOffscreenGLError
+
 #: MuJoCo's offscreen platforms, in the order they are tried where MUJOCO_GL names
 #: none that works: EGL (a GPU's driver, or Mesa's), then OSMesa (Mesa in software).
 OFFSCREEN = ("egl", "osmesa")
@@ -29,10 +31,6 @@ _PROBE = (
     "import mujoco; m = mujoco.MjModel.from_xml_string('<mujoco/>'); "
     "r = mujoco.Renderer(m, 16, 16); r.update_scene(mujoco.MjData(m)); r.render(); r.close()"
 )
-
-
-class NoOffscreenGLError(RuntimeError):
-    """No OpenGL platform renders here; the message (``NO_GL``) says what to install."""
 
 
 def has_display() -> bool:

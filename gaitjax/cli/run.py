@@ -33,12 +33,12 @@ from gaitjax.cli.args import (
     positive_int,
     reader_gone,
 )
-from gaitjax.errors import UsageError, cli_line, shell_path
+from gaitjax.errors import GaitjaxError, UsageError, cli_line, shell_path
 from gaitjax.evolution.registry import ALGORITHMS
 from gaitjax.runs import compile_cache as jit_cache
 from gaitjax.runs import rundir
-from gaitjax.runs.checkpoint import CheckpointError
 from gaitjax.runs.loop import Progress, RunResult, Start, run_experiment
+from gaitjax.runs.reader import RunDir
 from gaitjax.sim.common import BACKENDS
 
 #: The program name of the command when run as a module.
@@ -155,13 +155,9 @@ def resolve_config(args: argparse.Namespace) -> cfg.Config:
         if getattr(args, flag) is not None and key in overrides:
             raise UsageError(f"give the {flag} once: --{flag} or --set {key}=, not both")
     if args.resume is not None:
-        saved = args.resume / "config.json"
-        if not saved.is_file():
+        if not os.path.lexists(args.resume / rundir.CONFIG):
             raise UsageError(f"{args.resume} holds no run to resume (no config.json)")
-        try:
-            base = cfg.from_dict(rundir.read_record(saved)["config"])
-        except cfg.ConfigError as error:
-            raise UsageError(f"{saved}: {error}") from None
+        base = RunDir(args.resume).config
         asked = {
             "algo": args.algo,
             "seed": args.seed,
@@ -354,7 +350,7 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
                 run = _run_recompiling(parser.prog, config, out, resume, callback, announce)
             finally:
                 close()
-        except (UsageError, cfg.ConfigError, CheckpointError) as error:
+        except GaitjaxError as error:
             print(f"{parser.prog}: error: {cli_line(error)}", file=sys.stderr)
             return 2
         except BrokenPipeError:
@@ -400,7 +396,7 @@ def _run_recompiling(
     would; a failure that comes again is no cache entry's and is raised."""
     try:
         return run_experiment(config, out, resume=resume, callback=callback, on_start=on_start)
-    except (UsageError, cfg.ConfigError, CheckpointError, OSError):
+    except (GaitjaxError, OSError):
         raise
     except Exception as error:  # noqa: BLE001 - whatever a damaged program raises
         discarded = jit_cache.discard_loaded()

@@ -24,15 +24,14 @@ import numpy as np
 
 from gaitjax import config as cfg
 from gaitjax.algorithms import ALGORITHMS
+from gaitjax.errors import RunError
+from gaitjax.runs.reader import RunDir
 from gaitjax.runs.rundir import (
     CONFIG,
     RUN_FILES,
     check_history,
     is_run_directory,
     not_a_file,
-    read_history,
-    read_json,
-    read_steps,
 )
 
 #: How deep below the report's folder run directories are looked for.
@@ -77,15 +76,21 @@ class Run:
         """The best gait's trajectory (``best_trajectory.npy``), (steps, 3) in metres.
 
         Raises:
-            ValueError: the file is missing, unreadable, or not (steps, 3) floats; the
+            RunError: the file is missing, unreadable, or not (steps, 3) floats; the
                 message names it.  Positions of diverged physics may be NaN.
         """
-        return read_steps(self.path / "best_trajectory.npy", 3)
+        return self._array("trajectory")
 
     @property
     def controls(self) -> np.ndarray:
         """The best gait's joint targets per control step (``best_controls.npy``)."""
-        return read_steps(self.path / "best_controls.npy", 12, finite=True)
+        return self._array("controls")
+
+    def _array(self, name: str) -> np.ndarray:
+        value = getattr(RunDir(self.path), name)
+        if value is None:
+            raise RunError(f"{self.path / f'best_{name}.npy'}: missing")
+        return value
 
 
 #: The entries of ``result.json`` the report reads, with their types.
@@ -173,16 +178,11 @@ def load_run(path: Path) -> Run:
     """Reads and checks one finished run directory.
 
     Raises:
-        ValueError: it cannot be read, its files contradict each other, or its name
+        RunError: it cannot be read, its files contradict each other, or its name
             states another algorithm, scale or seed than its ``config.json``.
     """
-    try:
-        result = read_json(path / "result.json")
-        record = read_json(path / "config.json")
-    except (OSError, UnicodeDecodeError, ValueError) as error:
-        raise ValueError(f"{path}: unreadable run ({error})") from None
-    if not isinstance(result, dict) or not isinstance(record, dict):
-        raise ValueError(f"{path}: result.json and config.json must each hold an object")
+    opened = RunDir(path, needs=("result.json", "history.csv"))
+    result, record = opened.result, opened.record
     for name, kind in RESULT_FIELDS.items():
         if not isinstance(result.get(name), kind) or isinstance(result.get(name), bool):
             kinds = " or ".join(k.__name__ for k in (kind if isinstance(kind, tuple) else (kind,)))
@@ -200,14 +200,7 @@ def load_run(path: Path) -> Run:
         for n in ("fitness", "distance", "penalty", *(("extra",) if "extra" in result else ()))
     ):
         raise ValueError(f"{path}/result.json: a fitness entry is not finite")
-    try:
-        config = cfg.from_dict(record.get("config", {}))
-    except (cfg.ConfigError, AttributeError) as error:
-        raise ValueError(f"{path}/config.json: {error}") from None
-    try:  # after config.json: its schedule bounds what the history may hold
-        history = read_history(path / "history.csv", config.most_steps)
-    except (OSError, ValueError) as error:
-        raise ValueError(f"{path}: unreadable run ({error})") from None
+    config, history = opened.config, opened.history
     _check_name(path, config)
     _check_consistent(path, result, history, config)
     return Run(path=path, seed=config.seed, result=result, history=history, record=record)

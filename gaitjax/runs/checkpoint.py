@@ -27,6 +27,7 @@ from typing import Any
 
 import orbax.checkpoint as ocp
 
+from gaitjax.errors import CheckpointError
 from gaitjax.runs.rundir import unused_path
 
 #: The file orbax writes into every finished step's folder.
@@ -72,10 +73,6 @@ def _system_error(error: Exception) -> OSError | None:
         code = int(found.group(1))
         return OSError(code, os.strerror(code))
     return None
-
-
-class CheckpointError(RuntimeError):
-    """No usable checkpoint; the message is one line for the user."""
 
 
 class Checkpointer:

@@ -16,15 +16,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from gaitjax import config as cfg
-from gaitjax.algorithms import make_algorithm, make_builder
+from gaitjax.algorithms import make_builder
 from gaitjax.evolution import sine
-from gaitjax.evolution.engine import gait_template
 from gaitjax.gp import program
 from gaitjax.robot.gait import GaitBuilder
 from gaitjax.runs import rundir
 
-GENOME_FILE = "best_genome.npz"
+GENOME_FILE = rundir.GENOME_FILE
 
 
 def save_genome(path: Path, gait: Any) -> None:
@@ -97,18 +95,6 @@ def _out_of_range(name: str, value: np.ndarray) -> str | None:
     return None
 
 
-def run_gait(run: Path) -> tuple[cfg.Config, Any]:
-    """A finished run's config and best gait, read from its directory.
-
-    Raises:
-        UsageError: its ``config.json`` is unreadable (``rundir.read_record``).
-        ValueError: its config or genome is unreadable or damaged (``load_genome``).
-    """
-    run = Path(run)
-    config = cfg.from_dict(rundir.read_record(run / rundir.CONFIG)["config"])
-    return config, load_genome(run / GENOME_FILE, gait_template(make_algorithm(config)))
-
-
 def controls_of(builder: GaitBuilder, gait: Any) -> np.ndarray:
     """Joint targets (steps, 12) of one gait, bit for bit as a run computes them.
 
@@ -121,5 +107,7 @@ def controls_of(builder: GaitBuilder, gait: Any) -> np.ndarray:
 
 def run_controls(run: Path) -> np.ndarray:
     """Joint targets (steps, 12) of a finished run's best gait, rebuilt from its genome."""
-    config, gait = run_gait(run)
-    return controls_of(make_builder(config), gait)
+    from gaitjax.runs.reader import RunDir
+
+    opened = RunDir(run, needs=(GENOME_FILE,))
+    return controls_of(make_builder(opened.config), opened.gait)

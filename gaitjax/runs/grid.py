@@ -39,10 +39,11 @@ from typing import NamedTuple
 import gaitjax
 from gaitjax import config as cfg
 from gaitjax.cli.args import OneLineParser, given_path, os_error_line, positive_int
-from gaitjax.errors import UsageError
+from gaitjax.errors import RunError, UsageError
 from gaitjax.evolution.registry import ALGORITHMS
 from gaitjax.runs import rundir
 from gaitjax.runs.provenance import code_version
+from gaitjax.runs.reader import RunDir
 
 #: The program name when run as a module.
 PROG = "python -m gaitjax.runs.grid"
@@ -138,8 +139,8 @@ def recorded_commits(folder: Path) -> set[str]:
     commits = set()
     for record in folder.glob("*/seed*/config.json"):
         try:
-            commits.add(rundir.read_json(record)["code"]["commit"])
-        except (OSError, ValueError, KeyError, TypeError):
+            commits.add(RunDir(record.parent).record["code"]["commit"])
+        except (RunError, KeyError, TypeError):
             commits.add("unknown")
     return commits
 
@@ -177,8 +178,8 @@ def mixed_settings(folder: Path, settings: dict[str, dict]) -> str | None:
     """Why the planned runs cannot join the runs in ``folder``; None if they can."""
     for record in sorted(folder.glob("*/seed*/config.json")):
         try:
-            theirs = cfg.normalised(rundir.read_json(record)["config"])
-        except (OSError, ValueError, KeyError, TypeError, AttributeError):
+            theirs = cfg.normalised(RunDir(record.parent).record["config"])
+        except (ValueError, TypeError, AttributeError):  # RunError is a ValueError
             return f"{record} is unreadable; move that run out of {folder} first"
         if not isinstance(theirs, dict):
             return f"{record} is unreadable; move that run out of {folder} first"

@@ -32,6 +32,7 @@ from gaitjax.runs.checkpoint import Checkpointer, CheckpointError, finished_step
 from gaitjax.runs.genome import GENOME_FILE, save_genome
 from gaitjax.runs.memory import check_fits
 from gaitjax.runs.provenance import resumed_record, run_record
+from gaitjax.runs.reader import RunDir
 from gaitjax.sim import make_simulator, resolve_backend
 from gaitjax.sim.cache import CacheStats
 
@@ -387,9 +388,7 @@ def run_experiment(
         if primary:
             claimed.enter_context(_claim(out, resume))
         if resume:
-            _refuse_other_settings(
-                config, rundir.read_record(out / rundir.CONFIG)["config"], out, ""
-            )
+            _refuse_other_settings(config, RunDir(out).record["config"], out, "")
             record = resumed_record(out / rundir.CONFIG, record)
         elif primary:
             _write(rundir.write_json, out / rundir.CONFIG, record)

@@ -14,7 +14,7 @@ from typing import Any
 from gaitjax import config as cfg
 from gaitjax.errors import UsageError
 from gaitjax.robot.model import SENSORS, TRACKED_SITE, Robot, model_sha256
-from gaitjax.runs.rundir import read_json
+from gaitjax.runs.reader import RunDir
 
 PACKAGES = ("gaitjax", "jax", "jaxlib", "mujoco", "mujoco-mjx", "numpy", "orbax-checkpoint")
 
@@ -98,19 +98,9 @@ def resumed_record(saved: Path, record: dict[str, Any]) -> dict[str, Any]:
     mix two robots in one run.  The commit the run started with stays its ``code``;
     a resume from another commit is listed under ``resumed_code``.
     """
-    try:
-        old = read_json(saved)
-    except (OSError, ValueError) as error:
-        raise UsageError(f"{saved}: unreadable ({error})") from None
-    replay = old.get("replay") if isinstance(old, dict) else None
-    recorded = replay.get("model_sha256") if isinstance(replay, dict) else None
-    if recorded is None:
-        raise UsageError(f"{saved}: records no model sha256, so the model cannot be checked")
-    if recorded != record["replay"]["model_sha256"]:
-        raise UsageError(
-            f"{saved.parent}: the model file changed since the run started (sha256 "
-            f"{recorded[:12]}... then, {record['replay']['model_sha256'][:12]}... now)"
-        )
+    opened = RunDir(Path(saved).parent)
+    old = opened.record
+    opened.model_file  # noqa: B018 (refused where the model's bytes changed)
     # Where the run comes from is part of its result: a record without it (deleted, or
     # another program's) would be given today's commit and packages, silently.
     for key, kind in (("code", dict), ("versions", dict), ("resumed_code", list)):

@@ -450,6 +450,8 @@ def read_history(path: Path, steps: int | None = None) -> list[dict[str, str]]:
 
 CONFIG = "config.json"
 LOCK = ".lock"
+#: The best gait's genome at full precision (``gaitjax.runs.genome``).
+GENOME_FILE = "best_genome.npz"
 #: What a run writes besides ``config.json``; without a ``config.json`` it is no run's.
 RUN_FILES = (
     "checkpoints",
@@ -457,7 +459,7 @@ RUN_FILES = (
     "result.json",
     "best_controls.npy",
     "best_trajectory.npy",
-    "best_genome.npz",
+    GENOME_FILE,
 )
 
 
