@@ -32,6 +32,7 @@ and report files, so work in progress elsewhere in the checkout is left alone.
 from __future__ import annotations
 
 import argparse
+import io
 import json
 import os
 import signal
@@ -46,7 +47,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from gaitjax.evolution.registry import ALGORITHMS  # noqa: E402
-from gaitjax.runs.checkpoint import finished_steps  # noqa: E402
+from gaitjax.runs.checkpoint import COMMIT_MARKER, finished_steps  # noqa: E402
 
 CAMPAIGNS = ROOT / "experiments" / "campaigns"
 #: An unfinished run's committed checkpoint, in its run directory.
@@ -202,9 +203,24 @@ def snapshot(run: Path) -> bool:
         return False
     part = run / f"{SNAPSHOT}.part"
     with tarfile.open(part, "w:gz") as tar:
-        tar.add(run / "checkpoints" / str(steps[-1]), arcname=str(steps[-1]))
+        _add_path_free(tar, run / "checkpoints" / str(steps[-1]), str(steps[-1]))
     os.replace(part, run / SNAPSHOT)
     return True
+
+
+def _add_path_free(tar: tarfile.TarFile, folder: Path, arcname: str) -> None:
+    """Adds ``folder`` as ``arcname``; orbax's commit markers, which note the absolute
+    path they were written to and mean only by being there, are stored naming the step
+    alone, so that a committed snapshot names no machine's folders."""
+    for path in [folder, *sorted(folder.rglob("*"))]:
+        name = arcname if path == folder else f"{arcname}/{path.relative_to(folder)}"
+        if path.name == COMMIT_MARKER and path.is_file() and not path.is_symlink():
+            data = f"Checkpoint commit was successful to step {arcname}".encode()
+            info = tar.gettarinfo(path, name)
+            info.size = len(data)
+            tar.addfile(info, io.BytesIO(data))
+        else:
+            tar.add(path, name, recursive=False)
 
 
 def committed(path: Path) -> bool:

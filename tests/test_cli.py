@@ -162,9 +162,10 @@ def test_the_readme_python_example_runs_and_runs_again(tmp_path):
     run = tmp_path / "runs" / "mine"
     assert (run / "result.json").is_file()
     assert "True" in done.stdout
-    # No file of the run names the machine's folders: a moved run reads the same.
+    # No file gaitjax writes names the machine's folders: a moved run reads the same.
+    # (Orbax's commit markers note where orbax wrote them; only their presence counts.)
     for path in run.rglob("*"):
-        if path.is_file():
+        if path.is_file() and path.name != "commit_success.txt":
             assert str(tmp_path).encode() not in path.read_bytes(), path
 
 

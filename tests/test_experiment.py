@@ -7,6 +7,7 @@ import importlib.util
 import json
 import shutil
 import sys
+import tarfile
 from pathlib import Path
 
 import mujoco
@@ -205,6 +206,10 @@ def test_a_run_moved_by_its_committed_checkpoint_ends_as_an_uninterrupted_one(
     run_experiment(config, here, callback=stop_after(3))
     assert campaign.snapshot(here) and not campaign.snapshot(here)  # nothing newer
     assert campaign.snapshot_step(here) == 3
+    with tarfile.open(here / campaign.SNAPSHOT) as tar:  # it names no machine's folders
+        names = [m for m in tar.getmembers() if m.isfile()]
+        assert any(m.name.endswith("commit_success.txt") for m in names)
+        assert not any(str(tmp_path).encode() in tar.extractfile(m).read() for m in names)
     run_experiment(config, here, resume=True, callback=stop_after(1))  # history: 4 rows
     there = tmp_path / "there" / "run"
     there.mkdir(parents=True)

@@ -8,10 +8,11 @@ background.  Orbax writes a step into a temporary folder and renames it when
 complete, so a killed run never leaves a half-written checkpoint; the last ``keep``
 steps stay, so a damaged latest one falls back to the one before.
 
-Orbax notes in each step's ``commit_success.txt`` the absolute path it wrote to; only
-the file's presence means anything, so once the saves are done the note is rewritten
-to name the step folder alone (``forget_paths``), and a run directory carries no
-machine's paths and reads the same wherever it is moved.
+Orbax notes in each step's ``commit_success.txt`` (``COMMIT_MARKER``) the absolute
+path it wrote to.  Only the file's presence means anything to orbax, so a run
+directory reads the same wherever it is moved; those notes are orbax's, and are left
+as orbax wrote them (the campaign's committed snapshots store them naming the step
+alone: ``experiments/campaign.py``).
 """
 
 from __future__ import annotations
@@ -35,15 +36,6 @@ METADATA = "_CHECKPOINT_METADATA"
 
 #: Orbax's marker of a committed step (and of each of its items).
 COMMIT_MARKER = "commit_success.txt"
-
-
-def forget_paths(directory: Path) -> None:
-    """Rewrites orbax's commit markers under ``directory`` to name no absolute path."""
-    for marker in Path(directory).glob(f"*/**/{COMMIT_MARKER}"):
-        step = marker.relative_to(directory).parts[0]
-        note = f"Checkpoint commit was successful to step {step}"
-        if marker.read_text() != note:
-            marker.write_text(note)
 
 
 def step_folders(directory: Path) -> dict[int, bool]:
@@ -157,7 +149,6 @@ class Checkpointer:
         """Returns when every save started so far is on disk."""
         with self._writing():
             self._manager.wait_until_finished()
-        forget_paths(self.directory)
 
     def restore(
         self, template: Any, check: Callable[[dict], None] | None = None
@@ -232,4 +223,3 @@ class Checkpointer:
         with self._writing():
             self._manager.wait_until_finished()
         self._manager.close()
-        forget_paths(self.directory)

@@ -23,6 +23,7 @@ import json
 import math
 import os
 import re
+import secrets
 import stat
 import tempfile
 import time
@@ -77,11 +78,8 @@ def write_atomic(path: Path, data: bytes) -> None:
         if why not in (None, "missing", "a link to nothing"):
             raise OSError(errno.EINVAL, f"{why}, not a file to write", str(path))
         path = Path(os.path.realpath(path))
-    handle, temporary = tempfile.mkstemp(
-        dir=path.parent, prefix=f".{path.name}.", suffix=TEMPORARY_SUFFIX
-    )
+    handle, temporary = _create_temporary(path)
     try:
-        os.chmod(temporary, 0o666 & ~_umask())  # mkstemp makes files private
         with os.fdopen(handle, "wb") as file:
             file.write(data)
             file.flush()
@@ -92,10 +90,23 @@ def write_atomic(path: Path, data: bytes) -> None:
         raise
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
+#: The characters of a temporary name's random part, as ``tempfile``'s.
+_RANDOM = "abcdefghijklmnopqrstuvwxyz0123456789_"
+
+
+def _create_temporary(path: Path) -> tuple[int, str]:
+    """A new temporary file beside ``path`` (``.<name>.<8 random>.gaitjax-tmp``), open
+    for writing.  Made with ``O_EXCL`` and mode 0666, so the process's umask gives it
+    the permissions any new file gets (``mkstemp`` would make it private, and reading
+    the umask means setting it, for every thread of the process)."""
+    for _ in range(100):
+        random = "".join(secrets.choice(_RANDOM) for _ in range(8))
+        temporary = str(path.parent / f".{path.name}.{random}{TEMPORARY_SUFFIX}")
+        try:
+            return os.open(temporary, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666), temporary
+        except FileExistsError:
+            continue
+    raise FileExistsError(errno.EEXIST, "no unused temporary name", str(path.parent))
 
 
 def write_json(path: Path, value: Any) -> None:
