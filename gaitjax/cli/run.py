@@ -78,7 +78,7 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
         "--scale",
         choices=list(cfg.SCALES),
         help="run size, smallest first: smoke (plumbing, well under a minute), quick "
-        "(default; 3.5 to 11 minutes a run on one core here), medium (about 2.5 times quick), "
+        "(default; medians of 2 to 11 minutes a run here), medium (about 2.5 times quick), "
         "paper (the sizes of section 5.2, some 30 times quick)",
     )
     parser.add_argument(
@@ -110,8 +110,8 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
         "--no-compile-cache",
         action="store_true",
         help=f"do not use JAX's persistent compilation cache (default: on, in "
-        f"${jit_cache.VARIABLE} or ~/.cache/gaitjax/jax; {jit_cache.VARIABLE}=off also "
-        f"turns it off)",
+        f"${jit_cache.VARIABLE} or ~/.cache/gaitjax/jax, a folder per machine; "
+        f"{jit_cache.VARIABLE}=off also turns it off)",
     )
     distributed = parser.add_argument_group(
         "multi-host runs (jax.distributed; start the same command on every host)"
