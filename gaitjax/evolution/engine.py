@@ -56,8 +56,20 @@ class Best(NamedTuple):
     trajectory: jax.Array
 
 
+class Staged(NamedTuple):
+    """Staged evaluation's counts so far (``gaitjax.robot.staging``), int32 scalars.
+
+    Attributes:
+        candidates: candidates simulated short.
+        whole: of those, simulated whole.
+    """
+
+    candidates: jax.Array
+    whole: jax.Array
+
+
 class RunState(NamedTuple):
-    """Everything a run needs to go on.
+    """Everything a run needs to go on: one pytree, checkpointed whole.
 
     Attributes:
         key: uint32[2] PRNG key.
@@ -65,6 +77,7 @@ class RunState(NamedTuple):
         generation: generations of the main population done.
         simulations: simulations run so far.
         diverged: simulations that diverged so far.
+        staged: staged evaluation's counts so far (zeros without it).
         best: the best gait so far.
         algo: the algorithm's own state (populations, links, fitness).
     """
@@ -74,6 +87,7 @@ class RunState(NamedTuple):
     generation: jax.Array
     simulations: jax.Array
     diverged: jax.Array
+    staged: Staged
     best: Best
     algo: Any
 
@@ -132,9 +146,9 @@ def update_best(best: Best, gaits: Any, fitness: Fitness, targets, position) -> 
     return select_tree(candidate.fitness < best.fitness, candidate, best)
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True)
 class StagingStats:
-    """What staged evaluation simulated in the run, over all its calls (``gaitjax.robot.staging``).
+    """What staged evaluation simulated in the run (``gaitjax.robot.staging``), on the host.
 
     Attributes:
         candidates: candidates simulated short.
@@ -143,16 +157,17 @@ class StagingStats:
         unstaged_control_steps: what simulating every candidate whole would have cost.
     """
 
-    candidates: int = 0
-    whole: int = 0
-    control_steps: int = 0
-    unstaged_control_steps: int = 0
+    candidates: int
+    whole: int
+    control_steps: int
+    unstaged_control_steps: int
 
-    def add(self, candidates: int, whole: int, short_steps: int, steps: int) -> None:
-        self.candidates += candidates
-        self.whole += whole
-        self.control_steps += candidates * short_steps + whole * steps
-        self.unstaged_control_steps += candidates * steps
+    @classmethod
+    def of(cls, staged: Staged, short_steps: int, steps: int) -> StagingStats:
+        """The account of a state's counts, whose runs were ``short_steps`` and ``steps``
+        control steps long (Python ints: no int32 overflow)."""
+        candidates, whole = int(staged.candidates), int(staged.whole)
+        return cls(candidates, whole, candidates * short_steps + whole * steps, candidates * steps)
 
     @property
     def physics_saved(self) -> float:
@@ -207,10 +222,10 @@ class Engine:
             if cache_simulations and not simulator.pure and batch_free
             else None
         )
-        #: staged evaluation (``gaitjax.robot.staging``): its jitted judge of short runs and
-        #: what it simulated in this call, or None where it is off.
-        self.staging = StagingStats() if fitness.staged_seconds else None
-        self._judge = jax.jit(self._short_run) if self.staging is not None else None
+        #: staged evaluation (``gaitjax.robot.staging``), and its jitted judge of short runs;
+        #: what it simulated is counted in the state (``RunState.staged``).
+        self.staged = bool(fitness.staged_seconds)
+        self._judge = jax.jit(self._short_run) if self.staged else None
         self.schedule: list[str] = algorithm.schedule()
         # With several devices the simulator splits the physics over them; the state
         # stays whole on every device (see gaitjax.sim.sharding).
@@ -271,7 +286,14 @@ class Engine:
             trajectory=jnp.zeros((steps, POSITION_DIMS), jnp.float32),
         )
         zero = jnp.int32(0)
-        return self.place(RunState(key, zero, zero, zero, zero, best, algo))
+        return self.place(RunState(key, zero, zero, zero, zero, Staged(zero, zero), best, algo))
+
+    def staging_stats(self, state: RunState) -> StagingStats | None:
+        """Staged evaluation's account of a run so far; None where it is off."""
+        if not self.staged:
+            return None
+        short = staging.short_steps(self.fitness)
+        return StagingStats.of(jax.device_get(state.staged), short, self.builder.steps)
 
     def place(self, state: RunState) -> RunState:
         """Puts a state (fresh or restored) where the steps expect it."""
@@ -290,7 +312,7 @@ class Engine:
         ask, tell = self.steps[phase]
         key, batch, targets = ask(state, self.params)
         physics = self.simulator.physics if self.cache is None else self.cache
-        if self.staging is None:
+        if not self.staged:
             return tell(state, key, batch, targets, physics(_host(targets)))
         return tell(state, key, batch, targets, *self._staged_physics(physics, targets))
 
@@ -308,7 +330,6 @@ class Engine:
         whole = physics(targets[stood])
         raw = np.zeros((targets.shape[0], *whole.shape[1:]), whole.dtype)
         raw[stood] = whole
-        self.staging.add(len(stood), int(stood.sum()), short_steps, targets.shape[1])
         return raw, short
 
     # -- the halves of a step ----------------------------------------------------
@@ -339,6 +360,12 @@ class Engine:
             generation=state.generation + int(phase.counts_generation),
             simulations=state.simulations + phase.batch,
             diverged=state.diverged + diverged,
+            staged=state.staged
+            if short is None
+            else Staged(
+                state.staged.candidates + phase.batch,
+                state.staged.whole + jnp.sum(short.stood).astype(jnp.int32),
+            ),
             best=best,
             algo=algo,
         )

@@ -99,15 +99,13 @@ class Checkpointer:
         self._manager.reload()
         return sorted(self._manager.all_steps())
 
-    def save(self, step: int, state: Any, config: dict, tallies: dict | None = None) -> None:
+    def save(self, step: int, state: Any, config: dict) -> None:
         """Starts writing step ``step``; it is on disk after ``wait`` or ``close``.
 
         Args:
             step: the schedule's step.
             state: the engine's state, a pytree of arrays.
             config: the run's settings, checked on restore.
-            tallies: host-side counts of the run so far (staged evaluation's), JSON;
-                ``tallies`` gives them back.
         """
         with self._writing():  # orbax raises a failed background save at the next one
             self._manager.save(
@@ -115,7 +113,6 @@ class Checkpointer:
                 args=ocp.args.Composite(
                     state=ocp.args.StandardSave(state),
                     config=ocp.args.JsonSave(config),
-                    tallies=ocp.args.JsonSave(tallies or {}),
                 ),
                 force=True,
             )
@@ -134,16 +131,6 @@ class Checkpointer:
             code = refused.errno
             reason = refused.strerror or (os.strerror(code) if code else str(refused))
             raise OSError(code, reason, str(self.directory)) from None
-
-    def tallies(self, step: int) -> dict:
-        """The ``tallies`` saved with ``step``; empty for a checkpoint written without."""
-        try:
-            saved = self._manager.restore(
-                step, args=ocp.args.Composite(tallies=ocp.args.JsonRestore())
-            ).tallies
-        except Exception:  # noqa: BLE001 - a checkpoint of an older gaitjax has none
-            return {}
-        return saved if isinstance(saved, dict) else {}
 
     def wait(self) -> None:
         """Returns when every save started so far is on disk."""

@@ -24,7 +24,7 @@ import numpy as np
 
 from gaitjax import config as cfg
 from gaitjax.errors import UsageError, shell_path
-from gaitjax.evolution.engine import Engine, RunState, StagingStats, StepStats
+from gaitjax.evolution.engine import Engine, RunState, StepStats
 from gaitjax.evolution.registry import PAPER_NAMES
 from gaitjax.robot.rules import evaluation_rules
 from gaitjax.runs import rundir
@@ -138,19 +138,7 @@ def result_record(config: cfg.Config, engine: Engine, state: RunState, wall_s: f
         "diverged": int(state.diverged),
         "generations": int(state.generation),
         "wall_seconds": round(wall_s, 3),
-    } | ({"staging": staging_record(engine.staging)} if engine.staging is not None else {})
-
-
-def _restored_staging(tallies: dict) -> StagingStats:
-    """Staged evaluation's counts as a checkpoint saved them; zero where it has none
-    (one of an older gaitjax, whose resumed runs count from the resume)."""
-    saved = tallies.get("staging")
-    fields = [f.name for f in dataclasses.fields(StagingStats)]
-    if not isinstance(saved, dict) or sorted(saved) != sorted(fields):
-        return StagingStats()
-    if not all(isinstance(saved[f], int) and saved[f] >= 0 for f in fields):
-        return StagingStats()
-    return StagingStats(**saved)
+    } | ({"staging": staging_record(stats)} if (stats := engine.staging_stats(state)) else {})
 
 
 def staging_record(stats) -> dict:
@@ -423,8 +411,6 @@ def _run(
                 check=lambda saved: _refuse_other_settings(config, saved, out, "checkpoint"),
             )
             state = engine.place(state)
-            if engine.staging is not None:  # counted since the start, not since the resume
-                engine.staging = _restored_staging(checkpointer.tallies(done))
             finished = _finished_result(out) if done == engine.total_steps else None
             if finished is not None:  # its files stand as they are
                 return RunResult(out, finished=True, steps=done, result=finished)
@@ -476,8 +462,7 @@ def _run(
                 history.sync()
             # Marked first: an interrupt during the save must not save the step again.
             saved = step
-            tallies = {} if engine.staging is None else {"staging": vars(engine.staging)}
-            checkpointer.save(step, state, record["config"], tallies)
+            checkpointer.save(step, state, record["config"])
             schedule.saved()
 
         try:
