@@ -64,3 +64,27 @@ def test_the_readme_is_one_screenful_and_its_links_resolve():
     for link in links:
         if "://" not in link:
             assert (ROOT / link).exists(), f"README links to {link}, which does not exist"
+
+
+def test_the_package_layout_table_names_every_module_of_its_folders():
+    """The layout table of docs/concepts/algorithms.md: where a row lists a folder's
+    modules, it lists each one there is, and no other."""
+    import re
+
+    table = (ROOT / "docs" / "concepts" / "algorithms.md").read_text()
+    rows = re.findall(r"^\| `([a-z_/]+)/` \| (.*) \|$", table, re.MULTILINE)
+    assert {"gaitjax", "cli", "runs", "evolution", "robot", "sim", "analysis"} <= {
+        folder for folder, _ in rows
+    }
+    checked = 0
+    for folder, cell in rows:
+        named = set(re.findall(r"`([a-z_]+\.py)`", cell)) - {"__init__.py"}
+        if not named:
+            continue
+        where = ROOT / "gaitjax" / ("" if folder == "gaitjax" else folder)
+        there = {p.name for p in where.glob("*.py")} - {"__init__.py"}
+        assert named == there, (folder, sorted(named ^ there))
+        checked += 1
+    assert checked >= 7
+    top = {p.name for p in (ROOT / "gaitjax").glob("*.py")}
+    assert len(top) <= 12, sorted(top)  # at most 12 modules at the top of the package
