@@ -20,8 +20,11 @@ import signal
 import sys
 from collections.abc import Sequence
 
-from gaitjax.cli.args import quiet_xla_logs, run_command
-from gaitjax.cli.display import gl_setting_error
+try:  # a Ctrl-C in the first moments, while Python imports NumPy, is no traceback
+    from gaitjax.cli.args import quiet_xla_logs, run_command
+    from gaitjax.cli.display import gl_setting_error
+except KeyboardInterrupt:
+    sys.exit(sys.stderr.write("gaitjax: interrupted\n") and 130)
 
 #: Subcommand -> (module whose ``main(argv, prog)`` runs it, one-line description).
 COMMANDS = {

@@ -192,9 +192,15 @@ class Config:
             raise ValueError(f"unknown algo {self.algo!r}{hint} (one of {', '.join(ALGORITHMS)})")
         if self.scale not in SCALES:
             raise ValueError(f"unknown scale {self.scale!r} (one of {', '.join(SCALES)})")
-        if not (isinstance(self.seed, int) and 0 <= self.seed <= MAX_SEED):
+        if isinstance(self.seed, numbers.Integral) and not isinstance(self.seed, bool):
+            object.__setattr__(self, "seed", int(self.seed))  # numpy's ints as Python's
+        if isinstance(self.seed, bool) or not (
+            isinstance(self.seed, int) and 0 <= self.seed <= MAX_SEED
+        ):
             # JAX's PRNG takes 32 bits of a seed: larger ones would alias smaller ones.
-            raise ValueError(f"seed must be a whole number from 0 to {MAX_SEED}, got {self.seed}")
+            raise ValueError(
+                f"seed must be a whole number from 0 to {MAX_SEED}, got {self.seed!r}"
+            )
         for key, value in _leaves(self, ""):
             _check_number(key, value)
         if self.decomposition == "coevolution":

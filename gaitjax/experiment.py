@@ -7,11 +7,16 @@ from __future__ import annotations
 
 import sys
 
-from gaitjax.cli.args import quiet_xla_logs
+try:  # a Ctrl-C while Python imports (NumPy, JAX: seconds) is one line, no traceback
+    from gaitjax.cli.args import quiet_xla_logs
 
-quiet_xla_logs()  # XLA reads its log level when jax is imported
+    quiet_xla_logs()  # XLA reads its log level when jax is imported
 
-from gaitjax.cli.run import main  # noqa: E402
+    from gaitjax.cli.run import main
+except KeyboardInterrupt:
+    if __name__ != "__main__":
+        raise
+    sys.exit(sys.stderr.write("python -m gaitjax.experiment: interrupted\n") and 130)
 
 __all__ = ["main"]
 

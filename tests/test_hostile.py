@@ -849,6 +849,9 @@ def test_the_grid_gives_each_run_one_thread_setting():
         (lambda c: cfg.from_dict(None), cfg.ConfigError, "mapping of sections"),
         (lambda c: cfg.override(c, [("seed", 1)]), cfg.ConfigError, "map dotted keys"),
         (lambda c: cfg.default_config(algo=5), cfg.ConfigError, "algo is a name"),
+        (lambda c: cfg.default_config("sine", seed=True), cfg.ConfigError, "got True"),
+        (lambda c: run_experiment(c, Path("x"), callback=5), TypeError, "callback must be"),
+        (lambda c: run_experiment(c, 5), TypeError, "out must be a path"),
         (lambda c: run_experiment(cfg.as_dict(c), Path("x")), TypeError, "from_dict"),
         (
             lambda c: cfg.from_dict(cfg.as_dict(c) | {"seed": "3"}),
@@ -1155,3 +1158,90 @@ def test_a_read_only_run_is_refused_in_one_line_by_every_command(read_only, stop
         assert code == 2 and out == "" and err.count("\n") == 1, (argv, out, err)
         assert needle in err and "Traceback" not in err
     assert listing(folder) == before
+
+
+def test_the_grid_passes_a_stop_on_to_its_runs_and_starts_no_other(tmp_path):
+    """``kill GRID`` (SIGTERM to the grid alone) reaches each run under way, once, as
+    SIGTERM; a run not yet started is not started.  Runs live in sessions of their own,
+    so a terminal's Ctrl-C reaches them only through the grid, once."""
+    import signal
+    import threading
+    import time
+
+    from gaitjax.runs.grid import Children
+
+    children = Children()
+    marker = tmp_path / "got"
+    child = (
+        "import os, signal, sys, time\n"
+        f"signal.signal(signal.SIGTERM, lambda s, f: (open({str(marker)!r}, 'w').write("
+        "str(os.getsid(0) == os.getpid())), sys.exit(143)))\n"
+        f"open({str(tmp_path / 'up')!r}, 'w').close()\n"
+        "time.sleep(60)\n"
+    )
+    codes = []
+    worker = threading.Thread(
+        target=lambda: codes.append(children.run([sys.executable, "-c", child]))
+    )
+    worker.start()
+    deadline = time.monotonic() + 60
+    while not (tmp_path / "up").exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    children.stop(signal.SIGTERM)
+    worker.join(timeout=60)
+    assert codes == [143] and marker.read_text() == "True"  # stopped, in its own session
+    assert children.run([sys.executable, "-c", "pass"]) is None  # none starts after a stop
+
+
+def test_a_run_whose_progress_cannot_be_shown_still_finishes(tmp_path, monkeypatch, capsys):
+    """Stderr on a full disk (``2>/dev/full``) or closed: the progress display falls
+    silent, and the run finishes, no cache entry discarded."""
+    import errno
+
+    class Full:
+        def write(self, text):
+            raise OSError(errno.ENOSPC, "No space left on device")
+
+        def flush(self):
+            raise OSError(errno.ENOSPC, "No space left on device")
+
+        def isatty(self):
+            return False
+
+    monkeypatch.setattr(sys, "stderr", Full())
+    out = tmp_path / "run"
+    assert main([a for a in SINE if a != "--quiet"] + ["--out", str(out)]) == 0
+    assert (out / "result.json").is_file()
+    assert "best fitness" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "env, needle",
+    [
+        ({"JAX_ENABLE_X64": "1"}, "jax_enable_x64 is on"),
+        ({"JAX_DISABLE_JIT": "1"}, "jax_disable_jit is on"),
+        ({"JAX_PLATFORMS": "gpu"}, "JAX_PLATFORMS='gpu'"),
+    ],
+)
+def test_jax_settings_that_change_a_run_are_refused_before_any_file(env, needle, tmp_path):
+    out = tmp_path / "run"
+    done = subprocess.run(
+        [sys.executable, "-m", "gaitjax", "run", "--algo", "sine", "--scale", "smoke",
+         "--out", str(out)],
+        capture_output=True, text=True, env={**os.environ, **env}, timeout=300,
+    )  # fmt: skip
+    assert done.returncode == 2 and needle in done.stderr, done.stderr
+    assert done.stderr.count("\n") == 1 and not out.exists()
+
+
+def test_closed_standard_streams_are_no_traceback(tmp_path):
+    print_config = [sys.executable, "-m", "gaitjax", "run", "--algo", "sine", "--print-config"]
+    done = subprocess.run(print_config, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    assert done.returncode == 0
+    closed = subprocess.run(print_config, stdout=None, stderr=subprocess.PIPE, close_fds=True,
+                            pass_fds=(), preexec_fn=lambda: os.close(1))  # fmt: skip
+    assert closed.returncode == 0 and b"Traceback" not in closed.stderr, closed.stderr
+    bad = subprocess.run(
+        [*print_config[:-1], "--seed", "x"], stdout=subprocess.PIPE, preexec_fn=lambda: os.close(2)
+    )
+    assert bad.returncode == 2

@@ -69,6 +69,9 @@ BACKWARD_BEYOND = 135.0
 MAX_SECONDS = 3600.0
 #: The farthest waypoint, block edges from the start: 100 times the paper's target.
 MAX_DISTANCE = 4000.0
+#: The most waypoints: each costs a decision per segment (about 15 ms measured), and a
+#: path of more is no navigation task (20,000 ran past two minutes).
+MAX_WAYPOINTS = 1000
 
 
 class Executor(Protocol):
@@ -234,6 +237,8 @@ def checked_waypoints(points) -> np.ndarray:
         raise UsageError("--waypoints must be one or more pairs of finite numbers")
     if np.abs(points).max() > MAX_DISTANCE:
         raise UsageError(f"--waypoints must lie within {MAX_DISTANCE:g} block edges of the start")
+    if len(points) > MAX_WAYPOINTS:
+        raise UsageError(f"--waypoints: {len(points):,} waypoints; give at most {MAX_WAYPOINTS:,}")
     return points
 
 

@@ -104,12 +104,29 @@ def run_command(prog: str, command: Callable[[], int | None]) -> int:
     Returns:
         The command's exit status (0 where it returned None).
     """
+    # A closed stream (``>&-``, ``2>&-``) is None in Python: what would go there goes
+    # nowhere, and the command still does its work.
+    for name in ("stdout", "stderr"):
+        if getattr(sys, name) is None:
+            setattr(sys, name, open(os.devnull, "w"))  # noqa: SIM115 (for the process's life)
     ended: SystemExit | None = None
     try:
         try:
             status = command()
         except SystemExit as exit_info:  # argparse's --help and its one-line errors
             ended, status = exit_info, None
+        except RuntimeError as error:
+            # JAX_PLATFORMS naming a platform this machine lacks (gpu, tpu, a typo):
+            # JAX raises this when the command first asks for a device.
+            if "Unable to initialize backend" not in str(error):
+                raise
+            named = os.environ.get("JAX_PLATFORMS", "")
+            print(
+                f"{prog}: error: JAX cannot start the platform JAX_PLATFORMS={named!r} asks "
+                f"for here ({str(error).splitlines()[0][:200]}); unset it or name cpu",
+                file=sys.stderr,
+            )
+            return 2
         sys.stdout.flush()
     except BrokenPipeError:  # its reader went away: ``gaitjax report runs | head``
         return reader_gone()

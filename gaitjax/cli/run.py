@@ -9,6 +9,7 @@ itself is the library function ``gaitjax.runs.loop.run_experiment``.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import datetime
 import json
 import logging
@@ -254,18 +255,34 @@ def _progress_bar(
         if bar is not None:
             bar.close()
 
-    return started, update, close
+    def quietly(show: Callable) -> Callable:
+        """``show``, silenced for good once its output fails (stderr on a full disk, a
+        closed terminal): the display is no reason to lose a run."""
+        broken = []
+
+        def shown(*args) -> None:
+            if broken:
+                return
+            try:
+                show(*args)
+            except (OSError, ValueError):  # ValueError: a write to a closed file
+                broken.append(True)
+
+        return shown
+
+    return quietly(started), quietly(update), quietly(close)
 
 
 class StopRequest:
-    """Turns the first SIGINT or SIGTERM into a request to stop after the running step.
+    """Turns the first SIGINT, SIGTERM or SIGHUP into a request to stop after the running step.
 
     The run then checkpoints its last step and returns; raising from the signal handler
     instead could land anywhere, in a checkpoint write or in a callback of JAX's that
     swallows exceptions.  A second signal acts at once (Ctrl-C raises, SIGTERM kills).
     """
 
-    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+    #: SIGHUP too: a closed terminal or SSH session is the commonest end of a run.
+    SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
     def __init__(self):
         self.signum: int | None = None
@@ -343,7 +360,8 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
             def announce(start: Start) -> None:
                 started.append(start)
                 if not args.quiet:
-                    print(_start_line(parser.prog, config, start), file=sys.stderr, flush=True)
+                    with contextlib.suppress(OSError, ValueError):  # stderr full or closed
+                        print(_start_line(parser.prog, config, start), file=sys.stderr, flush=True)
                     started_bar(start)
 
             try:
@@ -398,7 +416,8 @@ def _run_recompiling(
         return run_experiment(config, out, resume=resume, callback=callback, on_start=on_start)
     except (GaitjaxError, OSError):
         raise
-    except Exception as error:  # noqa: BLE001 - whatever a damaged program raises
+    except (AssertionError, RuntimeError) as error:  # what a damaged program raises (XLA's
+        # errors are RuntimeErrors); another exception is a bug, no cache entry's
         discarded = jit_cache.discard_loaded()
         if not discarded:
             raise

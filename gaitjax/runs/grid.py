@@ -30,8 +30,10 @@ from __future__ import annotations
 import concurrent.futures
 import json
 import os
+import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import NamedTuple
@@ -115,14 +117,64 @@ def run_one(job: Job, die_with_parent: bool = False) -> tuple[Path, int, float]:
     with open(job.log, "a") as out:
         out.write(f"$ {shown(cmd)}\n")
         out.flush()
-        code = subprocess.run(
+        code = CHILDREN.run(
             cmd,
             cwd=CHECKOUT,
             stdout=out,
             stderr=subprocess.STDOUT,
             preexec_fn=_die_with_parent if die_with_parent else None,
-        ).returncode
+        )
     return job.run, code, time.perf_counter() - start
+
+
+class Children:
+    """The grid's runs under way, each in a session of its own, and the signal that
+    asked them to stop.
+
+    The grid owns its runs' signals: a Ctrl-C, a SIGTERM (``kill``, ``timeout``) or a
+    SIGHUP (a closed terminal) to the grid reaches each run once, as a SIGINT or a
+    SIGTERM, and each checkpoints its step and exits; no queued run starts.  Before,
+    a SIGTERM to the grid alone ended it at once and left its runs going, orphaned.
+    """
+
+    def __init__(self):
+        self._lock = threading.Lock()
+        self._running: set[subprocess.Popen] = set()
+        self.signum: int | None = None
+
+    def run(self, cmd: list, **popen) -> int | None:
+        """Runs ``cmd`` to its end; its exit status, or None where the grid was asked
+        to stop before it started."""
+        with self._lock:
+            if self.signum is not None:
+                return None
+            proc = subprocess.Popen(cmd, start_new_session=True, **popen)
+            self._running.add(proc)
+        try:
+            return proc.wait()
+        finally:
+            with self._lock:
+                self._running.discard(proc)
+
+    def stop(self, signum: int, frame=None) -> None:
+        """The signal handler: pass the stop on to every run under way."""
+        with self._lock:
+            self.signum = signum
+            for proc in self._running:
+                proc.send_signal(signal.SIGINT if signum == signal.SIGINT else signal.SIGTERM)
+
+
+CHILDREN = Children()
+#: The signals the grid passes on to its runs.
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
+class Interrupted(Exception):  # noqa: N818 (a signal, not an error)
+    """The grid stopped on a signal; its runs checkpointed."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
 
 
 def _die_with_parent() -> None:
@@ -199,13 +251,13 @@ def main(
     """Runs the grid; returns the exit status: 0, 1 if a run failed, 2 for bad input."""
     try:
         return _main(argv, prog, default_results)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, Interrupted) as stopped:
         print(
             f"{prog}: interrupted; runs that had started are checkpointed: start the same "
             "command again to resume them",
             file=sys.stderr,
         )
-        return 130
+        return 128 + getattr(stopped, "signum", signal.SIGINT)
     except OSError as error:  # an unwritable results folder, a full disk: one line
         print(f"{prog}: error: {os_error_line(error)}", file=sys.stderr)
         return 2
@@ -308,19 +360,25 @@ def _main(argv: list[str] | None, prog: str, default_results: Path) -> int:
         finished = run_on_ray(todo, args.ray)
     else:
         finished = _run_locally(todo, args.jobs)
-    return _report_runs(finished, len(todo), args.results)
+    status = _report_runs(finished, len(todo), args.results)
+    if CHILDREN.signum is not None:
+        raise Interrupted(CHILDREN.signum)
+    return status
 
 
 def _run_locally(todo: list[Job], jobs: int):
     """Runs ``todo``, ``jobs`` at once; yields ``(run, exit status, seconds)`` as each ends."""
     pool = concurrent.futures.ThreadPoolExecutor(max_workers=jobs)
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = {s: signal.signal(s, CHILDREN.stop) for s in STOP_SIGNALS} if main_thread else {}
     try:
         futures = [pool.submit(run_one, job) for job in todo]
         for future in concurrent.futures.as_completed(futures):
             yield future.result()
     finally:
-        # Interrupted: start no queued run (those going checkpoint on their SIGINT).
         pool.shutdown(wait=True, cancel_futures=True)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
 
 
 def _report_runs(finished, count: int, results: Path) -> int:
@@ -335,8 +393,12 @@ def _report_runs(finished, count: int, results: Path) -> int:
     failed = elsewhere = 0
     with tqdm(total=count, unit="run", dynamic_ncols=True, disable=not count) as bar:
         for run, code, seconds in finished:
+            if code is None:  # asked to stop before it started
+                continue
             if code == 0:
                 status = "done"
+            elif CHILDREN.signum is not None and not (run / "result.json").exists():
+                status = "interrupted, checkpointed (the next start resumes it)"
             elif rundir.in_use(run):
                 status, elsewhere = "running elsewhere (another process holds it)", elsewhere + 1
             elif (run / "result.json").exists():

@@ -345,6 +345,11 @@ def run_experiment(
             f"config must be a gaitjax Config (gaitjax.default_config, or config.from_dict "
             f"for a dict), got {type(config).__name__}"
         )
+    if not isinstance(out, str | os.PathLike):
+        raise TypeError(f"out must be a path (str or pathlib.Path), got {type(out).__name__}")
+    for name, function in (("callback", callback), ("on_start", on_start)):
+        if function is not None and not callable(function):
+            raise TypeError(f"{name} must be a function or None, got {type(function).__name__}")
     out = Path(out)
     if resume not in (True, False, "auto"):
         raise UsageError(f"resume must be True, False or 'auto', got {resume!r}")

@@ -47,6 +47,8 @@ class RunDir:
     """
 
     def __init__(self, path: str | Path, needs: tuple[str, ...] = ()):
+        if not isinstance(path, str | os.PathLike):
+            raise TypeError(f"path must be a str or pathlib.Path, got {type(path).__name__}")
         self.path = Path(path)
         if not self.path.is_dir():
             raise RunError(

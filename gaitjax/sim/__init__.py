@@ -39,10 +39,22 @@ def check_simulation(config: SimulationConfig) -> str:
 
     Raises:
         ConfigError: ``mjx_impl=warp`` on another backend than mjx, or without
-            warp-lang.
+            warp-lang; or JAX set to float64 or to no jit.
     """
     from gaitjax.config import ConfigError
 
+    # A run is a function of its config: these JAX settings change its arithmetic
+    # (float64 arrays, eager ops rounded otherwise), and no config.json records them.
+    for flag, variable in (
+        ("jax_enable_x64", "JAX_ENABLE_X64"),
+        ("jax_disable_jit", "JAX_DISABLE_JIT"),
+    ):
+        if getattr(jax.config, flag):
+            raise ConfigError(
+                f"JAX's {flag} is on ({variable}, or jax.config): gaitjax computes in "
+                f"float32 with jit, and runs and replays would not be what their config "
+                f"says; unset it"
+            )
     backend = resolve_backend(config.backend)
     if config.mjx_impl != "jax" and backend != "mjx":
         raise ConfigError(
