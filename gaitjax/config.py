@@ -198,9 +198,7 @@ class Config:
             isinstance(self.seed, int) and 0 <= self.seed <= MAX_SEED
         ):
             # JAX's PRNG takes 32 bits of a seed: larger ones would alias smaller ones.
-            raise ValueError(
-                f"seed must be a whole number from 0 to {MAX_SEED}, got {self.seed!r}"
-            )
+            raise ValueError(f"seed must be a whole number from 0 to {MAX_SEED}, got {self.seed!r}")
         for key, value in _leaves(self, ""):
             _check_number(key, value)
         if self.decomposition == "coevolution":

@@ -191,6 +191,10 @@ def _check_same(folder: Path, config: cfg.Config) -> None:
             raise RunError(f"{error}; move it away") from None
 
 
+#: How an interrupted primitive continues: this command again, which resumes it.
+AGAIN = "call the same command again to continue"
+
+
 def default_out(run: Path) -> Path:
     """``RUN-primitives`` beside the run (a run directory holds no other runs)."""
     run = run.resolve()
@@ -252,7 +256,7 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
             print(f"{task}: already finished in {folder}")
             continue
         if (folder / "config.json").is_file():
-            status = experiment.main(["--resume", str(folder), *quiet], prog=prog)
+            status = experiment.main(["--resume", str(folder), *quiet], prog=prog, again=AGAIN)
         else:
             record = json.loads(json.dumps(cfg.as_dict(config)))
             settings = cfg.command_settings(record, skip=HOW_TO_RUN)
@@ -263,10 +267,9 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
                     *(arg for setting in settings for arg in ("--set", setting)),
                 ],
                 prog=prog,
+                again=AGAIN,
             )  # fmt: skip
         if status != 0:
-            if status == 130 or status == 143:
-                print(f"{prog}: call the same command again to continue", file=sys.stderr)
             return status
     return 0
 

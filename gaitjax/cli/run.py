@@ -305,8 +305,15 @@ class StopRequest:
         self.signum = signum
 
 
-def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
-    """Runs the command; returns its exit status (2 for bad input)."""
+def main(argv: Sequence[str] | None = None, prog: str = PROG, again: str | None = None) -> int:
+    """Runs the command; returns its exit status (2 for bad input).
+
+    Args:
+        argv: the arguments, ``sys.argv[1:]`` when None.
+        prog: the command's name in messages.
+        again: how to continue an interrupted run, where a command that runs this one
+            has its own way (default: ``continue with --resume DIR``).
+    """
     parser = build_parser(prog)
     args = parser.parse_args(argv)
     # orbax logs through absl, warnings included, when it lists or cleans checkpoint
@@ -378,9 +385,9 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
             print(f"{parser.prog}: error: {os_error_line(error)}", file=sys.stderr)
             return 2
         except KeyboardInterrupt:
-            return _interrupted(parser.prog, out, signal.SIGINT)
+            return _interrupted(parser.prog, out, signal.SIGINT, again)
     if not run.finished:
-        return _interrupted(parser.prog, out, stop.signum or signal.SIGINT)
+        return _interrupted(parser.prog, out, stop.signum or signal.SIGINT, again)
     result = run.result
     saved = (
         f" ({run.cache.hits} of this call's {run.cache.simulations} from the cache)"
@@ -433,8 +440,9 @@ def _run_recompiling(
     )
 
 
-def _interrupted(prog: str, out: Path | None, signum: int) -> int:
+def _interrupted(prog: str, out: Path | None, signum: int, again: str | None = None) -> int:
     resumable = out is not None and (out / "config.json").is_file()
     hint = f"; continue with --resume {shell_path(out)}" if resumable else "; nothing was kept"
+    hint = f"; {again}" if again is not None and resumable else hint
     print(f"{prog}: interrupted{hint}", file=sys.stderr)
     return 128 + signum
