@@ -23,7 +23,7 @@ import jax
 import numpy as np
 
 from gaitjax import config as cfg
-from gaitjax.errors import UsageError, shell_path
+from gaitjax.errors import RunError, UsageError, shell_path
 from gaitjax.evolution.engine import Engine, RunState, StepStats
 from gaitjax.evolution.registry import PAPER_NAMES
 from gaitjax.robot.rules import evaluation_rules
@@ -213,7 +213,7 @@ def _claim(out: Path, resume: bool):
         yield
 
 
-def _restart_warning(out: Path, steps: int) -> None:
+def _restart_warning(out: Path) -> None:
     """A resume without any checkpoint: refused for a finished run, else said aloud."""
     if (out / "result.json").exists():
         raise UsageError(
@@ -221,8 +221,8 @@ def _restart_warning(out: Path, steps: int) -> None:
             f"resume (its result.json stands)"
         )
     try:
-        rows = len(rundir.read_history(out / "history.csv", steps))
-    except (OSError, ValueError):
+        rows = len(RunDir(out).history)
+    except RunError:
         rows = 0
     if rows:
         warnings.warn(
@@ -259,8 +259,8 @@ def _set_aside_result(out: Path, done: int, steps: int) -> None:
 def _finished_result(out: Path) -> dict | None:
     """A finished run's ``result.json``; None if it has none that reads (it is rewritten)."""
     try:
-        result = rundir.read_json(out / "result.json")
-    except (OSError, ValueError):
+        result = RunDir(out).result
+    except RunError:
         return None
     if not isinstance(result, dict) or not isinstance(result.get("paper_name"), str):
         return None
@@ -403,7 +403,7 @@ def _run(
     if folder.exists() and not folder.is_dir():
         raise UsageError(f"cannot use {out}: {folder} is not a folder")
     if resume and primary and not finished_steps(folder):
-        _restart_warning(out, config.most_steps)
+        _restart_warning(out)
     try:
         checkpointer = Checkpointer(folder, keep=config.run.keep_checkpoints)
     except CheckpointError as error:
