@@ -137,7 +137,7 @@ def test_a_bad_out_or_video_is_refused_before_the_walk(tmp_path, capsys):
 def test_a_missing_run_is_one_line_and_status_2(tmp_path, capsys):
     assert main([str(tmp_path / "no-run"), "--waypoints", "0,10"]) == 2
     err = capsys.readouterr().err.strip()
-    assert "no config.json" in err and len(err.splitlines()) == 1
+    assert "no such run directory" in err and len(err.splitlines()) == 1
 
 
 def test_a_simulation_that_blows_up_is_said_to_have_diverged(tmp_path):

@@ -26,7 +26,7 @@ from gaitjax.analysis.navigate import follow_waypoints
 from gaitjax.analysis.navigate import main as navigate
 from gaitjax.analysis.replay import replay_run
 from gaitjax.cli.run import main as experiment
-from gaitjax.errors import UsageError
+from gaitjax.errors import RunError, UsageError
 from gaitjax.evolution.engine import Engine
 from gaitjax.runs.loop import run_experiment
 from gaitjax.sim.standin import StandInSimulator
@@ -107,7 +107,7 @@ def test_primitives_run_replay_skip_when_done_and_resume_when_cut_short(
     record = json.loads((edited / "config.json").read_text())
     record["config"]["primitive"]["legs"] = json.dumps([["t", "t", "t"]])
     (edited / "config.json").write_text(json.dumps(record))
-    with pytest.raises(UsageError, match="none of the frozen legs"):
+    with pytest.raises(RunError, match="none of the frozen legs"):
         replay_run(edited)
     capsys.readouterr()
     assert main([*argv, "--quiet"]) == 0

@@ -256,7 +256,7 @@ def _drop_history_column(column):
 @pytest.mark.parametrize(
     ("damage", "needle"),
     [
-        (_damage_result, "unreadable run"),
+        (_damage_result, "result.json: not JSON"),
         (_drop_fitness, "'fitness' is missing"),
         (_other_target, "other settings for fitness.target"),
         (_misnamed, "holds the run of sine seed 1"),
@@ -270,7 +270,7 @@ def _drop_history_column(column):
         (_edit_history("median", "-1"), "below 0"),
         (_drop_history_column("walkers_mean"), "but not all"),
         (_write_file("best_trajectory.npy", b"garbage"), "best_trajectory.npy: unreadable"),
-        (_write_file("best_trajectory.npy", None), "best_trajectory.npy: unreadable"),
+        (_write_file("best_trajectory.npy", None), "best_trajectory.npy: missing"),
         (_save_array("best_trajectory.npy", np.zeros((5, 2))), "shaped (steps, 3)"),
     ],
 )
