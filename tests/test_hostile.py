@@ -796,7 +796,7 @@ def test_negative_waypoints_are_values_not_options(tmp_path, capsys):
     assert parser.parse_args(["--waypoints", "1,2", "--", "--waypoints"]).run == Path("--waypoints")
     # Past the parser: the run is looked for, not "expected one argument".
     assert navigate([str(tmp_path / "none"), "--waypoints", "-5,5;-5.5,-2"]) == 2
-    assert "no config.json" in capsys.readouterr().err
+    assert "no such run directory" in capsys.readouterr().err
 
 
 def test_a_navigation_on_a_full_disk_keeps_the_earlier_one(tmp_path, monkeypatch):

@@ -388,7 +388,9 @@ def test_importing_the_report_changes_nothing_process_wide():
 def test_the_runner_refuses_to_mix_commits_in_one_results_folder(tmp_path):
     stranger = tmp_path / "smoke" / "sine" / "seed7"
     stranger.mkdir(parents=True)
-    (stranger / "config.json").write_text('{"code": {"commit": "deadbeef", "dirty": false}}')
+    (stranger / "config.json").write_text(
+        '{"config": {}, "code": {"commit": "deadbeef", "dirty": false}}'
+    )
     done = subprocess.run(
         [sys.executable, "experiments/run.py", "--scale", "smoke", "--results", str(tmp_path)],
         cwd=ROOT,
