@@ -20,6 +20,7 @@ def test_every_benchmark_has_a_tiny_mode():
         assert "--tiny" in (ROOT / "benchmarks" / name).read_text(), name
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", BENCHMARKS)
 def test_benchmark_runs_in_tiny_mode(name, tmp_path):
     extra = ["--markdown", str(tmp_path / "out.md")] if name == "throughput.py" else []

@@ -49,6 +49,7 @@ def one_device(tmp_path_factory):
     return result(run)
 
 
+@pytest.mark.slow
 def test_two_devices_give_the_result_of_one(one_device, tmp_path):
     run = tmp_path / "run"
     finish(experiment(run, env={"XLA_FLAGS": "--xla_force_host_platform_device_count=2"}))
@@ -61,6 +62,7 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+@pytest.mark.slow
 def test_two_processes_run_one_experiment_together(one_device, tmp_path):
     run = tmp_path / "run"
     join = ["--coordinator", f"127.0.0.1:{free_port()}", "--num-processes", "2"]
@@ -95,6 +97,7 @@ for algo in ALGORITHMS:
 """
 
 
+@pytest.mark.slow
 def test_every_algorithm_ends_bit_for_bit_alike_on_one_and_on_two_devices():
     digests = []
     for devices in (1, 2):
