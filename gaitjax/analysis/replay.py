@@ -37,7 +37,7 @@ from gaitjax.cli.args import (
 from gaitjax.cli.display import choose_gl_for
 from gaitjax.errors import GaitjaxError, RunError, UsageError, cli_line
 from gaitjax.runs import rundir
-from gaitjax.runs.reader import GENOME_FILE, RunDir
+from gaitjax.runs.reader import RunDir
 
 if TYPE_CHECKING:
     from gaitjax.config import Config
@@ -163,7 +163,7 @@ def replay_run(run: Path, backend: str = "recorded") -> ReplayResult:
     from gaitjax.robot.fitness import check_extra_terms
     from gaitjax.sim import make_simulator
 
-    opened = RunDir(run, needs=("result.json", GENOME_FILE, "best_controls.npy"))
+    opened = RunDir(run, needs=("result.json", rundir.GENOME_FILE, "best_controls.npy"))
     config, record = opened.config, opened.record
     try:
         check_extra_terms(config.fitness)

@@ -29,7 +29,6 @@ if TYPE_CHECKING:
     from gaitjax.config import Config
     from gaitjax.robot.model import Robot
 
-GENOME_FILE = rundir.GENOME_FILE
 #: Joint targets per control step, and tracked coordinates.
 JOINTS, COORDINATES = 12, 3
 
@@ -142,13 +141,13 @@ class RunDir:
     @functools.cached_property
     def gait(self) -> Any:
         """The best gait at full precision (``best_genome.npz``), else None."""
-        if not self.has(GENOME_FILE):
+        if not self.has(rundir.GENOME_FILE):
             return None
         from gaitjax.evolution.engine import gait_template
         from gaitjax.runs.genome import load_genome
 
         template = gait_template(self.algorithm)
-        return self._read(load_genome, GENOME_FILE, template)
+        return self._read(load_genome, rundir.GENOME_FILE, template)
 
     @functools.cached_property
     def controls(self) -> np.ndarray | None:
