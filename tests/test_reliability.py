@@ -22,6 +22,7 @@ from hypothesis import strategies as st
 import gaitjax.gp as gp
 from gaitjax import config as cfg
 from gaitjax.cli.run import build_parser, main, resolve_config
+from gaitjax.errors import UsageError
 from gaitjax.robot.model import DEFAULT_MODEL_FILE
 from gaitjax.runs.checkpoint import Checkpointer
 from gaitjax.runs.loop import run_experiment
@@ -238,6 +239,25 @@ def test_no_readable_checkpoint_is_a_clear_error(tmp_path, capsys, stop_after):
         assert main(["--resume", str(run), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert "no readable checkpoint" in err and err.count("\n") == 1
+
+
+def test_a_run_whose_folder_is_moved_stops_and_resumes_where_it_went(reference_run, tmp_path):
+    """A folder renamed mid-run must not split the run: nothing is written at the old
+    path, the error names the new one, and a resume there ends as an uninterrupted run."""
+    run, moved = tmp_path / "run", tmp_path / "moved"
+    config = resolve_config(build_parser().parse_args([*SMOKE, *EVERY_STEP]))
+
+    def move_after_two(progress) -> bool:
+        if progress.step == 2:
+            run.rename(moved)
+        return False
+
+    with pytest.raises(UsageError, match=f"moved or removed.*it is now {moved}") as caught:
+        run_experiment(config, run, callback=move_after_two)
+    assert not run.exists()
+    assert f"--resume {moved}" in caught.value.cli
+    run_experiment(config, moved, resume=True)
+    same_result(reference_run, moved)
 
 
 # -- physics faults -------------------------------------------------------------------

@@ -62,3 +62,18 @@ def test_timestep_must_divide_the_control_period(tmp_path, robot):
     path.write_text(text)
     with pytest.raises(ValueError, match="does not divide"):
         load_robot(path)
+
+
+def test_a_relative_model_path_is_recorded_absolute(tmp_path, monkeypatch, robot):
+    """A run of ``--set simulation.model_file=mine.xml`` resumed or replayed from another
+    folder must find that file, not one of its name wherever the command starts."""
+    from gaitjax.config import default_config, override
+
+    (tmp_path / "mine.xml").write_bytes(robot.model_file.read_bytes())
+    monkeypatch.chdir(tmp_path)
+    config = override(default_config(), {"simulation.model_file": "mine.xml"})
+    assert config.simulation.model_file == str(tmp_path / "mine.xml")
+    # A shipped model keeps its bare name (valid when the checkout moves).
+    assert default_config().simulation.model_file == "crab_quadruped.xml"
+    monkeypatch.chdir("/")
+    assert load_robot(config.simulation.model_file).model_file == tmp_path / "mine.xml"

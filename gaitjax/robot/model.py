@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import importlib.resources
+import os
 from pathlib import Path
 
 import mujoco
@@ -123,6 +124,19 @@ def model_path(model_file: str | Path) -> Path:
     if len(path.parts) == 1 and (ASSETS / path).is_file():
         return ASSETS / path
     return path
+
+
+def recorded_model_name(model_file: str) -> str:
+    """A model setting as a run records it: a name shipped in ``ASSETS`` as it is, any
+    other relative path made absolute against the working directory of the moment.
+
+    A run resumed or replayed from another folder then finds the file the run was
+    made with (its sha256 checks that it is the same), instead of one of that name
+    beside wherever the command happens to start.
+    """
+    if not model_file or len(Path(model_file).parts) == 1 and (ASSETS / model_file).is_file():
+        return model_file
+    return os.path.abspath(model_file)
 
 
 def model_sha256(path: str | Path) -> str:

@@ -198,7 +198,7 @@ def _claim(out: Path, resume: bool):
         out.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise UsageError(f"cannot write the run directory {out}: {error.strerror}") from None
-    with rundir.RunLock(out):
+    with rundir.RunLock(out) as lock:
         # Checked again under the lock: another start may have got there first.
         _check_directory(out, resume)
         rundir.remove_temporaries(out)
@@ -210,7 +210,7 @@ def _claim(out: Path, resume: bool):
                     f"cut short); moved them to {aside.name}/",
                     stacklevel=3,
                 )
-        yield
+        yield lock
 
 
 def _restart_warning(out: Path) -> None:
@@ -378,14 +378,13 @@ def run_experiment(
         raise UsageError(str(error)) from None
 
     with contextlib.ExitStack() as claimed:
-        if primary:
-            claimed.enter_context(_claim(out, resume))
+        lock = claimed.enter_context(_claim(out, resume)) if primary else None
         if resume:
             _refuse_other_settings(config, RunDir(out).record["config"], out, "")
             record = resumed_record(out / rundir.CONFIG, record)
         elif primary:
             _write(rundir.write_json, out / rundir.CONFIG, record)
-        return _run(config, out, resume, callback, on_start, engine, record, primary)
+        return _run(config, out, resume, callback, on_start, engine, record, lock)
 
 
 def _run(
@@ -396,9 +395,16 @@ def _run(
     on_start: Callable[[Start], None] | None,
     engine: Engine,
     record: dict,
-    primary: bool,
+    lock: rundir.RunLock | None,
 ) -> RunResult:
-    """The run itself, in a claimed directory whose ``config.json`` is written (fresh)."""
+    """The run itself, in a claimed directory whose ``config.json`` is written (fresh).
+
+    ``lock`` is the directory's lock where this process writes the run's files (the
+    primary process), else None.  Before every save it checks that the directory is
+    still where the run started (``RunLock.check_in_place``): a run whose folder was
+    moved stops rather than write its checkpoints and result beside the moved half.
+    """
+    primary = lock is not None
     folder = out / "checkpoints"
     if folder.exists() and not folder.is_dir():
         raise UsageError(f"cannot use {out}: {folder} is not a folder")
@@ -408,6 +414,7 @@ def _run(
         checkpointer = Checkpointer(folder, keep=config.run.keep_checkpoints)
     except CheckpointError as error:
         raise UsageError(f"cannot use {out}: {error}") from None
+    stopping = False
     try:
         done = 0
         if resume and checkpointer.steps():
@@ -463,6 +470,8 @@ def _run(
 
         def checkpoint(step: int) -> None:
             nonlocal saved
+            if lock is not None:
+                lock.check_in_place()
             if history is not None:
                 history.sync()
             # Marked first: an interrupt during the save must not save the step again.
@@ -503,16 +512,27 @@ def _run(
             # if its history row is written (else the one before, from the checkpoint).
             step = int(state.step)
             if step > saved and (history is None or history.last_step == step):
-                checkpoint(step)
+                with contextlib.suppress(UsageError):  # moved: nowhere to save it
+                    checkpoint(step)
             raise
         finally:
             if history is not None:
                 history.close()
+    except BaseException:
+        stopping = True
+        raise
     finally:
-        checkpointer.close()
+        try:
+            checkpointer.close()
+        except OSError:
+            # A background save that fails as the run stops anyway (its folder moved,
+            # the disk full) must not hide why it stopped; the resume point is earlier.
+            if not stopping:
+                raise
     wall = elapsed0 + time.perf_counter() - start
     result = result_record(config, engine, state, wall)
     if primary:
+        lock.check_in_place()
         best = jax.device_get(state.best)
         _write(rundir.write_npy, out / "best_controls.npy", best.controls)
         _write(rundir.write_npy, out / "best_trajectory.npy", best.trajectory)

@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from gaitjax.errors import UsageError
+from gaitjax.errors import UsageError, shell_path
 
 HISTORY_COLUMNS = (
     "step",
@@ -697,6 +697,32 @@ class RunLock:
             ) from None
         self._file = file
         return self
+
+    def check_in_place(self) -> None:
+        """Raises ``UsageError`` where the run directory was moved, replaced or removed
+        since the lock was taken: its path no longer holds this lock file, so whatever
+        the run wrote there now would split the run in two folders."""
+        held = os.fstat(self._file.fileno())
+        try:
+            here = os.stat(self.path)
+            if (here.st_dev, here.st_ino) == (held.st_dev, held.st_ino):
+                return
+        except OSError:
+            pass
+        try:  # Linux names where the open lock file went
+            now = Path(os.readlink(f"/proc/self/fd/{self._file.fileno()}")).parent
+        except OSError:
+            now = None
+        where = f" (it is now {now})" if now is not None and now.exists() else ""
+        directory = self.path.parent
+        resume = now if where else "its new path"
+        raise UsageError(
+            f"the run directory {directory} was moved or removed while the run ran{where}; "
+            f"it stopped, at its last checkpoint: continue it with resume=True in {resume}",
+            cli=f"the run directory {directory} was moved or removed while the run ran"
+            f"{where}; it stopped, at its last checkpoint: continue it with --resume "
+            + (shell_path(now) if where else "NEW_PATH"),
+        )
 
     def __exit__(self, *exc) -> None:
         if self._file is not None:

@@ -19,7 +19,14 @@ import jax.numpy as jnp
 from jax.sharding import Mesh
 
 from gaitjax.checks import at_least, greater_than, one_of
-from gaitjax.robot.model import BLOCK_EDGE, DEFAULT_MODEL, ORIENTATION_SENSOR, SENSORS, Robot
+from gaitjax.robot.model import (
+    BLOCK_EDGE,
+    DEFAULT_MODEL,
+    ORIENTATION_SENSOR,
+    SENSORS,
+    Robot,
+    recorded_model_name,
+)
 from gaitjax.robot.tasks import yaw_of_quaternion
 from gaitjax.robot.terrain import canonical_terrain, ground_height
 
@@ -33,7 +40,9 @@ class SimulationConfig:
 
     Attributes:
         model_file: the MJCF model of the robot: a path, or the name of a model shipped
-            in gaitjax's ``assets/`` (``gaitjax.robot.model.model_path``).
+            in gaitjax's ``assets/`` (``gaitjax.robot.model.model_path``).  A relative
+            path is made absolute as the config is made, so that the run's record
+            names the one file wherever it is resumed or replayed from.
         backend: ``auto`` (MJX where JAX sees an accelerator, native MuJoCo otherwise),
             ``mjx``, ``native`` or ``ray`` (native simulators on Ray actors, for one
             run over many CPU hosts; needs gaitjax[cluster]).
@@ -75,6 +84,9 @@ class SimulationConfig:
     def __post_init__(self):
         one_of(self, "backend", BACKENDS)
         one_of(self, "mjx_impl", MJX_IMPLS)
+        if not isinstance(self.model_file, str):
+            raise ValueError(f"model_file: {self.model_file!r} is not text")
+        object.__setattr__(self, "model_file", recorded_model_name(self.model_file))
         # One spelling per terrain; raises ValueError on a bad one.
         object.__setattr__(self, "terrain", canonical_terrain(self.terrain))
         greater_than(self, max_speed=0)
