@@ -54,7 +54,7 @@ from gaitjax.runs.provenance import code_version  # noqa: E402
 from gaitjax.runs.reader import RunDir  # noqa: E402
 
 #: Settings that say how to run, not what: checkpoints and threads change no result
-#: (tests/test_reliability.py and tests/test_simulation.py check this).
+#: (tests/runs/test_reliability.py and tests/sim/test_simulation.py check this).
 HOW_TO_RUN = ("run.", "simulation.nthread")
 #: Columns of the log.
 LOG_FIELDS = (

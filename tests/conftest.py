@@ -22,11 +22,6 @@ from gaitjax.sim.common import SimulationConfig
 # subprocesses, so a session's runs of one shape compile it once.
 os.environ.setdefault("GAITJAX_COMPILE_CACHE", tempfile.mkdtemp(prefix="gaitjax-test-jit-"))
 
-BACKENDS = ("native", "mjx")
-
-#: The reference batch: rows of (name, targets) simulated once per backend.
-REFERENCE = ("lying", "standing", "sanity")
-
 
 @pytest.fixture(scope="session")
 def robot():

@@ -7,13 +7,11 @@ import os
 import re
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
 from gaitjax import config as cfg
-
-ROOT = Path(__file__).resolve().parent.parent
+from tests.shared import ROOT
 
 
 @pytest.fixture(scope="module")
@@ -88,3 +86,12 @@ def test_the_package_layout_table_names_every_module_of_its_folders():
     assert checked >= 7
     top = {p.name for p in (ROOT / "gaitjax").glob("*.py")}
     assert len(top) <= 12, sorted(top)  # at most 12 modules at the top of the package
+
+
+def test_the_tests_mirror_the_package():
+    """Each folder of tests/ tests the package folder of its name (tests/gp: gaitjax.gp),
+    so a module's tests are found where the module is."""
+    folders = {p.parent.name for p in (ROOT / "tests").glob("*/test_*.py")}
+    assert folders, "no test folders"
+    for folder in folders:
+        assert (ROOT / "gaitjax" / folder / "__init__.py").is_file(), folder

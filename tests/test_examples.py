@@ -4,11 +4,11 @@ what it measured."""
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+from tests.shared import ROOT
+
 EXAMPLES = sorted((ROOT / "examples").glob("*.py"))
 
 #: What each example's output must show: the measurement it exists for.

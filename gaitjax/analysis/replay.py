@@ -47,7 +47,7 @@ if TYPE_CHECKING:
 REPLAY_BACKENDS = ("native", "mjx", "recorded")
 
 #: Largest difference from ``result.json``'s fitness that still reproduces, in fitness
-#: units (block edges): what ``tests/test_results.py`` allows a replay in plain MuJoCo.
+#: units (block edges): what ``tests/runs/test_results.py`` allows a replay in plain MuJoCo.
 TOLERANCE = 1e-4
 
 

@@ -37,7 +37,7 @@ touches stay in cache.
 Semantics are float32 throughout; division is protected as in ``program.DIV_EPS`` and
 ``program.DIV_FALLBACK``.  Results are exact, not approximate, against a recursive
 evaluator that applies the same ``jax.numpy`` primitives to float32 arrays
-(``tests/test_gp_interpreter.py``).  Values may overflow to ``inf`` or become ``nan``
+(``tests/gp/test_interpreter.py``).  Values may overflow to ``inf`` or become ``nan``
 (e.g. ``sin`` of ``inf``); they are returned as computed, and callers that need finite
 joint targets must clip them.
 """
@@ -242,7 +242,7 @@ def _prefer_lockstep() -> bool:
 
     Measured: on CPU the node-serial loops win by two orders of magnitude
     (``benchmarks/gp_throughput.py``), and on CPU the two designs give identical results
-    (``tests/test_gp_interpreter.py``).  Not measured: either design's speed on an
+    (``tests/gp/test_interpreter.py``).  Not measured: either design's speed on an
     accelerator.  The lockstep design is chosen there because each node of the
     node-serial loops would cost at least one kernel launch, while the lockstep design
     is one fused program over every program and sample; running the benchmark on an

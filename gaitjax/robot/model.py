@@ -55,7 +55,7 @@ SENSORS = ("center_pos", "center_vel", "clock")
 #: needs the torso's yaw (``load_robot(orientation=True)``).  It is added when loading,
 #: not written in the model file, so that the paper's task runs the very model, and
 #: the very compiled programs, that its committed runs were made with; a sensor reads
-#: the state and changes no physics (``tests/test_tasks.py`` checks this).
+#: the state and changes no physics (``tests/robot/test_tasks.py`` checks this).
 ORIENTATION_SENSOR = "center_quat"
 
 #: Joint limits of the blocks' arms (section 2).

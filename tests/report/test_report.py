@@ -35,8 +35,7 @@ from gaitjax.report.caveats import not_the_paper
 from gaitjax.report.groups import as_json
 from gaitjax.runs.loop import run_experiment
 from gaitjax.runs.rundir import ADDED_HISTORY_COLUMNS, HISTORY_COLUMNS, read_history
-
-ROOT = Path(__file__).resolve().parent.parent
+from tests.shared import ROOT
 
 
 def run(*args: str, env: dict | None = None) -> str:

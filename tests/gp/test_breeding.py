@@ -13,12 +13,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from test_gp_reference import CONFIG, ramped
 
 import gaitjax.gp as gp
 from gaitjax.config import EvolutionConfig
 from gaitjax.evolution.families import GPFamily
 from gaitjax.evolution.generational import generational_step
+from tests.gp.test_reference import CONFIG, ramped
 
 # One (odd) population shape for all tests here, so the operators compile once.
 POP = 63

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from test_gp_reference import CONFIG, decode, random_programs, reference_eval
 
 import gaitjax.gp as gp
 from gaitjax.gp import program as prog
+from tests.gp.test_reference import CONFIG, decode, random_programs, reference_eval
 
 
 def nodes_of(program):

@@ -9,7 +9,6 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
-from conftest import REFERENCE
 
 from gaitjax import config as cfg
 from gaitjax.analysis import reality_gap as gap
@@ -21,6 +20,7 @@ from gaitjax.robot.model import (
     model_sha256,
 )
 from gaitjax.robot.sanity import standing_pose
+from tests.shared import REFERENCE
 
 STEPS = 1500
 TIMES = np.arange(STEPS) / 125

@@ -10,7 +10,6 @@ import io
 import json
 import subprocess
 import sys
-from pathlib import Path
 
 import jax.numpy as jnp
 import mujoco
@@ -25,8 +24,8 @@ from gaitjax.robot.sanity import sanity_gait
 from gaitjax.robot.terrain import ground_height, parse_terrain
 from gaitjax.sim.common import SimulationConfig
 from gaitjax.sim.native import NativeSimulator
+from tests.shared import ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
 TERRAINS = ["slope:5", "slope:10", "slope:-5", "slope:-10",
             "stairs:0.2", "stairs:0.5", "stairs:-0.2", "stairs:-0.5"]  # fmt: skip
 

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import BACKENDS, REFERENCE
+
+from tests.shared import BACKENDS, REFERENCE
 
 LYING, STANDING, SANITY = (REFERENCE.index(n) for n in ("lying", "standing", "sanity"))
 

@@ -19,8 +19,7 @@ from gaitjax.__main__ import COMMANDS
 from gaitjax.__main__ import main as gaitjax_main
 from gaitjax.cli.run import main as experiment_main
 from gaitjax.runs import compile_cache as jit_cache
-
-ROOT = Path(__file__).resolve().parent.parent
+from tests.shared import ROOT
 
 
 def test_every_config_key_has_a_type_a_default_and_a_meaning():

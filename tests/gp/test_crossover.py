@@ -6,11 +6,18 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from test_gp_reference import CONFIG, decode, ramped, random_programs, subtree_spans, tree_depth
 
 import gaitjax.gp as gp
 from gaitjax.gp import program as prog
 from gaitjax.gp.crossover import _pick
+from tests.gp.test_reference import (
+    CONFIG,
+    decode,
+    ramped,
+    random_programs,
+    subtree_spans,
+    tree_depth,
+)
 
 
 def crossover(key, a, b, max_depth=CONFIG.max_depth):

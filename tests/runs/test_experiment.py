@@ -8,7 +8,6 @@ import json
 import shutil
 import sys
 import tarfile
-from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -23,6 +22,7 @@ from gaitjax.robot.model import model_path, model_sha256
 from gaitjax.runs.genome import run_controls
 from gaitjax.runs.loop import run_experiment
 from gaitjax.runs.rundir import HISTORY_COLUMNS, read_history
+from tests.shared import ROOT
 
 RUN_FILES = (
     "config.json",
@@ -186,7 +186,7 @@ def test_replaying_the_best_controls_in_plain_mujoco_gives_the_fitness(uninterru
 
 
 def _campaign_module():
-    path = Path(__file__).resolve().parent.parent / "experiments" / "campaign.py"
+    path = ROOT / "experiments" / "campaign.py"
     spec = importlib.util.spec_from_file_location("campaign", path)
     module = importlib.util.module_from_spec(spec)
     sys.modules["campaign"] = module  # its dataclass looks its module up

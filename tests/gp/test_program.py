@@ -5,10 +5,10 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from test_gp_reference import decode, random_programs, subtree_spans, tree_depth, tree_size
 
 import gaitjax.gp as gp
 from gaitjax.gp import program as prog
+from tests.gp.test_reference import decode, random_programs, subtree_spans, tree_depth, tree_size
 
 
 @pytest.fixture(scope="module")

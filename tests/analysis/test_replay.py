@@ -20,8 +20,8 @@ from gaitjax.analysis.replay import main, replay_run
 from gaitjax.cli import demo
 from gaitjax.runs.genome import GENOME_FILE
 from gaitjax.runs.loop import run_experiment
+from tests.shared import ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
 COMMITTED = ROOT / "experiments" / "results" / "near_target" / "quick" / "sine" / "seed0"
 
 #: Offscreen rendering needs OSMesa (chosen by the commands) or a GL the user chose.

@@ -28,8 +28,9 @@ from gaitjax.robot.model import (
 )
 from gaitjax.robot.tasks import needs_yaw, yaw_of_quaternion
 from gaitjax.robot.terrain import ground_height
+from tests.shared import ROOT
 
-RESULTS = Path(__file__).resolve().parent.parent / "experiments" / "results"
+RESULTS = ROOT / "experiments" / "results"
 NO_LOAD_SPEED = 63 * 2 * np.pi / 60  # rad/s, Dynamixel MX-64 datasheet at 12 V
 RUNS = sorted(p.parent for p in RESULTS.rglob("result.json"))
 NAVIGATIONS = sorted(RESULTS.rglob("navigate.json"))

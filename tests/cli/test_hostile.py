@@ -24,8 +24,8 @@ from gaitjax.robot.model import load_robot
 from gaitjax.runs import rundir
 from gaitjax.runs.loop import run_experiment
 from gaitjax.runs.memory import check_fits, estimate_bytes
+from tests.shared import ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
 #: The cheapest real run: sine, no decomposition, smoke scale, native physics.
 SINE = ["--algo", "sine", "--scale", "smoke", "--backend", "native", "--seed", "3", "--quiet"]
 

@@ -5,11 +5,11 @@ from __future__ import annotations
 import jax
 import numpy as np
 import pytest
-from test_gp_reference import CONFIG, decode, leaf_depths, node_depths, ramped, tree_depth
 
 import gaitjax.gp as gp
 from gaitjax.gp import program as prog
 from gaitjax.gp.initialisation import max_nodes
+from tests.gp.test_reference import CONFIG, decode, leaf_depths, node_depths, ramped, tree_depth
 
 N = 800
 

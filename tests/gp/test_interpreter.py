@@ -8,7 +8,11 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
-from test_gp_reference import (
+
+import gaitjax.gp as gp
+from gaitjax.gp import interpreter
+from gaitjax.gp import program as prog
+from tests.gp.test_reference import (
     CONFIG,
     SPECIAL_CONSTANTS,
     SPECIAL_TIMES,
@@ -17,10 +21,6 @@ from test_gp_reference import (
     random_programs,
     reference_eval,
 )
-
-import gaitjax.gp as gp
-from gaitjax.gp import interpreter
-from gaitjax.gp import program as prog
 
 TIMES = np.concatenate(
     [SPECIAL_TIMES, np.random.default_rng(7).uniform(-20, 20, 17).astype(np.float32)]

@@ -1,0 +1,1 @@
+"""The test suite: its folders mirror the package (tests/gp tests gaitjax.gp, and so on)."""
