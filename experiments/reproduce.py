@@ -39,7 +39,6 @@ import signal
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 
@@ -50,6 +49,7 @@ sys.path.insert(0, str(ROOT))
 
 from gaitjax import config as cfg  # noqa: E402
 from gaitjax.cli.args import OneLineParser, os_error_line, positive_int  # noqa: E402
+from gaitjax.runs.children import STOP_SIGNALS, Children, Interrupted  # noqa: E402
 from gaitjax.runs.provenance import code_version  # noqa: E402
 from gaitjax.runs.reader import RunDir  # noqa: E402
 
@@ -77,54 +77,8 @@ ADDED_RESULT_KEYS = ("evaluation", "extra")
 CLOCK_HISTORY_COLUMNS = ("elapsed_s",)
 
 
-class StopSignal(Exception):  # noqa: N818 (a signal, not an error)
-    """A signal asked the check to stop: the reruns under way were terminated."""
-
-    def __init__(self, signum: int):
-        super().__init__(signum)
-        self.signum = signum
-
-
-class Reruns:
-    """The rerun children under way, so that a signal to this script stops them too.
-
-    Without it, a ``kill`` of the script alone (SIGTERM, not the terminal's Ctrl-C to
-    the whole process group) left its children running, orphaned, and their scratch
-    runs half made, since the temporary folders are removed only when ``check`` returns.
-    """
-
-    def __init__(self):
-        self._lock = threading.Lock()
-        self._running: set[subprocess.Popen] = set()
-        self.signum: int | None = None
-
-    def run(self, cmd: list[str]) -> tuple[int, str, str]:
-        """Runs ``cmd`` to its end; raises ``StopSignal`` once a signal came."""
-        with self._lock:
-            if self.signum is not None:
-                raise StopSignal(self.signum)
-            proc = subprocess.Popen(
-                cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
-            )
-            self._running.add(proc)
-        try:
-            out, err = proc.communicate()
-        finally:
-            with self._lock:
-                self._running.discard(proc)
-        if self.signum is not None:  # its exit says only that it was stopped
-            raise StopSignal(self.signum)
-        return proc.returncode, out, err
-
-    def stop(self, signum: int, frame=None) -> None:
-        """The signal handler: terminate every child (each checkpoints and exits)."""
-        with self._lock:
-            self.signum = signum
-            for proc in self._running:
-                proc.terminate()
-
-
-RERUNS = Reruns()
+#: The reruns under way: a signal to this script stops them too (gaitjax.runs.children).
+RERUNS = Children()
 
 
 def finished_runs(paths: list[Path]) -> list[Path]:
@@ -261,7 +215,10 @@ def check(run: Path, scratch: Path, threads: int, replace: bool = False) -> dict
     with tempfile.TemporaryDirectory(dir=scratch) as work:
         out = Path(work) / "run"
         cmd = [*rerun_command(run, out), "--set", f"simulation.nthread={threads}"]
-        returncode, stdout, stderr = RERUNS.run(cmd)
+        done = RERUNS.run(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        if done is None or RERUNS.signum is not None:  # its exit says only that it stopped
+            raise Interrupted(RERUNS.signum)
+        returncode, stdout, stderr = done.returncode, done.stdout, done.stderr
         if returncode < 0:  # killed by a signal: no finding, so not logged
             return {"run": _name(run), "killed": f"killed by signal {-returncode}"}
         if returncode != 0:
@@ -355,7 +312,7 @@ def main(argv: list[str] | None = None) -> int:
     scratch = args.scratch or Path(tempfile.gettempdir())
     scratch.mkdir(parents=True, exist_ok=True)
     threads = max(1, (os.cpu_count() or 1) // args.jobs)
-    for signum in (signal.SIGINT, signal.SIGTERM):
+    for signum in STOP_SIGNALS:
         signal.signal(signum, RERUNS.stop)
     with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
         for row in pool.map(lambda r: check(r, scratch, threads, args.replace), todo):
@@ -381,7 +338,7 @@ if __name__ == "__main__":
         sys.exit(main())
     except OSError as error:  # a log on a full disk, a vanished scratch folder
         sys.exit(print(f"reproduce.py: error: {os_error_line(error)}", file=sys.stderr) or 2)
-    except StopSignal as stop:  # what was checked is in the log; a cut swap is put right
+    except Interrupted as stop:  # what was checked is in the log; a cut swap is put right
         sys.exit(print("reproduce.py: interrupted", file=sys.stderr) or 128 + stop.signum)
     except KeyboardInterrupt:  # a Ctrl-C before the reruns began
         sys.exit(print("reproduce.py: interrupted", file=sys.stderr) or 130)

@@ -44,6 +44,7 @@ from gaitjax.cli.args import OneLineParser, given_path, os_error_line, positive_
 from gaitjax.errors import RunError, UsageError
 from gaitjax.evolution.registry import ALGORITHMS
 from gaitjax.runs import rundir
+from gaitjax.runs.children import STOP_SIGNALS, Children, Interrupted
 from gaitjax.runs.provenance import code_version
 from gaitjax.runs.reader import RunDir
 
@@ -103,8 +104,9 @@ class Job(NamedTuple):
     log: Path
 
 
-def run_one(job: Job, die_with_parent: bool = False) -> tuple[Path, int, float]:
-    """Runs a job to its end; returns its run directory, exit status and seconds.
+def run_one(job: Job, die_with_parent: bool = False) -> tuple[Path, int | None, float]:
+    """Runs a job to its end; returns its run directory, exit status (None where the
+    grid was stopped before it started) and seconds.
 
     The command is made here, when the job starts, so that a job started again (a Ray
     task retried after its node died) resumes the run it began.  With
@@ -117,70 +119,22 @@ def run_one(job: Job, die_with_parent: bool = False) -> tuple[Path, int, float]:
     with open(job.log, "a") as out:
         out.write(f"$ {shown(cmd)}\n")
         out.flush()
-        code = CHILDREN.run(
+        done = CHILDREN.run(
             cmd,
             cwd=CHECKOUT,
             stdout=out,
             stderr=subprocess.STDOUT,
             preexec_fn=_die_with_parent if die_with_parent else None,
         )
-    return job.run, code, time.perf_counter() - start
-
-
-class Children:
-    """The grid's runs under way, each in a session of its own, and the signal that
-    asked them to stop.
-
-    The grid owns its runs' signals: a Ctrl-C, a SIGTERM (``kill``, ``timeout``) or a
-    SIGHUP (a closed terminal) to the grid reaches each run once, as a SIGINT or a
-    SIGTERM, and each checkpoints its step and exits; no queued run starts.  Before,
-    a SIGTERM to the grid alone ended it at once and left its runs going, orphaned.
-    """
-
-    def __init__(self):
-        self._lock = threading.Lock()
-        self._running: set[subprocess.Popen] = set()
-        self.signum: int | None = None
-
-    def run(self, cmd: list, **popen) -> int | None:
-        """Runs ``cmd`` to its end; its exit status, or None where the grid was asked
-        to stop before it started."""
-        with self._lock:
-            if self.signum is not None:
-                return None
-            proc = subprocess.Popen(cmd, start_new_session=True, **popen)
-            self._running.add(proc)
-        try:
-            return proc.wait()
-        finally:
-            with self._lock:
-                self._running.discard(proc)
-
-    def stop(self, signum: int, frame=None) -> None:
-        """The signal handler: pass the stop on to every run under way."""
-        with self._lock:
-            self.signum = signum
-            for proc in self._running:
-                proc.send_signal(signal.SIGINT if signum == signal.SIGINT else signal.SIGTERM)
+    return job.run, None if done is None else done.returncode, time.perf_counter() - start
 
 
 CHILDREN = Children()
-#: The signals the grid passes on to its runs.
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
-
-
-class Interrupted(Exception):  # noqa: N818 (a signal, not an error)
-    """The grid stopped on a signal; its runs checkpointed."""
-
-    def __init__(self, signum: int):
-        super().__init__(signum)
-        self.signum = signum
 
 
 def _die_with_parent() -> None:
     if sys.platform.startswith("linux"):
         import ctypes
-        import signal
 
         PR_SET_PDEATHSIG = 1  # <sys/prctl.h>
         ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)

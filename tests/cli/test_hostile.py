@@ -1160,39 +1160,6 @@ def test_a_read_only_run_is_refused_in_one_line_by_every_command(read_only, stop
     assert listing(folder) == before
 
 
-def test_the_grid_passes_a_stop_on_to_its_runs_and_starts_no_other(tmp_path):
-    """``kill GRID`` (SIGTERM to the grid alone) reaches each run under way, once, as
-    SIGTERM; a run not yet started is not started.  Runs live in sessions of their own,
-    so a terminal's Ctrl-C reaches them only through the grid, once."""
-    import signal
-    import threading
-    import time
-
-    from gaitjax.runs.grid import Children
-
-    children = Children()
-    marker = tmp_path / "got"
-    child = (
-        "import os, signal, sys, time\n"
-        f"signal.signal(signal.SIGTERM, lambda s, f: (open({str(marker)!r}, 'w').write("
-        "str(os.getsid(0) == os.getpid())), sys.exit(143)))\n"
-        f"open({str(tmp_path / 'up')!r}, 'w').close()\n"
-        "time.sleep(60)\n"
-    )
-    codes = []
-    worker = threading.Thread(
-        target=lambda: codes.append(children.run([sys.executable, "-c", child]))
-    )
-    worker.start()
-    deadline = time.monotonic() + 60
-    while not (tmp_path / "up").exists() and time.monotonic() < deadline:
-        time.sleep(0.05)
-    children.stop(signal.SIGTERM)
-    worker.join(timeout=60)
-    assert codes == [143] and marker.read_text() == "True"  # stopped, in its own session
-    assert children.run([sys.executable, "-c", "pass"]) is None  # none starts after a stop
-
-
 def test_a_run_whose_progress_cannot_be_shown_still_finishes(tmp_path, monkeypatch, capsys):
     """Stderr on a full disk (``2>/dev/full``) or closed: the progress display falls
     silent, and the run finishes, no cache entry discarded."""

@@ -1,0 +1,38 @@
+"""Children (gaitjax.runs.children): a stop reaches each child under way once, in its
+own session, and no child starts after it."""
+
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+import time
+
+from gaitjax.runs.children import Children
+
+
+def test_the_grid_passes_a_stop_on_to_its_runs_and_starts_no_other(tmp_path):
+    """``kill GRID`` (SIGTERM to the grid alone) reaches each run under way, once, as
+    SIGTERM; a run not yet started is not started.  Runs live in sessions of their own,
+    so a terminal's Ctrl-C reaches them only through the grid, once."""
+    children = Children()
+    marker = tmp_path / "got"
+    child = (
+        "import os, signal, sys, time\n"
+        f"signal.signal(signal.SIGTERM, lambda s, f: (open({str(marker)!r}, 'w').write("
+        "str(os.getsid(0) == os.getpid())), sys.exit(143)))\n"
+        f"open({str(tmp_path / 'up')!r}, 'w').close()\n"
+        "time.sleep(60)\n"
+    )
+    codes = []
+    worker = threading.Thread(
+        target=lambda: codes.append(children.run([sys.executable, "-c", child]).returncode)
+    )
+    worker.start()
+    deadline = time.monotonic() + 60
+    while not (tmp_path / "up").exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    children.stop(signal.SIGTERM)
+    worker.join(timeout=60)
+    assert codes == [143] and marker.read_text() == "True"  # stopped, in its own session
+    assert children.run([sys.executable, "-c", "pass"]) is None  # none starts after a stop
