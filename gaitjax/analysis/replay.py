@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -141,7 +142,9 @@ def _is_frozen_leg(leg, frozen) -> bool:
     )
 
 
-def replay_run(run: Path, backend: str = "recorded") -> ReplayResult:
+def replay_run(
+    run: Path, backend: str = "recorded", notice: Callable[[str], None] | None = None
+) -> ReplayResult:
     """Re-simulates a finished run's best gait from its genome and scores it.
 
     Args:
@@ -149,6 +152,7 @@ def replay_run(run: Path, backend: str = "recorded") -> ReplayResult:
             and ``best_controls.npy`` are read.
         backend: ``recorded`` (the backend the run recorded; a ray run's is native),
             ``native`` or ``mjx``.
+        notice: called with a line before a long silence (MJX compiling), or None.
 
     Returns:
         The ``ReplayResult``.
@@ -193,8 +197,11 @@ def replay_run(run: Path, backend: str = "recorded") -> ReplayResult:
     simulator = make_simulator(
         robot, dataclasses.replace(config.simulation, backend=backend, nthread=1, mjx_impl=impl)
     )
+    batch = _batch_of_best(opened)
+    if backend == "mjx" and notice is not None:
+        notice(f"compiling MJX for a batch of {batch} (on a CPU, a minute or more)...")
     try:
-        score = evaluate_gait(gait, config, simulator, batch=_batch_of_best(opened))
+        score = evaluate_gait(gait, config, simulator, batch=batch)
     finally:
         if hasattr(simulator, "close"):
             simulator.close()
@@ -282,7 +289,9 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.analysis.
     failed = errors = 0
     for run in args.runs:  # a bad run is one line, and the others are still checked
         try:
-            result = replay_run(run, args.backend)
+            result = replay_run(
+                run, args.backend, notice=lambda line: print(line, file=sys.stderr, flush=True)
+            )
             print(result.line(args.tolerance), flush=True)
             present(args, result.robot, result.controls, result.config.fitness, result.trajectory)
         except GaitjaxError as error:

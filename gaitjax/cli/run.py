@@ -390,7 +390,7 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG, again: str | None 
         return _interrupted(parser.prog, out, stop.signum or signal.SIGINT, again)
     result = run.result
     saved = (
-        f" ({run.cache.hits} of this call's {run.cache.simulations} from the cache)"
+        f" ({run.cache.hits} of this call's {run.cache.simulations} from the simulation cache)"
         # None: the cache is off or the backend has none; no simulations: already done.
         if run.cache is not None and run.cache.simulations
         else ""
