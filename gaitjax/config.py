@@ -18,7 +18,7 @@ import math
 import numbers
 import re
 import typing
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from typing import Any
 
 import numpy as np
@@ -453,6 +453,8 @@ def parse_value(text: str, kind: Any, key: str) -> Any:
         if kind is float:
             return _finite(read_number(text, float))
         if typing.get_origin(kind) is tuple:
+            # A list may be written with spaces after its commas ("0, 40"), as Python
+            # writes one; each part is then a number written as numbers are.
             parts = [_finite(read_number(p.strip(), float)) for p in text.strip("()[] ").split(",")]
             if len(parts) != len(typing.get_args(kind)):
                 raise ValueError
@@ -498,6 +500,28 @@ def _type_name(kind: Any) -> str:
     if kind is float:
         return "a finite float"
     return {int: "a whole number", bool: "true or false", str: "text"}.get(kind, str(kind))
+
+
+def read_settings(items: Iterable[str]) -> dict[str, str]:
+    """``--set KEY=VALUE`` items as a dict of dotted key to value text, as written.
+
+    Nothing is stripped: a value is read as its field's type by ``override`` (so
+    `` 8`` is refused as a whole number, as everywhere), and a key with a space is an
+    unknown key.
+
+    Raises:
+        ConfigError: an item without ``=`` or key, or a key given twice (the last would
+            win silently).
+    """
+    settings: dict[str, str] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ConfigError(f"--set takes KEY=VALUE, got {item!r}")
+        if key in settings:
+            raise ConfigError(f"--set {key}= is given twice; give it once")
+        settings[key] = value
+    return settings
 
 
 #: Keys that pick a preset (``default_config``): set when a config is made, never after.

@@ -25,6 +25,7 @@ from pathlib import Path
 import jax
 
 from gaitjax import config as cfg
+from gaitjax.checks import read_number
 from gaitjax.cli.args import (
     OneLineParser,
     ascii_int,
@@ -117,7 +118,9 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     distributed = parser.add_argument_group(
         "multi-host runs (jax.distributed; start the same command on every host)"
     )
-    distributed.add_argument("--coordinator", metavar="HOST:PORT", help="address of process 0")
+    distributed.add_argument(
+        "--coordinator", type=host_and_port, metavar="HOST:PORT", help="address of process 0"
+    )
     distributed.add_argument(
         "--num-processes", type=positive_int, help="number of processes in all"
     )
@@ -125,6 +128,23 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
         "--process-id", type=non_negative_int, help="this process's rank, 0 to N-1"
     )
     return parser
+
+
+def host_and_port(text: str) -> str:
+    """``--coordinator``: HOST:PORT, a host name or address and a port of 1 to 65535.
+
+    Checked here, as JAX's own check is an IndexError, and its service aborts the
+    process (SIGABRT) on a port it cannot bind."""
+    host, sep, port = text.rpartition(":")
+    try:
+        number = read_number(port, int)
+    except ValueError:
+        number = 0
+    if not sep or not host or not 1 <= number <= 65535:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not HOST:PORT with a port from 1 to 65535 (e.g. 10.0.0.1:8476)"
+        )
+    return text
 
 
 def join_processes(args: argparse.Namespace) -> None:
@@ -144,14 +164,7 @@ def join_processes(args: argparse.Namespace) -> None:
 
 def resolve_config(args: argparse.Namespace) -> cfg.Config:
     """The config the command line asks for (with a resumed run's config as the base)."""
-    overrides: dict[str, str] = {}
-    for item in args.set:
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip():
-            raise cfg.ConfigError(f"--set takes KEY=VALUE, got {item!r}")
-        if key.strip() in overrides:  # the last would win silently
-            raise UsageError(f"--set {key.strip()}= is given twice; give it once")
-        overrides[key.strip()] = value.strip()
+    overrides = cfg.read_settings(args.set)
     for flag, key in (("seed", "seed"), ("backend", "simulation.backend")):
         if getattr(args, flag) is not None and key in overrides:
             raise UsageError(f"give the {flag} once: --{flag} or --set {key}=, not both")

@@ -14,6 +14,8 @@ with an evolved cadence (``gp.cadence``) adds one gene per leg pattern of 3 join
 from __future__ import annotations
 
 import dataclasses
+import numbers
+from collections.abc import Mapping
 from typing import Any, NamedTuple, Protocol
 
 import jax
@@ -278,18 +280,33 @@ class SineFamily:
         return None
 
     def from_description(self, joints: list) -> jax.Array:
-        try:
-            rows = np.asarray(
-                [[float(joint[name]) for name in sine.PARAMS] for joint in joints], np.float64
-            )
-        except (KeyError, TypeError, ValueError, OverflowError):
+        def number(value: Any) -> bool:
+            return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+        wanted = set(sine.PARAMS)
+        if not all(
+            isinstance(joint, Mapping)
+            and set(joint) == wanted
+            and all(number(v) for v in joint.values())
+            for joint in joints
+        ):
             raise ValueError(
-                f"sine joints must each give {', '.join(sine.PARAMS)} as numbers; a GP "
-                "gait (formulas) needs a GP algorithm's config"
-            ) from None
-        if not np.all(np.isfinite(rows.astype(np.float32))):
+                f"sine joints must each give {', '.join(sine.PARAMS)} as numbers, and "
+                "nothing else; a GP gait (formulas) needs a GP algorithm's config"
+            )
+        rows = np.asarray([[float(joint[name]) for name in sine.PARAMS] for joint in joints])
+        with np.errstate(over="ignore"):
+            rows = rows.astype(np.float32)
+        if not np.all(np.isfinite(rows)):
             raise ValueError("sine parameters must be finite float32 numbers")
-        return jnp.asarray(rows.astype(np.float32))
+        low, high = np.asarray(sine.LOWER), np.asarray(sine.UPPER)
+        if not np.all((rows >= low) & (rows <= high)):
+            bounds = ", ".join(
+                f"{name} {lo:g} to {hi:g}"
+                for name, lo, hi in zip(sine.PARAMS, low, high, strict=True)
+            )
+            raise ValueError(f"sine parameters lie outside their bounds ({bounds})")
+        return jnp.asarray(rows)
 
 
 def exact_float(value: Any) -> float:

@@ -62,6 +62,12 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.report") 
     ]:
         if not folder.is_dir():
             parser.error(f"{role} {folder}: no such folder")
+        mine, theirs = args.directory.resolve(), folder.resolve()
+        if role != "DIRECTORY" and (mine.is_relative_to(theirs) or theirs.is_relative_to(mine)):
+            parser.error(
+                f"{role} {folder} and the report's folder {args.directory} hold each other's "
+                "runs, which would be compared with themselves; give folders side by side"
+            )
     if (why := rundir.cannot_write_in(args.directory)) is not None:
         parser.error(f"cannot write the report in {args.directory}: {why}")
     hint = "or give --no-render for everything but Figure 3"

@@ -161,12 +161,7 @@ def planned_settings(args) -> dict[str, dict]:
     Raises:
         ConfigError: a ``--set`` that the config refuses.
     """
-    overrides = {}
-    for item in args.set:
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip():
-            raise cfg.ConfigError(f"--set takes KEY=VALUE, got {item!r}")
-        overrides[key.strip()] = value.strip()
+    overrides = cfg.read_settings(args.set)
     for key in ("seed", *cfg.PRESET_KEYS):
         if key in overrides:
             raise cfg.ConfigError(

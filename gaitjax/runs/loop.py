@@ -167,11 +167,20 @@ class _Checkpoints:
         self.last = time.monotonic()
 
 
+#: The best gait's files, written when a run ends.
+BEST_FILES = ("best_controls.npy", "best_trajectory.npy", GENOME_FILE)
+
+
 def _check_directory(out: Path, resume: bool) -> None:
     """Refuses a start in a run's directory, a resume where there is none, a non-folder,
     or a path no run can finish in (``rundir.check_path``)."""
     rundir.check_path(out)
     rundir.check_path(out / "checkpoints")
+    if os.path.islink(out) and not out.exists():
+        raise UsageError(
+            f"{out} is a link to {os.readlink(out)}, which does not exist; make that folder "
+            "or give another"
+        )
     if out.exists() and not out.is_dir():
         raise UsageError(f"{out} is not a folder")
     if not resume and rundir.holds_run(out):
@@ -189,6 +198,10 @@ def _check_directory(out: Path, resume: bool) -> None:
         raise UsageError(f"{out} lies inside the run directory {inside}; choose another")
     if resume and not rundir.holds_run(out):
         raise UsageError(f"{out} holds no run to resume (no {rundir.CONFIG})")
+    for name in BEST_FILES:  # written at the end: refused now, not after the physics
+        why = rundir.not_a_file(out / name) if os.path.lexists(out / name) else None
+        if why not in (None, "a link to nothing"):
+            raise UsageError(f"{out / name} is {why}, where the run writes a file; remove it")
 
 
 @contextlib.contextmanager
@@ -534,9 +547,10 @@ def _run(
     if primary:
         lock.check_in_place()
         best = jax.device_get(state.best)
-        _write(rundir.write_npy, out / "best_controls.npy", best.controls)
-        _write(rundir.write_npy, out / "best_trajectory.npy", best.trajectory)
-        _write(save_genome, out / GENOME_FILE, best.gait)
+        controls, trajectory, genome = BEST_FILES
+        _write(rundir.write_npy, out / controls, best.controls)
+        _write(rundir.write_npy, out / trajectory, best.trajectory)
+        _write(save_genome, out / genome, best.gait)
         _write(rundir.write_json, out / "result.json", result)
     return RunResult(out, True, done, result, _stats(engine))
 

@@ -58,6 +58,11 @@ def estimate_bytes(config: cfg.Config, robot: Robot) -> int:
     Returns:
         The estimate in bytes.
     """
+    return sum(memory_parts(config, robot).values())
+
+
+def memory_parts(config: cfg.Config, robot: Robot) -> dict[str, int]:
+    """``estimate_bytes`` by its parts: the settings that would shrink each, to bytes."""
     batch = simulations_per_step(config)
     steps = config.fitness.total_steps
     width = robot.model.nsensordata
@@ -80,8 +85,14 @@ def estimate_bytes(config: cfg.Config, robot: Robot) -> int:
     # The native backend's simulation cache, once full (gaitjax.sim.cache).
     cache = 0 if config.simulation.backend == "mjx" else config.run.cache_simulations
     cache *= steps * width * F64
-    held = population + tournaments + datas + cache
-    return batch_bytes(config, robot, batch) + rollout + held
+    return {
+        "evolution.population or fitness.walking_seconds": batch_bytes(config, robot, batch),
+        "simulation.chunk": rollout,
+        "evolution.population or gp.max_len": population,
+        "evolution.tournament_size or coordination.tournament_size": tournaments,
+        "simulation.nthread": datas,
+        "run.cache_simulations": cache,
+    }
 
 
 def physical_memory() -> int | None:
@@ -104,12 +115,13 @@ def check_fits(config: cfg.Config, robot: Robot, available: int | None = None) -
         ConfigError: the estimate exceeds ``available``.
     """
     available = physical_memory() if available is None else available
-    need = estimate_bytes(config, robot)
+    parts = memory_parts(config, robot)
+    need = sum(parts.values())
     if available is not None and need > available:
+        most = max(parts, key=parts.get)
         raise cfg.ConfigError(
             f"these settings need at least {need / 2**30:,.1f} GiB of memory and this "
             f"machine has {available / 2**30:,.1f} GiB ({simulations_per_step(config):,} "
             f"simulations of {config.fitness.total_steps:,} control steps per step); "
-            f"lower evolution.population, fitness.walking_seconds, simulation.chunk or "
-            f"run.cache_simulations"
+            f"most of it ({parts[most] / 2**30:,.1f} GiB) goes with {most}: lower it"
         )

@@ -287,6 +287,17 @@ def test_the_grid_refuses_a_backend_that_cannot_run_before_any_run(tmp_path, cap
     assert not any(tmp_path.iterdir())
 
 
+def test_the_grid_refuses_a_setting_given_twice_before_any_run(tmp_path, capsys):
+    argv = ["grid", "--results", str(tmp_path), "--scale", "smoke", "--seeds", "1"]
+    twice = ["--set", "evolution.generations=3", "--set", "evolution.generations=4"]
+    with pytest.raises(SystemExit) as done:
+        gaitjax_main([*argv, "--algos", "sine", *twice])
+    assert done.value.code == 2
+    error = capsys.readouterr().err
+    assert error.count("\n") == 1 and "is given twice" in error
+    assert not any(tmp_path.iterdir())
+
+
 def test_readable_gaits_that_are_not_of_the_algorithm_are_refused():
     gp_config = cfg.default_config("gp_composite", "smoke")
     coordination = {"direction": [0, 1, 0, 1], "phase": [0, 0.5, 0.5, 0]}
@@ -306,6 +317,16 @@ def test_readable_gaits_that_are_not_of_the_algorithm_are_refused():
         gaitjax.evaluate_gait({"joints": [{**joint, "centre": float("nan")}] * 12}, sine_config)
     with pytest.raises(ValueError, match="Config"):
         gaitjax.evaluate_gait({"joints": [joint] * 12}, {"algo": "sine"})
+    for bad, needle in [
+        ({**joint, "amplitude": "0.3"}, "as numbers"),
+        ({**joint, "amplitude": True}, "as numbers"),
+        ({**joint, "foo": 1}, "nothing else"),
+        ({**joint, "amplitude": 100}, "outside their bounds"),
+        ({**joint, "frequency": -1}, "outside their bounds"),
+        ({**joint, "phase": 1e30}, "outside their bounds"),
+    ]:
+        with pytest.raises(ValueError, match=needle):
+            gaitjax.evaluate_gait({"joints": [bad] * 12}, sine_config)
 
 
 def test_the_grid_on_ray_without_ray_is_one_line(monkeypatch, tmp_path, capsys):

@@ -138,6 +138,24 @@ def test_a_start_cut_short_before_config_json_can_be_started_again(tmp_path, cap
     assert (out / "result.json").is_file()
 
 
+@pytest.mark.parametrize("name", ["best_genome.npz", "best_controls.npy"])
+def test_a_best_file_that_is_no_file_is_refused_before_the_resume_simulates(
+    stopped_run, tmp_path, capsys, name
+):
+    run = copy_of(stopped_run, tmp_path)
+    os.mkfifo(run / name)
+    before = listing(run)
+    fails_cleanly(["--resume", str(run), "--quiet"], capsys, f"{run / name} is a fifo")
+    assert listing(run) == before  # no step simulated, nothing written
+
+
+def test_a_link_to_nothing_as_the_run_directory_is_named_so(tmp_path, capsys):
+    link = tmp_path / "link"
+    link.symlink_to(tmp_path / "nowhere" / "x")
+    fails_cleanly([*SINE, "--out", str(link)], capsys, "is a link to", "which does not exist")
+    assert not (tmp_path / "nowhere").exists()
+
+
 def test_temporaries_of_killed_writes_are_removed_on_resume(stopped_run, tmp_path):
     run = copy_of(stopped_run, tmp_path)
     stray = [run / ".config.json.x1y2_z3w.gaitjax-tmp", run / ".result.json.abcdefgh.gaitjax-tmp"]
@@ -528,6 +546,11 @@ def test_a_compile_cache_entry_holding_another_program_is_discarded_and_compiled
         (["--set", "evolution.population=\u0663"], "cannot read"),  # an Arabic-Indic 3
         (["--set", "evolution.population=1_0"], "cannot read"),  # Python's int reads 10
         (["--set", "sine.eta=5", "--set", "sine.eta=6"], "given twice"),
+        (["--coordinator", "notahost", "--num-processes", "1", "--process-id", "0"], "HOST:PORT"),
+        (["--coordinator", ":99999", "--num-processes", "1", "--process-id", "0"], "HOST:PORT"),
+        (["--coordinator", "h:0", "--num-processes", "1", "--process-id", "0"], "1 to 65535"),
+        (["--set", "evolution.population= 8"], "cannot read ' 8' as a whole number"),
+        (["--set", " evolution.population=8"], "unknown config key ' evolution.population'"),
         (["--set", "evolution.population=" + "9" * 5000 + "x"], "(5,001 characters)"),
         (["--seed", "\u0663"], "is not a whole number"),
         (["--set", "simulation.terrain=slope:5", "--set", "fitness.target=40,0"], "elsewhere"),
@@ -537,8 +560,8 @@ def test_a_compile_cache_entry_holding_another_program_is_discarded_and_compiled
         (["--seed", "4294967296"], "seed must be a whole number from 0 to 4294967295"),
         (["--seed", str(2**64)], "seed must be"),
         (["--seed", "-1"], "seed must be"),
-        (["--set", "simulation.nthread=100000"], "GiB of memory"),
-        (["--set", "evolution.tournament_size=300000000"], "GiB of memory"),
+        (["--set", "simulation.nthread=100000"], "goes with simulation.nthread: lower it"),
+        (["--set", "evolution.tournament_size=300000000"], "goes with evolution.tournament_size"),
         (["--set", "simulation.backend=mjx"], "give the backend once"),
         (["--set", "seed=4"], "give the seed once"),
         (["--set", "scale=paper"], "selects a preset"),

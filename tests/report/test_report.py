@@ -1034,3 +1034,18 @@ def load_run_of(algo: str, seed: int) -> Run:
     from gaitjax.report import load_run
 
     return load_run(COMMITTED / algo / f"seed{seed}")
+
+
+@pytest.mark.parametrize("inner", ["", "base", ".."])
+def test_a_variant_folder_that_holds_or_lies_in_the_report_folder_is_refused(
+    tmp_path, capsys, inner
+):
+    """Runs compared with themselves would say nothing: the folders must lie side by side."""
+    folder = tmp_path / "runs"
+    (folder / "base").mkdir(parents=True)
+    with pytest.raises(SystemExit) as done:
+        report_main([str(folder), "--no-render", "--variant", f"x={folder / inner}"])
+    assert done.value.code == 2
+    err = capsys.readouterr().err
+    assert "hold each other's runs" in err and err.count("\n") == 1, err
+    assert sorted(p.name for p in folder.iterdir()) == ["base"]  # nothing written

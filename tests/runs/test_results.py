@@ -162,11 +162,13 @@ def test_beyond_on_damaged_input_is_one_line_and_status_2(tmp_path):
     assert page.read_text() == "no markers\n" and not (tmp_path / "b.md").exists()
 
 
-def test_beyond_refuses_a_navigation_whose_errors_are_not_numbers(tmp_path):
+def test_beyond_refuses_a_navigation_whose_errors_are_not_numbers(tmp_path, monkeypatch):
     import importlib.util
+    import sys
 
     spec = importlib.util.spec_from_file_location("beyond", RESULTS.parent / "beyond.py")
     beyond = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, "beyond", beyond)  # its dataclasses look it up there
     spec.loader.exec_module(beyond)
     (tmp_path / "run").mkdir()
     config = {"config": {"scale": "quick", "seed": 0, "algo": "gp_coevolution"}}
