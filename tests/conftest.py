@@ -15,12 +15,18 @@ import pytest
 from gaitjax.robot.fitness import FitnessConfig
 from gaitjax.robot.model import load_robot
 from gaitjax.robot.sanity import sanity_gait, standing_pose
+from gaitjax.runs import compile_cache
 from gaitjax.sim.common import SimulationConfig
 
 # The commands' compilation cache (gaitjax.runs.compile_cache) goes to a folder of this test
 # session, not the user's: set before any test starts a command, inherited by
 # subprocesses, so a session's runs of one shape compile it once.
 os.environ.setdefault("GAITJAX_COMPILE_CACHE", tempfile.mkdtemp(prefix="gaitjax-test-jit-"))
+
+# The same cache serves this process too, from the first test on: engines of one shape
+# built by different tests (the simulation cache on, off and tiny, say) compile it once.
+# A loaded program is the very executable compiled, so no result changes.
+compile_cache.enable(compile_cache.directory(), "tests")
 
 
 @pytest.fixture(scope="session")

@@ -13,14 +13,15 @@ from gaitjax.algorithms import ALGORITHMS
 from gaitjax.evolution.engine import Engine
 from gaitjax.sim.standin import StandInSimulator
 
-#: Durations of XLA compilations, as JAX reports them (its public monitoring hook).
-COMPILATIONS: list[float] = []
+#: Programs built, as JAX reports them (its public monitoring hooks): compiled, or
+#: loaded from the persistent compilation cache that the test session turns on.
+COMPILATIONS: list[str] = []
+BUILT = ("/jax/core/compile/backend_compile_duration", "/jax/compilation_cache/cache_hits")
 jax.monitoring.register_event_duration_secs_listener(
-    lambda event, seconds, **_: (
-        COMPILATIONS.append(seconds)
-        if event == "/jax/core/compile/backend_compile_duration"
-        else None
-    )
+    lambda event, seconds, **_: COMPILATIONS.append(event) if event in BUILT else None
+)
+jax.monitoring.register_event_listener(
+    lambda event, **_: COMPILATIONS.append(event) if event in BUILT else None
 )
 
 
@@ -55,7 +56,7 @@ def test_same_seed_same_run_and_no_recompilation(algo):
         if phase in seen:
             assert compilations == 0, phase
         seen.add(phase)
-    assert sum(c for _, c in first) > 0  # the listener hears compilations at all
+    assert sum(c for _, c in first) > 0  # the listeners hear compilations at all
 
 
 @pytest.mark.parametrize("algo", ALGORITHMS)
