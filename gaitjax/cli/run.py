@@ -291,14 +291,18 @@ class StopRequest:
 
     The run then checkpoints its last step and returns; raising from the signal handler
     instead could land anywhere, in a checkpoint write or in a callback of JAX's that
-    swallows exceptions.  A second signal acts at once (Ctrl-C raises, SIGTERM kills).
+    swallows exceptions (printing "Exception ignored in: _xla_gc_callback" and a
+    traceback).  So a second signal acts at once without raising: one line, and the
+    process exits with status 128 + the signal; the resume continues from the last
+    checkpoint that was complete (a save cut short is a temporary folder, removed).
     """
 
     #: SIGHUP too: a closed terminal or SSH session is the commonest end of a run.
     SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
-    def __init__(self):
+    def __init__(self, prog: str = PROG):
         self.signum: int | None = None
+        self.prog = prog
         self._previous = {}
 
     def __enter__(self) -> StopRequest:
@@ -311,10 +315,10 @@ class StopRequest:
 
     def _handle(self, signum, frame) -> None:
         if self.signum is not None:
-            signal.signal(signum, signal.SIG_DFL)
-            if signum == signal.SIGINT:
-                raise KeyboardInterrupt
-            os.kill(os.getpid(), signum)
+            line = f"{self.prog}: stopped at once by a second signal; --resume continues it\n"
+            with contextlib.suppress(OSError):  # a closed or full stderr
+                os.write(2, line.encode())
+            os._exit(128 + signum)
         self.signum = signum
 
 
@@ -337,7 +341,7 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG, again: str | None 
     for logger in ("absl", "asyncio"):
         logging.getLogger(logger).setLevel(logging.CRITICAL)
     out: Path | None = None
-    with StopRequest() as stop, warnings.catch_warnings():
+    with StopRequest(parser.prog) as stop, warnings.catch_warnings():
         # A run's warnings (a restart, a result set aside) as one line each, named by
         # the command, not Python's two lines of file, line and source.
         warnings.showwarning = lambda message, *_, **__: print(

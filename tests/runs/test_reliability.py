@@ -188,6 +188,40 @@ def test_sigterm_checkpoints_the_last_step_and_resumes_to_the_same_result(refere
     same_result(reference_run, run)
 
 
+@pytest.mark.slow
+def test_a_second_ctrl_c_stops_at_once_in_one_line_and_the_run_resumes(reference_run, tmp_path):
+    """The first Ctrl-C asks for a checkpoint at the step's end; the second stops the
+    process at once, with one line and no traceback, wherever it lands (it raised, and
+    once in six tries landed in a JAX callback that printed a traceback)."""
+    run = tmp_path / "run"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "gaitjax.experiment", *SMOKE, "--out", str(run), "--quiet"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "GAITJAX_COMPILE_CACHE": "off"},  # slow steps, as above
+    )
+    history = run / "history.csv"
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and process.poll() is None:
+        if history.exists() and len(history.read_text().splitlines()) >= 2:  # 1 step
+            break
+        time.sleep(0.05)
+    assert process.poll() is None, "the run ended before it could be interrupted"
+    process.send_signal(signal.SIGINT)
+    time.sleep(0.01)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=120)
+    assert process.returncode == 128 + signal.SIGINT, err
+    # Where the first one's stop was done before the second came (or the two came
+    # while the process was inside XLA, where Python sees them as one), the run
+    # stopped as for one Ctrl-C; either way one line, and no traceback.
+    said = ("stopped at once by a second signal", "interrupted; continue with --resume")
+    assert any(line in err for line in said) and err.count("\n") == 1, err
+    assert main(["--resume", str(run), "--quiet"]) == 0
+    same_result(reference_run, run)
+
+
 def test_an_interrupt_before_the_first_checkpoint_leaves_a_resumable_directory(
     reference_run, tmp_path, monkeypatch, capsys
 ):
