@@ -8,7 +8,7 @@ from __future__ import annotations
 import sys
 
 try:  # a Ctrl-C while Python imports (NumPy, JAX: seconds) is one line, no traceback
-    from gaitjax.cli.args import quiet_xla_logs
+    from gaitjax.cli.args import quiet_xla_logs, run_command
 
     quiet_xla_logs()  # XLA reads its log level when jax is imported
 
@@ -21,4 +21,4 @@ except KeyboardInterrupt:
 __all__ = ["main"]
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_command("python -m gaitjax.experiment", main))

@@ -9,8 +9,11 @@ arguments and chooses its GL backend (``gaitjax.cli.display``) before MuJoCo is 
 from __future__ import annotations
 
 import argparse
+import importlib.metadata
 import math
 import os
+import re
+import subprocess
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -93,6 +96,39 @@ def _stdout_to_null() -> None:
     os.dup2(devnull, sys.stdout.fileno())
 
 
+#: Set to the ``XLA_FLAGS`` that ``unknown_xla_flag`` found good, for this process and
+#: the processes it starts (a grid's runs), which then need not try them again.
+XLA_FLAGS_CHECKED = "GAITJAX_XLA_FLAGS_CHECKED"
+
+
+def unknown_xla_flag() -> str | None:
+    """What is wrong with ``XLA_FLAGS``, in one line, or None where nothing is.
+
+    XLA reads the variable when JAX first starts a backend, and ends the process on a
+    flag it does not know (a fatal log line, exit 1), which no ``except`` catches.  So
+    where the variable is set, a child process starts a backend with it first (a
+    second or two), before the command does anything.
+    """
+    flags = os.environ.get("XLA_FLAGS", "").strip()
+    if not flags or os.environ.get(XLA_FLAGS_CHECKED) == flags:
+        return None
+    probe = subprocess.run(
+        [sys.executable, "-c", "import jax; jax.devices()"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    unknown = re.search(r"Unknown flags? in XLA_FLAGS: *(.*)", probe.stderr)
+    if probe.returncode != 0 and unknown:
+        return (
+            f"XLA_FLAGS holds {unknown.group(1).strip()!r}, which this XLA (jaxlib "
+            f"{importlib.metadata.version('jaxlib')}) does not know and would end the "
+            "process on; remove it"
+        )
+    os.environ[XLA_FLAGS_CHECKED] = flags
+    return None
+
+
 def run_command(prog: str, command: Callable[[], int | None]) -> int:
     """Runs a command's ``main`` and flushes standard output before it ends.
 
@@ -110,6 +146,9 @@ def run_command(prog: str, command: Callable[[], int | None]) -> int:
         if getattr(sys, name) is None:
             setattr(sys, name, open(os.devnull, "w"))  # noqa: SIM115 (for the process's life)
     ended: SystemExit | None = None
+    if (wrong := unknown_xla_flag()) is not None:
+        print(f"{prog}: error: {wrong}", file=sys.stderr)
+        return 2
     try:
         try:
             status = command()

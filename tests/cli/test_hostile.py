@@ -1224,6 +1224,24 @@ def test_jax_settings_that_change_a_run_are_refused_before_any_file(env, needle,
     assert done.stderr.count("\n") == 1 and not out.exists()
 
 
+@pytest.mark.parametrize("command", ["run", "replay"])
+def test_an_xla_flag_that_xla_lacks_is_one_line_before_anything(command, tmp_path):
+    """XLA ends a process on an unknown flag in XLA_FLAGS, with a fatal log line that
+    no except catches; the commands try the flags in a child process first."""
+    out = tmp_path / "run"
+    committed = ROOT / "experiments" / "results" / "near_target" / "quick" / "sine" / "seed0"
+    argv = [*SINE[:-1], "--out", str(out)] if command == "run" else [str(committed)]
+    done = subprocess.run(
+        [sys.executable, "-m", "gaitjax", command, *argv],
+        env={**os.environ, "XLA_FLAGS": "--xla_no_such_flag"},
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.count("\n") == 1 and "'--xla_no_such_flag'" in done.stderr, done.stderr
+    assert not out.exists()
+
+
 def test_closed_standard_streams_are_no_traceback(tmp_path):
     print_config = [sys.executable, "-m", "gaitjax", "run", "--algo", "sine", "--print-config"]
     done = subprocess.run(print_config, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
