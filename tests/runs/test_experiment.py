@@ -43,13 +43,15 @@ def load_result(run):
 #: and the best sine one.  Every algorithm's jitted whole step (the path MJX takes) runs
 #: on the pure stand-in physics (test_engine, test_distributed), and MJX's physics in a
 #: step is the same program for every algorithm, so the other four would each compile
-#: some 30 s to test nothing new.
+#: some 30 s to test nothing new.  These two take 1 to 2 minutes each on 2 cores (MJX
+#: compiles every phase's program): the slow tier.
 MJX_END_TO_END = ("gp_coevolution", "sine_composite")
 
 
 @pytest.mark.parametrize(
     ("algo", "backend"),
-    [(algo, "native") for algo in ALGORITHMS] + [(algo, "mjx") for algo in MJX_END_TO_END],
+    [(algo, "native") for algo in ALGORITHMS]
+    + [pytest.param(algo, "mjx", marks=pytest.mark.slow) for algo in MJX_END_TO_END],
 )
 def test_every_algorithm_runs_at_smoke_scale(algo, backend, tmp_path):
     run = tmp_path / "run"
