@@ -1,5 +1,5 @@
 site_name: gaitjax
-site_description: Co-evolution of walking gaits for a crab-like quadruped, vectorised in JAX and MuJoCo
+site_description: Co-evolution of walking gaits for legged robots (the paper's crab-like quadruped, a hexapod, your own), vectorised in JAX and MuJoCo
 docs_dir: docs
 theme:
   name: material
@@ -45,6 +45,7 @@ nav:
       - Beyond the paper: guides/beyond.md
       - Backends: guides/backends.md
       - Performance and GPUs: guides/performance.md
+      - Add your robot: guides/robots.md
       - Extending gaitjax: guides/extending.md
   - Reference:
       - Python API: reference/api.md

@@ -9,7 +9,8 @@ Each subcommand is a module's own command line, under one name:
 - ``demo``: simulate the hand-written sanity gait;
 - ``primitives``: motion primitives from a co-evolution run, by re-evolving
   coordination only (``python -m gaitjax.analysis.motion_primitives``);
-- ``navigate``: follow waypoints with a run's primitives (``python -m gaitjax.analysis.navigate``).
+- ``navigate``: follow waypoints with a run's primitives (``python -m gaitjax.analysis.navigate``);
+- ``robot``: check a robot spec against its model (``gaitjax robot check SPEC``).
 """
 
 from __future__ import annotations
@@ -38,6 +39,10 @@ COMMANDS = {
         "turn, back up, step aside: new GA for frozen legs",
     ),
     "navigate": ("gaitjax.analysis.navigate", "follow waypoints by stringing primitives together"),
+    "robot": (
+        "gaitjax.cli.robot",
+        "check a robot spec against its model (gaitjax robot check SPEC)",
+    ),
 }
 
 

@@ -32,6 +32,7 @@ from gaitjax.gp.config import GPConfig
 from gaitjax.robot.fitness import FitnessConfig
 from gaitjax.robot.gait import GaitConfig
 from gaitjax.robot.model import Robot, load_robot
+from gaitjax.robot.spec import ASSETS, RobotSpec, load_spec
 from gaitjax.robot.tasks import needs_yaw
 from gaitjax.sim.common import SimulationConfig
 
@@ -349,7 +350,28 @@ def robot_of(config: Config) -> Robot:
         config.fitness.control_hz,
         orientation=needs_yaw(config.fitness.task),
         terrain=config.simulation.terrain,
+        robot=robot_spec(config),
     )
+
+
+def robot_spec(config: Config) -> RobotSpec:
+    """The spec of the robot ``config`` simulates (``simulation.robot``): its legs and
+    joints are the static shapes of the run's gaits."""
+    return load_spec(config.simulation.robot)
+
+
+def robot_settings(robot: str) -> dict[str, Any]:
+    """The settings a robot's spec gives, by dotted key: what setting
+    ``simulation.robot`` sets too, unless they are set with it."""
+    spec = load_spec(robot)
+    model = spec.model_file
+    shipped = model.parent == ASSETS
+    return {
+        "simulation.model_file": model.name if shipped else str(model),
+        "fitness.control_hz": spec.control_hz,
+        "fitness.block_edge": spec.block_edge,
+        "fitness.min_height": spec.min_height,
+    }
 
 
 def default_config(algo: str = "gp_coevolution", scale: str = "quick", seed: int = 0) -> Config:
@@ -558,6 +580,13 @@ def _override(config: Any, overrides: Mapping[str, Any], parse_text: bool) -> An
         raise ConfigError(
             f"overrides must map dotted keys to values, got {type(overrides).__name__}"
         )
+    robot = overrides.get("simulation.robot")
+    if isinstance(robot, str) and isinstance(config, Config):
+        # A robot's spec gives the defaults of the settings that are facts about it.
+        try:
+            overrides = {**robot_settings(robot), **overrides}
+        except ValueError as error:
+            raise ConfigError(f"simulation.robot: {error}") from None
     changes: dict[str, Any] = {}
     for key, value in overrides.items():
         if not isinstance(key, str):

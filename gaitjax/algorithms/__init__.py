@@ -17,11 +17,10 @@ from gaitjax.algorithms.coevolution import Coevolution
 from gaitjax.algorithms.composite import Composite
 from gaitjax.algorithms.primitive import FrozenLegs
 from gaitjax.algorithms.undecomposed import Undecomposed
-from gaitjax.config import Config
+from gaitjax.config import Config, robot_spec
 from gaitjax.evolution.families import Family, make_family
 from gaitjax.evolution.registry import ALGORITHMS, DECOMPOSITIONS, FAMILIES, PAPER_NAMES
 from gaitjax.robot.gait import GaitBuilder
-from gaitjax.robot.model import LEG_JOINTS
 
 #: Decomposition -> its algorithm class (each has ``from_config(family, config)``).
 DECOMPOSITION_CLASSES = {
@@ -48,15 +47,22 @@ __all__ = [
 def make_algorithm(config: Config) -> Algorithm:
     """The algorithm of ``config.algo``, built from ``config``; with frozen legs
     (``config.primitive.legs``), the GA-only search of a motion primitive."""
-    family_name, decomposition = ALGORITHMS[config.algo]
-    family = make_family(family_name, config.gp, config.sine)
+    _, decomposition = ALGORITHMS[config.algo]
+    family = config_family(config)
     if config.primitive.legs:
         return FrozenLegs.from_config(family, config, frozen_legs(family, config))
     return DECOMPOSITION_CLASSES[decomposition].from_config(family, config)
 
 
+def config_family(config: Config) -> Family:
+    """The representation family of ``config.algo``, for its robot's legs."""
+    family_name, _ = ALGORITHMS[config.algo]
+    leg_joints = robot_spec(config).layout.leg_joints
+    return make_family(family_name, config.gp, config.sine, leg_joints=leg_joints)
+
+
 def frozen_legs(family: Family, config: Config):
-    """The legs of ``config.primitive.legs`` as one genome, leading axes (k, 3).
+    """The legs of ``config.primitive.legs`` as one genome, leading axes (k, joints per leg).
 
     Raises:
         ValueError: a leg is not a readable single-leg pattern of the family.
@@ -69,19 +75,20 @@ def frozen_legs(family: Family, config: Config):
             # The first line: a formula's caret display does not fit a one-line error.
             first = (str(error).splitlines() or [""])[0].rstrip(":")
             raise ValueError(f"primitive.legs: leg {i}: {first}") from None
-        if jax.tree.leaves(leg)[0].shape[0] != len(LEG_JOINTS):
-            raise ValueError(f"primitive.legs: leg {i} has not {len(LEG_JOINTS)} joints")
+        joints = robot_spec(config).layout.leg_joints
+        if jax.tree.leaves(leg)[0].shape[0] != joints:
+            raise ValueError(f"primitive.legs: leg {i} has not {joints} joints")
         legs.append(leg)
     return jax.tree.map(lambda *x: jnp.stack(x), *legs)
 
 
 def make_builder(config: Config) -> GaitBuilder:
     """The gait builder of ``config``: how its algorithm's gaits become joint targets."""
-    family_name, _ = ALGORITHMS[config.algo]
     return GaitBuilder(
-        family=make_family(family_name, config.gp, config.sine),
+        family=config_family(config),
         steps=config.fitness.total_steps,
         control_hz=config.fitness.control_hz,
         period=config.gait.period,
         cyclic_time=config.gait.cyclic_time,
+        layout=robot_spec(config).layout,
     )

@@ -37,7 +37,7 @@ import jax
 import jax.numpy as jnp
 
 from gaitjax.algorithms.base import Batch, Params, Phase
-from gaitjax.config import Config, EvolutionConfig
+from gaitjax.config import Config, EvolutionConfig, robot_spec
 from gaitjax.evolution import coordination as co
 from gaitjax.evolution.families import Family
 from gaitjax.evolution.generational import generational_step
@@ -45,7 +45,7 @@ from gaitjax.evolution.pytree import select_tree, take
 from gaitjax.evolution.selection import tournament
 from gaitjax.robot.fitness import Fitness
 from gaitjax.robot.gait import DecomposedGait
-from gaitjax.robot.model import LEG_JOINTS
+from gaitjax.robot.spec import Layout
 
 
 class CoevolutionState(NamedTuple):
@@ -95,11 +95,18 @@ class Coevolution:
     evolution: EvolutionConfig
     coordination: co.CoordinationConfig
     worst_fitness: float
+    layout: Layout
 
     @classmethod
     def from_config(cls, family: Family, config: Config) -> Coevolution:
         """The algorithm of ``config`` over ``family``."""
-        return cls(family, config.evolution, config.coordination, config.fitness.worst_fitness)
+        return cls(
+            family,
+            config.evolution,
+            config.coordination,
+            config.fitness.worst_fitness,
+            robot_spec(config).layout,
+        )
 
     def params(self) -> Params:
         return Params(self.family.params(), co.CoordinationRates.of(self.coordination))
@@ -108,11 +115,14 @@ class Coevolution:
         e = self.evolution
         leg_key, coordination_key, link_key = jax.random.split(key, 3)
         return CoevolutionState(
-            legs=self.family.init(leg_key, (e.population, len(LEG_JOINTS))),
+            legs=self.family.init(leg_key, (e.population, self.layout.leg_joints)),
             leg_fitness=jnp.zeros(e.population, jnp.float32),
             links=jax.random.randint(link_key, (e.population,), 0, e.coordination_population),
             coordinations=co.random_coordination(
-                coordination_key, e.coordination_population, directions=self.family.directions
+                coordination_key,
+                e.coordination_population,
+                legs=self.layout.legs,
+                directions=self.family.directions,
             ),
             coordination_fitness=jnp.zeros(e.coordination_population, jnp.float32),
         )

@@ -16,7 +16,6 @@ from gaitjax.algorithms.base import Params
 from gaitjax.algorithms.single import OnePopulation
 from gaitjax.evolution import coordination as co
 from gaitjax.robot.gait import DecomposedGait
-from gaitjax.robot.model import LEG_JOINTS
 
 
 @dataclasses.dataclass(frozen=True)
@@ -26,9 +25,12 @@ class Composite(OnePopulation):
     def random_individuals(self, key: jax.Array) -> DecomposedGait:
         leg_key, coordination_key = jax.random.split(key)
         return DecomposedGait(
-            self.family.init(leg_key, (self.population, len(LEG_JOINTS))),
+            self.family.init(leg_key, (self.population, self.layout.leg_joints)),
             co.random_coordination(
-                coordination_key, self.population, directions=self.family.directions
+                coordination_key,
+                self.population,
+                legs=self.layout.legs,
+                directions=self.family.directions,
             ),
         )
 

@@ -28,12 +28,13 @@ import jax
 import jax.numpy as jnp
 
 from gaitjax.algorithms.base import Batch, Params, Phase
-from gaitjax.config import Config
+from gaitjax.config import Config, robot_spec
 from gaitjax.evolution import coordination as co
 from gaitjax.evolution.families import Family
 from gaitjax.evolution.pytree import take
 from gaitjax.robot.fitness import Fitness
 from gaitjax.robot.gait import DecomposedGait
+from gaitjax.robot.spec import Layout
 
 
 class PrimitiveState(NamedTuple):
@@ -58,6 +59,7 @@ class FrozenLegs:
         children: coordinations bred per GA phase.
         generations: GA phases after the initial one.
         coordination: the GA's settings.
+        layout: the robot's legs and joints per leg (static shapes).
     """
 
     family: Family
@@ -67,6 +69,7 @@ class FrozenLegs:
     children: int
     generations: int
     coordination: co.CoordinationConfig
+    layout: Layout
 
     @classmethod
     def from_config(cls, family: Family, config: Config, legs: Any) -> FrozenLegs:
@@ -80,6 +83,7 @@ class FrozenLegs:
             children=e.coordination_children,
             generations=config.primitive.generations,
             coordination=config.coordination,
+            layout=robot_spec(config).layout,
         )
 
     def params(self) -> Params:
@@ -88,7 +92,7 @@ class FrozenLegs:
     def init(self, key: jax.Array) -> PrimitiveState:
         return PrimitiveState(
             coordinations=co.random_coordination(
-                key, self.population, directions=self.family.directions
+                key, self.population, legs=self.layout.legs, directions=self.family.directions
             ),
             fitness=jnp.zeros(self.population, jnp.float32),
         )

@@ -13,12 +13,13 @@ import jax
 import jax.numpy as jnp
 
 from gaitjax.algorithms.base import Batch, Params, Phase
-from gaitjax.config import Config
+from gaitjax.config import Config, robot_spec
 from gaitjax.evolution import coordination as co
 from gaitjax.evolution.families import Family
 from gaitjax.evolution.generational import generational_step
 from gaitjax.evolution.pytree import select_tree
 from gaitjax.robot.fitness import Fitness
+from gaitjax.robot.spec import Layout
 
 
 class PopulationState(NamedTuple):
@@ -41,6 +42,7 @@ class OnePopulation:
         generations: generations, the random first one included.
         tournament_size: tournament of the population.
         coordination: GA settings (used by individuals that hold a coordination).
+        layout: the robot's legs and joints per leg (static shapes).
     """
 
     family: Family
@@ -48,12 +50,20 @@ class OnePopulation:
     generations: int
     tournament_size: int
     coordination: co.CoordinationConfig
+    layout: Layout
 
     @classmethod
     def from_config(cls, family: Family, config: Config) -> OnePopulation:
         """The algorithm of ``config`` over ``family``."""
         e = config.evolution
-        return cls(family, e.population, e.generations, e.tournament_size, config.coordination)
+        return cls(
+            family,
+            e.population,
+            e.generations,
+            e.tournament_size,
+            config.coordination,
+            robot_spec(config).layout,
+        )
 
     def params(self) -> Params:
         return Params(self.family.params(), co.CoordinationRates.of(self.coordination))

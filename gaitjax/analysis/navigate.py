@@ -97,7 +97,9 @@ class MujocoExecutor:
         self.block_edge = block_edge
         self.data = mujoco.MjData(robot.model)
         mujoco.mj_resetData(robot.model, self.data)
-        self._site = mujoco.mj_name2id(robot.model, mujoco.mjtObj.mjOBJ_SITE, "center")
+        self._site = mujoco.mj_name2id(
+            robot.model, mujoco.mjtObj.mjOBJ_SITE, robot.spec.tracked_site
+        )
 
     def pose(self) -> np.ndarray:
         xy = self.data.site_xpos[self._site, :2] / self.block_edge
@@ -124,7 +126,7 @@ class MujocoExecutor:
 
 @dataclass
 class Primitive:
-    """A primitive's joint targets: its start-up and its walk, (steps, 12) each."""
+    """A primitive's joint targets: its start-up and its walk, (steps, joints) each."""
 
     startup: np.ndarray
     walk: np.ndarray
@@ -187,7 +189,8 @@ def follow(
             since.append(played - 1)
             continue
         name = choose(pose, waypoints[current], set(primitives), turn_within)
-        controls = np.resize(primitives[name].walk, (segment_steps, 12))  # cyclic
+        walk_rows = primitives[name].walk
+        controls = np.resize(walk_rows, (segment_steps, walk_rows.shape[1]))  # cyclic
         walk.choices.append(name)
         walk.controls.append(controls)
         walk.poses.append(executor.play(name, controls))
@@ -269,11 +272,13 @@ def load_primitives(run: Path, folder: Path) -> tuple[dict[str, Primitive], obje
                     f"{where}: its frozen legs are not {run}'s best leg; make this run's "
                     f"primitives with: gaitjax primitives {run}"
                 )
-            if (other.fitness.control_hz, other.simulation.model_file) != (
+            robot = (other.fitness.control_hz, other.simulation.model_file, other.simulation.robot)
+            if robot != (
                 config.fitness.control_hz,
                 config.simulation.model_file,
+                config.simulation.robot,
             ):
-                raise UsageError(f"{where}: another control rate or model than {run}'s")
+                raise UsageError(f"{where}: another control rate, robot or model than {run}'s")
         if len(controls) <= startup:
             raise UsageError(
                 f"{where}/best_controls.npy: {len(controls)} steps, none after the "

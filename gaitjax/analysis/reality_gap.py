@@ -56,15 +56,10 @@ import mujoco
 import numpy as np
 
 from gaitjax.cli.args import OneLineParser, given_path, output_file
+from gaitjax.config import robot_spec
 from gaitjax.errors import RunError
-from gaitjax.robot.model import (
-    BLOCK_EDGE,
-    SENSORS,
-    SERVO_SPEED,
-    TRACKED_SITE,
-    initial_state,
-    model_path,
-)
+from gaitjax.robot.model import CRAB, SERVO_SPEED, initial_state, model_path
+from gaitjax.robot.spec import RobotSpec
 from gaitjax.runs.reader import RunDir
 from gaitjax.runs.rundir import write_json
 from gaitjax.sim.common import SimulationConfig
@@ -261,6 +256,7 @@ class Replay:
         diverged: (n,) bool, the simulation diverged.
         slip: the nominal simulation's foot slip over the walk (``slip_share``); NaN
             where it diverged.
+        block_edge: the robot's unit of distance, metres.
     """
 
     names: tuple[str, ...]
@@ -269,6 +265,7 @@ class Replay:
     joint_speed: np.ndarray
     diverged: np.ndarray
     slip: float = math.nan
+    block_edge: float = CRAB.block_edge
 
 
 def replay(
@@ -279,6 +276,7 @@ def replay(
     perturbations: Sequence[Perturbation] = PERTURBATIONS,
     startup_steps: int = 0,
     max_speed: float = SimulationConfig.max_speed,
+    spec: RobotSpec = CRAB,
 ) -> Replay:
     """Simulates one gait's joint targets nominally and under each perturbation.
 
@@ -291,6 +289,7 @@ def replay(
         startup_steps: control steps before the walk, left out of the foot slip.
         max_speed: a tracked speed above this (m/s) marks a simulation as diverged, as
             ``simulation.max_speed`` does in a run.
+        spec: the robot's spec (its tracked site, sensors and unit of distance).
 
     Returns:
         The ``Replay``; sensors are read as the simulators read them, at the last
@@ -299,12 +298,12 @@ def replay(
     base = mujoco.MjModel.from_xml_path(str(model_path(model_file)))
     controls = np.asarray(controls, dtype=np.float64)
     cases = [Perturbation("nominal"), *perturbations]
-    position_adr = base.sensor(SENSORS[0]).adr[0]
-    velocity_adr = base.sensor(SENSORS[1]).adr[0]
+    position_adr = base.sensor(spec.sensors[0]).adr[0]
+    velocity_adr = base.sensor(spec.sensors[1]).adr[0]
     position = np.empty((len(cases), controls.shape[0], 3))
     speed = np.empty(len(cases))
     diverged = np.zeros(len(cases), bool)
-    origin = at_rest(base).site(TRACKED_SITE).xpos.copy()
+    origin = at_rest(base).site(spec.tracked_site).xpos.copy()
     slip = math.nan
     datas = [mujoco.MjData(base) for _ in range(min(len(cases), os.cpu_count() or 1))]
     # One rollout call per step size (a call needs one step count for all its models).
@@ -339,13 +338,16 @@ def replay(
         if refine == 1 and not diverged[0]:  # the nominal case is the first of this call
             walk = states[0, startup_steps * sub :]
             slip = slip_share(base, walk, inputs[0][startup_steps * sub :], SLIP_SPEED)
-    return Replay(tuple(c.name for c in cases), origin, position, speed, diverged, slip)
+    names = tuple(c.name for c in cases)
+    return Replay(names, origin, position, speed, diverged, slip, spec.block_edge)
 
 
-def progress_north(position: np.ndarray, origin: np.ndarray) -> np.ndarray:
+def progress_north(
+    position: np.ndarray, origin: np.ndarray, block_edge: float = CRAB.block_edge
+) -> np.ndarray:
     """Northward displacement in block edges from ``origin`` (3,) to the last of
     ``position`` (..., steps, 3), both in metres."""
-    return (position[..., -1, 1] - origin[1]) / BLOCK_EDGE
+    return (position[..., -1, 1] - origin[1]) / block_edge
 
 
 @dataclasses.dataclass(frozen=True)
@@ -394,7 +396,8 @@ class GapReport:
 
 def gap_report(result: Replay) -> GapReport:
     """Summarises a ``Replay``: progress and retained fractions per perturbation."""
-    progress = np.where(result.diverged, np.nan, progress_north(result.position, result.origin))
+    north = progress_north(result.position, result.origin, result.block_edge)
+    progress = np.where(result.diverged, np.nan, north)
     nominal = float(progress[0])
     walks = nominal >= MIN_PROGRESS  # False for NaN: a diverged gait does not walk
     names = result.names[1:]
@@ -445,7 +448,8 @@ def _load_run(run: Path) -> tuple[RunDir, dict[str, Any], np.ndarray, int]:
     config = opened.config
     # The start-up, which the foot slip leaves out, as the run's fitness does.
     startup = min(max(0, round(config.fitness.startup_seconds * control_hz)), len(controls) - 1)
-    return opened, {**facts, "max_speed": config.simulation.max_speed}, controls, startup
+    facts = {**facts, "max_speed": config.simulation.max_speed, "spec": robot_spec(config)}
+    return opened, facts, controls, startup
 
 
 def check_run(run: Path) -> GapReport:
@@ -464,6 +468,7 @@ def check_run(run: Path) -> GapReport:
             perturbations=PERTURBATIONS + DRAWN,
             startup_steps=startup,
             max_speed=facts["max_speed"],
+            spec=facts["spec"],
         )
     except ValueError as error:  # MuJoCo's XML errors
         raise RunError(f"{run}: {str(error).splitlines()[0] or error}") from None
@@ -478,7 +483,7 @@ def _check_replays_to_result(run: RunDir, result: Replay) -> None:
         recorded = np.asarray(run.result["final_xy"], dtype=float).reshape(2)
     except (ValueError, KeyError, TypeError) as error:
         raise RunError(f"{run.file('result.json')}: no readable final_xy ({error})") from None
-    replayed = result.position[0, -1, :2] / BLOCK_EDGE
+    replayed = result.position[0, -1, :2] / result.block_edge
     # A best gait that diverged (a run where every gait did) replays to the same end:
     # its worst fitness is the run's finding, not a disagreement of its files.
     if not np.allclose(replayed, recorded, atol=REPLAY_TOLERANCE, equal_nan=True):

@@ -340,7 +340,7 @@ def render_video(
     Args:
         path: ``.mp4`` or ``.gif``.
         robot: the ``gaitjax.robot.model.Robot`` simulated.
-        controls: (steps, 12) joint targets.
+        controls: (steps, joints) joint targets.
         fitness: the ``gaitjax.robot.fitness.FitnessConfig`` (target, units, control rate).
         trajectory: (steps, 3) tracked positions of a simulation of ``controls``, metres.
         size: height and width of a frame, pixels.
@@ -361,7 +361,15 @@ def render_video(
 
     try:
         count = render.save_video(
-            path, robot.model, controls, robot.substeps, fitness, trajectory, size, fps
+            path,
+            robot.model,
+            controls,
+            robot.substeps,
+            fitness,
+            trajectory,
+            size,
+            fps,
+            spec=robot.spec,
         )
     except ValueError as error:
         raise UsageError(str(error)) from None
@@ -384,7 +392,7 @@ def present(
     Args:
         args: parsed arguments of a parser with ``add_video_arguments``.
         robot: the ``gaitjax.robot.model.Robot`` simulated.
-        controls: (steps, 12) joint targets.
+        controls: (steps, joints) joint targets.
         fitness: the ``gaitjax.robot.fitness.FitnessConfig`` (target, units, control rate).
         trajectory: (steps, 3) tracked positions of a simulation of ``controls``, metres.
 
@@ -402,7 +410,7 @@ def present(
         from gaitjax.sim import render
 
         try:
-            render.show(robot.model, controls, robot.substeps, fitness, trajectory)
+            render.show(robot.model, controls, robot.substeps, fitness, trajectory, spec=robot.spec)
         except (mujoco.FatalError, RuntimeError) as error:  # e.g. a display that refuses
             raise UsageError(f"cannot open MuJoCo's viewer ({error})") from None
 

@@ -1,7 +1,7 @@
 """The GA module's coordination strategies (Černý & Kubalík, section 3.2).
 
-A coordination deploys one single-leg motion pattern to the four legs.  Its
-chromosome is ``[d1..d4 | phi1..phi4]`` (equation 1): a direction bit per leg
+A coordination deploys one single-leg motion pattern to the robot's legs, four on the
+paper's.  Its chromosome is ``[d1..d4 | phi1..phi4]`` (equation 1): a direction bit per leg
 (1 = reverse: the leg's joint functions get negated time, a mirrored motion, so legs
 on one side pull while the others push) and a phase in <0, 1> per leg, which shifts
 the leg's motion within one gait period.  Sine patterns use the phases only
@@ -27,16 +27,13 @@ from gaitjax.checks import at_least, probabilities
 from gaitjax.evolution.pytree import take
 from gaitjax.evolution.selection import tournament
 
-#: Legs per robot; the chromosome has this many bits and phases.
-N_LEGS = 4
-
 
 class Coordination(NamedTuple):
     """Coordination strategies; leading axes are free.
 
     Attributes:
-        direction: (..., 4) int32, 0 direct, 1 reverse.
-        phase: (..., 4) float32 in [0, 1].
+        direction: (..., legs) int32, 0 direct, 1 reverse.
+        phase: (..., legs) float32 in [0, 1].
     """
 
     direction: jax.Array
@@ -77,22 +74,23 @@ class CoordinationRates(NamedTuple):
         return cls(jnp.float32(config.crossover_rate), jnp.float32(config.mutation_rate))
 
 
-def random_coordination(key: jax.Array, n: int, *, directions: bool) -> Coordination:
+def random_coordination(key: jax.Array, n: int, *, legs: int, directions: bool) -> Coordination:
     """Uniformly random coordinations (section 3.2.3).
 
     Args:
         key: PRNG key.
         n: how many (static).
+        legs: the robot's legs (static): bits and phases per coordination.
         directions: draw direction bits; otherwise all 0 (``Family.directions``).
 
     Returns:
         ``Coordination`` with leading axis (n,).
     """
     bit_key, phase_key = jax.random.split(key)
-    direction = jax.random.bernoulli(bit_key, 0.5, (n, N_LEGS)).astype(jnp.int32)
+    direction = jax.random.bernoulli(bit_key, 0.5, (n, legs)).astype(jnp.int32)
     if not directions:
         direction = jnp.zeros_like(direction)
-    return Coordination(direction, jax.random.uniform(phase_key, (n, N_LEGS)))
+    return Coordination(direction, jax.random.uniform(phase_key, (n, legs)))
 
 
 def one_point_crossover(key: jax.Array, a: jax.Array, b: jax.Array) -> jax.Array:

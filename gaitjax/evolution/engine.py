@@ -27,7 +27,6 @@ from gaitjax.evolution.pytree import select_tree, take
 from gaitjax.robot import staging
 from gaitjax.robot.fitness import Fitness, FitnessConfig, check_extra_terms, score_rollout
 from gaitjax.robot.gait import GaitBuilder
-from gaitjax.robot.model import JOINT_NAMES
 from gaitjax.sim.cache import SimulationCache
 from gaitjax.sim.common import Simulator
 from gaitjax.sim.sharding import replicated
@@ -282,7 +281,7 @@ class Engine:
             distance=jnp.float32(jnp.inf),
             penalty=jnp.float32(0),
             extra=jnp.float32(0),
-            controls=jnp.zeros((steps, len(JOINT_NAMES)), jnp.float32),
+            controls=jnp.zeros((steps, self.builder.layout.joints), jnp.float32),
             trajectory=jnp.zeros((steps, POSITION_DIMS), jnp.float32),
         )
         zero = jnp.int32(0)

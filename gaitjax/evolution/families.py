@@ -7,8 +7,9 @@ the decomposition, lives in ``gaitjax.algorithms`` and works with any family.
 
 A family's genome for ``joints`` joint functions has leading axes (n, joints):
 ``gp.Programs`` (n, joints, max_len) for GP, float32 (n, joints, 4) for sine.  GP
-with an evolved cadence (``gp.cadence``) adds one gene per leg pattern of 3 joints:
-``Cadenced`` of programs (n, joints, max_len) and cadences (n, joints // 3).
+with an evolved cadence (``gp.cadence``) adds one gene per leg pattern of k joints (3
+on the paper's robot): ``Cadenced`` of programs (n, joints, max_len) and cadences
+(n, joints // k).
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from gaitjax import gp
 from gaitjax.evolution import sine
 from gaitjax.evolution.coordination import blend_crossover
 from gaitjax.evolution.selection import tournament
-from gaitjax.robot.model import LEG_JOINTS, MAX_CADENCE, MIN_CADENCE
+from gaitjax.robot.model import MAX_CADENCE, MIN_CADENCE
 
 
 class Family(Protocol):
@@ -146,7 +147,7 @@ class Cadenced(NamedTuple):
 
     Attributes:
         programs: ``gp.Programs`` (n, joints, max_len).
-        cadence: float32 (n, joints // 3) Hz, one per leg pattern of 3 joints, in
+        cadence: float32 (n, joints // k) Hz, one per leg pattern of k joints, in
             [``MIN_CADENCE``, ``MAX_CADENCE``].
     """
 
@@ -171,17 +172,19 @@ class CadencedGPFamily(GPFamily):
     """
 
     periodic: bool = True  # it wraps its own time
+    #: Joints per leg pattern, k: the robot's (``gaitjax.robot.spec.Layout``).
+    leg_joints: int = 3
 
     def init(self, key: jax.Array, shape: tuple[int, int]) -> Cadenced:
         tree_key, cadence_key = jax.random.split(key)
-        legs = _legs(shape[1])
+        legs = self._legs(shape[1])
         cadence = jax.random.uniform(
             cadence_key, (shape[0], legs), minval=MIN_CADENCE, maxval=MAX_CADENCE
         )
         return Cadenced(super().init(tree_key, shape), cadence)
 
     def joint_values(self, genome: Cadenced, times: jax.Array) -> jax.Array:
-        per_joint = jnp.repeat(genome.cadence, len(LEG_JOINTS), axis=-1)  # (..., joints)
+        per_joint = jnp.repeat(genome.cadence, self.leg_joints, axis=-1)  # (..., joints)
         period = 1.0 / per_joint[..., None]
         return gp.evaluate_at(genome.programs, jnp.mod(times, period))
 
@@ -208,7 +211,7 @@ class CadencedGPFamily(GPFamily):
 
     def describe(self, genome: Cadenced) -> list:
         formulas = gp.to_infix(genome.programs)
-        cadence = np.repeat(np.asarray(genome.cadence), len(LEG_JOINTS))
+        cadence = np.repeat(np.asarray(genome.cadence), self.leg_joints)
         return [
             {"formula": f, "cadence_hz": exact_float(c)}
             for f, c in zip(formulas, cadence, strict=True)
@@ -224,7 +227,7 @@ class CadencedGPFamily(GPFamily):
                 "number} (gp.cadence=true)"
             ) from None
         programs = super().from_description(formulas)
-        legs = cadence.astype(np.float32).reshape(_legs(len(joints)), len(LEG_JOINTS))
+        legs = cadence.astype(np.float32).reshape(self._legs(len(joints)), self.leg_joints)
         if not (legs == legs[:, :1]).all():
             raise ValueError("the joints of one leg pattern must share one cadence_hz")
         low, high = np.float32(MIN_CADENCE), np.float32(MAX_CADENCE)
@@ -235,12 +238,14 @@ class CadencedGPFamily(GPFamily):
     def period(self, leg: Cadenced) -> jax.Array:
         return 1.0 / leg.cadence[..., 0]
 
-
-def _legs(joints: int) -> int:
-    """Leg patterns of 3 joints in a genome of ``joints`` joint functions."""
-    if joints % len(LEG_JOINTS):
-        raise ValueError(f"a cadenced genome holds whole legs of 3 joints, got {joints} joints")
-    return joints // len(LEG_JOINTS)
+    def _legs(self, joints: int) -> int:
+        """Leg patterns of k joints in a genome of ``joints`` joint functions."""
+        if joints % self.leg_joints:
+            raise ValueError(
+                f"a cadenced genome holds whole legs of {self.leg_joints} joints, got "
+                f"{joints} joints"
+            )
+        return joints // self.leg_joints
 
 
 @dataclasses.dataclass(frozen=True)
@@ -315,10 +320,15 @@ def exact_float(value: Any) -> float:
     return float(str(np.float32(value)))
 
 
-def make_family(name: str, gp_config: gp.GPConfig, sine_config: sine.SineConfig) -> Family:
-    """The family called ``name`` ("gp" or "sine") with its settings."""
+def make_family(
+    name: str, gp_config: gp.GPConfig, sine_config: sine.SineConfig, leg_joints: int = 3
+) -> Family:
+    """The family called ``name`` ("gp" or "sine") with its settings, for legs of
+    ``leg_joints`` joints (the robot's; 3 on the paper's)."""
     if name == "gp":
-        return CadencedGPFamily(gp_config) if gp_config.cadence else GPFamily(gp_config)
+        if gp_config.cadence:
+            return CadencedGPFamily(gp_config, leg_joints=leg_joints)
+        return GPFamily(gp_config)
     if name == "sine":
         return SineFamily(sine_config)
     raise ValueError(f"unknown family {name!r}")

@@ -37,10 +37,12 @@ def render_frames(run: Run, every: int, size: tuple[int, int] = (240, 320)) -> l
     replay = run.record["replay"]
     model = mujoco.MjModel.from_xml_path(str(model_path(replay["model_file"])))
     controls = run.controls
-    fitness = cfg.from_dict(run.record["config"]).fitness
+    config = cfg.from_dict(run.record["config"])
+    spec = cfg.robot_spec(config)
     at = range(1, len(controls) + 1, every)  # after control step 0, every, 2 every, ...
-    camera = render.tracking_camera(model)
-    return list(render.frames(model, controls, replay["substeps"], at, fitness, camera, size))
+    camera = render.tracking_camera(model, spec)
+    steps = replay["substeps"]
+    return list(render.frames(model, controls, steps, at, config.fitness, camera, size, spec=spec))
 
 
 def figure3(run: Run, filmstrip: Path, animation: Path) -> None:

@@ -33,7 +33,7 @@ import jax
 import jax.numpy as jnp
 
 from gaitjax.checks import at_least, at_most, greater_than, one_of
-from gaitjax.robot.model import BLOCK_EDGE, CONTROL_HZ
+from gaitjax.robot.model import CRAB
 from gaitjax.robot.tasks import TASKS, reach_term, task_term
 
 #: The largest worst fitness: float32 holds every whole number up to 2**24 exactly.
@@ -57,7 +57,8 @@ class FitnessConfig:
             10 times our fastest.  The distance stays far inside ``distance_cap`` (1000), and a
             float32 near 400 resolves 3e-5 block edges.  ``fitness.target=0,40`` is
             the paper's target, the reading of our earlier results.
-        min_height: the central block's minimum height.  The paper gives no value
+        min_height: the central block's minimum height, by default the robot spec's (this
+            one is the crab's).  The paper gives no value
             (section 3.3.1).  Lying flat the block's centre is at 0.5; a relaxed stance
             of the model puts it at about 1.5.  1.0 means the torso's underside is at
             least half a block above the floor, which dragging the body never reaches.
@@ -69,8 +70,10 @@ class FitnessConfig:
         startup_seconds: time given to stand up before walking is scored (section 5.1
             gives "a fixed amount of simulation steps"; 2 s is ample for the model).
         walking_seconds: length of the scored walk (section 5.1: 10 s).
-        block_edge: the block edge in metres, the unit of all lengths here.
-        control_hz: control steps per second (section 3.3.1, footnote 3).
+        block_edge: the block edge in metres, the unit of all lengths here; by default
+            the robot spec's (``simulation.robot``), 0.1 m on the paper's.
+        control_hz: control steps per second, by default the robot spec's: 125 on the
+            paper's (section 3.3.1, footnote 3).
         distance_cap: the distance term is clipped here so the worst fitness is finite
             and a diverged simulation can be scored below everything else.
         extra_terms: costs added to the paper's fitness, as ``name=weight`` separated by
@@ -99,8 +102,8 @@ class FitnessConfig:
     penalty: float = 100.0
     startup_seconds: float = 2.0
     walking_seconds: float = 10.0
-    block_edge: float = BLOCK_EDGE
-    control_hz: int = CONTROL_HZ
+    block_edge: float = CRAB.block_edge
+    control_hz: int = CRAB.control_hz
     distance_cap: float = 1000.0
     extra_terms: str = ""
     task: str = "reach"

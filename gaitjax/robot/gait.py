@@ -1,13 +1,15 @@
-"""Assembly of whole-robot gaits: genomes in, joint targets (batch, steps, 12) out.
+"""Assembly of whole-robot gaits: genomes in, joint targets (batch, steps, joints) out.
 
-Every joint target is a function of time only (section 2), so a gait is a set of 12
-joint functions sampled at the control times ``t_k = k / 125 s`` of the start-up and
-walking periods.  A representation family supplies ``joint_values(genome, times)``,
-which evaluates each joint function at its own times: (..., joints, ...) genomes and
-(..., joints, T) times give (..., joints, T) values.
+Every joint target is a function of time only (section 2), so a gait is a set of joint
+functions, one per actuated joint (12 on the paper's robot: 4 legs of 3), sampled at
+the control times ``t_k = k / 125 s`` of the start-up and walking periods.  A
+representation family supplies ``joint_values(genome, times)``, which evaluates each
+joint function at its own times: (..., joints, ...) genomes and (..., joints, T)
+times give (..., joints, T) values.
 
-Decomposed gaits (section 3.2.1) deploy one single-leg pattern of 3 joint functions
-to all four legs.  Leg ``l`` runs the pattern at time
+Decomposed gaits (section 3.2.1) deploy one single-leg pattern of k joint functions
+to all n legs (the robot's ``gaitjax.robot.spec.Layout``; 3 and 4 on the paper's).
+Leg ``l`` runs the pattern at time
 
     tau_l(t) = s_l * (t + phi_l * period),    s_l = -1 if d_l (reverse) else +1,
 
@@ -31,9 +33,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from gaitjax.checks import greater_than
-from gaitjax.evolution.coordination import N_LEGS, Coordination
+from gaitjax.evolution.coordination import Coordination
 from gaitjax.evolution.families import Family, exact_float
-from gaitjax.robot.model import JOINT_LIMIT, LEG_JOINTS
+from gaitjax.robot.model import JOINT_LIMIT
+from gaitjax.robot.spec import Layout
 
 #: ``joint_values(genome, times)``: a family's joint functions evaluated at their times.
 JointValues = Callable[[Any, jax.Array], jax.Array]
@@ -43,7 +46,7 @@ class DecomposedGait(NamedTuple):
     """A single-leg pattern and the coordination that deploys it (section 3.2.1).
 
     Attributes:
-        leg: the family's genome for 3 joints, leading axes (..., 3).
+        leg: the family's genome for the k joints of a leg, leading axes (..., k).
         coordination: leading axes (...,).
     """
 
@@ -92,12 +95,12 @@ def leg_times(coordination: Coordination, times: jax.Array, period: float | jax.
     """Each leg's time under a coordination.
 
     Args:
-        coordination: leading axes (...,), fields (..., 4).
+        coordination: leading axes (...,), fields (..., legs).
         times: (T,) seconds.
         period: gait period, seconds: one, or one per coordination (...,).
 
     Returns:
-        (..., 4, T) times ``s_l * (t + phi_l * period)``.
+        (..., legs, T) times ``s_l * (t + phi_l * period)``.
     """
     if not isinstance(period, float | int):
         period = period[..., None, None]  # each gait's own, over its legs and times
@@ -107,7 +110,7 @@ def leg_times(coordination: Coordination, times: jax.Array, period: float | jax.
 
 
 def _to_targets(values: jax.Array) -> jax.Array:
-    """(batch, 12, T) joint values to (batch, T, 12) targets within the joint range.
+    """(batch, joints, T) joint values to (batch, T, joints) targets within the joint range.
 
     A GP formula can overflow (``sin(inf)`` is NaN): infinities go to the nearer joint
     limit and NaN to 0, so no simulation ever receives a non-finite target.
@@ -123,35 +126,36 @@ def assemble_decomposed(
 
     Args:
         joint_values: the family's joint functions.
-        gaits: leading axis (batch,): leg patterns (batch, 3, ...) and coordinations.
+        gaits: leading axis (batch,): leg patterns (batch, k, ...) and coordinations of
+            n legs.
         times: (T,) control times, seconds.
         period: gait period, seconds: one, or one per gait (batch,).
 
     Returns:
-        (batch, T, 12) joint targets, leg-major (joint ``3 * l + k`` is joint k of leg l).
+        (batch, T, n x k) joint targets, leg-major (joint ``k * l + j`` is joint j of leg l).
     """
-    batch = gaits.coordination.phase.shape[0]
-    tau = leg_times(gaits.coordination, times, period)  # (batch, 4, T)
-    n_joints = len(LEG_JOINTS)
-    # Every leg runs the same 3 joint functions, each at that leg's own time.
+    batch, n_legs = gaits.coordination.phase.shape
+    n_joints = jax.tree.leaves(gaits.leg)[0].shape[1]
+    tau = leg_times(gaits.coordination, times, period)  # (batch, n, T)
+    # Every leg runs the same k joint functions, each at that leg's own time.
     per_leg = jax.tree.map(
-        lambda x: jnp.broadcast_to(x[:, None], (batch, N_LEGS) + x.shape[1:]), gaits.leg
+        lambda x: jnp.broadcast_to(x[:, None], (batch, n_legs) + x.shape[1:]), gaits.leg
     )
-    per_joint_tau = jnp.broadcast_to(tau[:, :, None], (batch, N_LEGS, n_joints, tau.shape[-1]))
-    values = joint_values(per_leg, per_joint_tau)  # (batch, 4, 3, T)
-    return _to_targets(values.reshape(batch, N_LEGS * n_joints, -1))
+    per_joint_tau = jnp.broadcast_to(tau[:, :, None], (batch, n_legs, n_joints, tau.shape[-1]))
+    values = joint_values(per_leg, per_joint_tau)  # (batch, n, k, T)
+    return _to_targets(values.reshape(batch, n_legs * n_joints, -1))
 
 
 def assemble_full(joint_values: JointValues, genomes: Any, times: jax.Array) -> jax.Array:
-    """Joint targets of non-decomposed gaits: 12 joint functions per genome.
+    """Joint targets of non-decomposed gaits: a joint function per joint of the robot.
 
     Args:
         joint_values: the family's joint functions.
-        genomes: pytree with leading axes (batch, 12).
+        genomes: pytree with leading axes (batch, joints).
         times: (T,) control times, seconds.
 
     Returns:
-        (batch, T, 12) joint targets.
+        (batch, T, joints) joint targets.
     """
     leaves = jax.tree.leaves(genomes)
     batch, n_joints = leaves[0].shape[:2]
@@ -170,8 +174,8 @@ class GaitBuilder:
     """Turns complete gaits into joint targets for the whole simulation.
 
     A complete gait is either a ``DecomposedGait`` (a leg pattern deployed by a
-    coordination) or a genome of 12 joint functions; the builder tells them apart by
-    their type.
+    coordination) or a genome of a joint function per joint of the robot; the builder
+    tells them apart by their type.
 
     Attributes:
         family: the representation family.
@@ -180,6 +184,7 @@ class GaitBuilder:
         period: gait period of the coordination phases, seconds.
         cyclic_time: wrap time over ``period`` for families that are not periodic by
             construction (``GaitConfig.cyclic_time``).
+        layout: the robot's legs and joints per leg.
     """
 
     family: Family
@@ -187,6 +192,7 @@ class GaitBuilder:
     control_hz: int
     period: float
     cyclic_time: bool
+    layout: Layout
 
     def joint_values(self, genome: Any, times: jax.Array) -> jax.Array:
         """The family's joint functions, at wrapped times where ``cyclic_time`` asks."""
@@ -195,7 +201,7 @@ class GaitBuilder:
         return self.family.joint_values(genome, times)
 
     def targets(self, gaits: Any) -> jax.Array:
-        """Joint targets (batch, steps, 12) of gaits with leading axis (batch,)."""
+        """Joint targets (batch, steps, joints) of gaits with leading axis (batch,)."""
         times = control_times(self.steps, self.control_hz)
         if isinstance(gaits, DecomposedGait):
             own = self.family.period(gaits.leg)
@@ -204,8 +210,9 @@ class GaitBuilder:
         return assemble_full(self.joint_values, gaits, times)
 
     def from_description(self, description: dict) -> Any:
-        """The gait of ``describe``'s readable form: ``{"joints": [12 joints]}``, or
-        ``{"leg": [3 joints], "coordination": {"direction": [4 bits], "phase": [4]}}``.
+        """The gait of ``describe``'s readable form: ``{"joints": [n x k joints]}``, or
+        ``{"leg": [k joints], "coordination": {"direction": [n bits], "phase": [n]}}``
+        for a robot of n legs of k joints (4 and 3 on the paper's).
 
         Raises:
             ValueError: the description is not of that form (the message says how).
@@ -218,10 +225,11 @@ class GaitBuilder:
             raise ValueError('a gait is {"joints": [...]} or {"leg": [...], "coordination": {...}}')
         if "joints" in description:
             genome = self.family.from_description(description["joints"])
-            _check_joints(genome, len(LEG_JOINTS) * N_LEGS)
+            _check_joints(genome, self.layout.joints)
             return genome
         leg = self.family.from_description(description["leg"])
-        _check_joints(leg, len(LEG_JOINTS))
+        _check_joints(leg, self.layout.leg_joints)
+        n = self.layout.legs
         coordination = description["coordination"]
         try:
             bits = coordination["direction"]
@@ -232,10 +240,10 @@ class GaitBuilder:
             phase = np.asarray(coordination["phase"], np.float64).astype(np.float32)
         except (KeyError, TypeError, ValueError, OverflowError):
             raise ValueError(
-                "coordination must give 4 direction bits (0 or 1) and 4 phases in [0, 1]"
+                f"coordination must give {n} direction bits (0 or 1) and {n} phases in [0, 1]"
             ) from None
-        if direction.shape != (N_LEGS,) or phase.shape != (N_LEGS,):
-            raise ValueError("coordination must give 4 direction bits and 4 phases")
+        if direction.shape != (n,) or phase.shape != (n,):
+            raise ValueError(f"coordination must give {n} direction bits and {n} phases")
         if not (np.isin(direction, (0, 1)).all() and ((phase >= 0) & (phase <= 1)).all()):
             raise ValueError("direction bits must be 0 or 1 and phases lie in [0, 1]")
         return DecomposedGait(leg, Coordination(jnp.asarray(direction), jnp.asarray(phase)))

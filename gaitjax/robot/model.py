@@ -12,16 +12,20 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import importlib.resources
 import os
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
-#: The package's ``assets/`` folder, where the shipped models live.  gaitjax installs as
-#: plain files (a wheel is unpacked, ``zip-safe`` is off), so the resource is a folder.
-ASSETS = Path(str(importlib.resources.files("gaitjax").joinpath("assets")))
+from gaitjax.robot.spec import (
+    ASSETS,
+    DEFAULT_ROBOT,
+    RobotSpec,
+    check_model,
+    load_spec,
+    model_path,
+)
 
 #: Name of the default model in ``ASSETS``; run files record models by such names.
 DEFAULT_MODEL = "crab_quadruped.xml"
@@ -29,27 +33,31 @@ DEFAULT_MODEL = "crab_quadruped.xml"
 #: Default model file, shipped in the package's ``assets/`` folder.
 DEFAULT_MODEL_FILE = ASSETS / DEFAULT_MODEL
 
+#: The default robot, the paper's crab (``assets/crab.toml``).  Code that serves any
+#: robot reads ``Robot.spec``; the names below are the crab's, for scripts and tests
+#: about it.
+CRAB = load_spec(DEFAULT_ROBOT)
+
 #: Edge of one cube block in metres; fitness distances are measured in block edges.
-BLOCK_EDGE = 0.1
+BLOCK_EDGE = CRAB.block_edge
 
 #: Control rate of the paper's simulator (section 3.3.1, footnote 3).
-CONTROL_HZ = 125
+CONTROL_HZ = CRAB.control_hz
 
-#: Legs in the order of the coordination chromosome ``[d1..d4 | phi1..phi4]``:
-#: north-west, north-east (the side facing the walking direction), south-west, south-east.
-LEGS = ("nw", "ne", "sw", "se")
+#: The crab's legs in the order of the coordination chromosome ``[d1..d4 | phi1..phi4]``.
+LEGS = CRAB.legs
 
-#: Joints of one leg from the torso outwards; see the model's header comment.
-LEG_JOINTS = ("lift", "knee", "twist")
+#: Joints of one of the crab's legs from the torso outwards; see the model's header.
+LEG_JOINTS = CRAB.roles
 
-#: All 12 actuated joints, leg-major: joint ``3 * leg + k`` is joint ``k`` of leg ``leg``.
-JOINT_NAMES = tuple(f"{leg}_{joint}" for leg in LEGS for joint in LEG_JOINTS)
+#: The crab's 12 actuated joints, leg-major: joint ``3 * leg + k`` is joint k of leg ``leg``.
+JOINT_NAMES = CRAB.joint_names
 
 #: The site at the centre of the central torso block, whose position the fitness reads.
-TRACKED_SITE = "center"
+TRACKED_SITE = CRAB.tracked_site
 
 #: Sensors the simulators record at every physics step, in this order.
-SENSORS = ("center_pos", "center_vel", "clock")
+SENSORS = CRAB.sensors
 
 #: The tracked site's orientation (a unit quaternion), added to the model where a task
 #: needs the torso's yaw (``load_robot(orientation=True)``).  It is added when loading,
@@ -86,14 +94,16 @@ class Robot:
     Attributes:
         model: the compiled MuJoCo model.
         model_file: where it was loaded from.
-        substeps: physics steps per control step (control at ``CONTROL_HZ``).
+        substeps: physics steps per control step.
         terrain: the arena built onto the model (``gaitjax.robot.terrain``).
+        spec: what its parts are (``gaitjax.robot.spec``): legs, joints, sensors.
     """
 
     model: mujoco.MjModel
     model_file: Path
     substeps: int
     terrain: str = "flat"
+    spec: RobotSpec = CRAB
 
     @property
     def timestep(self) -> float:
@@ -111,19 +121,6 @@ class Robot:
         i = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SENSOR, name)
         adr, dim = int(self.model.sensor_adr[i]), int(self.model.sensor_dim[i])
         return slice(adr, adr + dim)
-
-
-def model_path(model_file: str | Path) -> Path:
-    """The file a model setting names: a model shipped in ``ASSETS``, else a path.
-
-    A bare name such as ``crab_quadruped.xml`` means the model shipped with gaitjax,
-    even where the working directory holds a file of that name, so a run directory
-    that records it stays valid when the checkout moves.
-    """
-    path = Path(model_file)
-    if len(path.parts) == 1 and (ASSETS / path).is_file():
-        return ASSETS / path
-    return path
 
 
 def recorded_model_name(model_file: str) -> str:
@@ -145,38 +142,46 @@ def model_sha256(path: str | Path) -> str:
 
 
 def load_robot(
-    model_file: str | Path = DEFAULT_MODEL,
-    control_hz: int = CONTROL_HZ,
+    model_file: str | Path | None = None,
+    control_hz: int | None = None,
     orientation: bool = False,
     terrain: str = "flat",
+    robot: RobotSpec | str = DEFAULT_ROBOT,
 ) -> Robot:
-    """Loads and checks the quadruped model.
+    """Loads a robot's model and checks it against its spec.
 
     Args:
-        model_file: path of an MJCF file with the layout of ``assets/crab_quadruped.xml``,
-            or the name of a model in ``ASSETS`` (see ``model_path``).
-        control_hz: control rate; the model's timestep must divide its period.
+        model_file: path of an MJCF file with the parts the spec names, or the name of a
+            model in ``ASSETS`` (see ``model_path``); None: the spec's own model.
+        control_hz: control rate; the model's timestep must divide its period.  None:
+            the spec's.
         orientation: also record the tracked site's orientation
             (``ORIENTATION_SENSOR``), for tasks scored on the torso's yaw.
         terrain: the arena (``gaitjax.robot.terrain``): ``flat`` is the model file's own.
+        robot: the robot's spec, or a shipped robot's name or a spec file's path
+            (``gaitjax.robot.spec.load_spec``).
 
     Returns:
         The loaded ``Robot``.
 
     Raises:
         FileNotFoundError: the model file does not exist.
-        ValueError: the model does not have the joints, actuators, site or sensors that
-            gaitjax needs, or its timestep does not divide the control period.
+        ValueError: the spec is unreadable, the model does not have the joints,
+            actuators, site or sensors that its spec names, or its timestep does not
+            divide the control period.
     """
+    spec = robot if isinstance(robot, RobotSpec) else load_spec(robot)
+    model_file = spec.model_file if model_file is None else model_file
+    control_hz = spec.control_hz if control_hz is None else control_hz
     path = model_path(model_file)
     if not path.is_file():
         raise FileNotFoundError(f"model file not found: {path}")
     try:
-        model = _compile(path, orientation, terrain)
+        model = _compile(path, orientation, terrain, spec)
     except ValueError as error:  # MuJoCo's XML errors arrive as ValueError
         said = " ".join(str(error).split())
         raise ValueError(f"cannot load model {path}: {said}") from None  # one line
-    _check_model(model, path)
+    check_model(spec, model, path)
     ratio = 1.0 / (control_hz * model.opt.timestep)
     substeps = round(ratio)
     if substeps < 1 or abs(ratio - substeps) > 1e-6:
@@ -184,21 +189,10 @@ def load_robot(
             f"{path}: timestep {model.opt.timestep} s does not divide the control period "
             f"1/{control_hz} s"
         )
-    return Robot(model=model, model_file=path, substeps=substeps, terrain=terrain)
+    return Robot(model=model, model_file=path, substeps=substeps, terrain=terrain, spec=spec)
 
 
-def _check_model(model: mujoco.MjModel, path: Path) -> None:
-    names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(model.nu)]
-    if tuple(names) != JOINT_NAMES:
-        raise ValueError(f"{path}: actuators must be {JOINT_NAMES}, found {tuple(names)}")
-    if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, TRACKED_SITE) < 0:
-        raise ValueError(f"{path}: no site named {TRACKED_SITE!r} to track")
-    for name in SENSORS:
-        if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, name) < 0:
-            raise ValueError(f"{path}: no sensor named {name!r}")
-
-
-def _compile(path: Path, orientation: bool, terrain: str) -> mujoco.MjModel:
+def _compile(path: Path, orientation: bool, terrain: str, robot: RobotSpec) -> mujoco.MjModel:
     from gaitjax.robot.terrain import build_terrain, parse_terrain
 
     model = mujoco.MjModel.from_xml_path(str(path))
@@ -212,9 +206,9 @@ def _compile(path: Path, orientation: bool, terrain: str) -> mujoco.MjModel:
             name=ORIENTATION_SENSOR,
             type=mujoco.mjtSensor.mjSENS_FRAMEQUAT,
             objtype=mujoco.mjtObj.mjOBJ_SITE,
-            objname=TRACKED_SITE,
+            objname=robot.tracked_site,
         )
-    build_terrain(spec, terrain, BLOCK_EDGE)
+    build_terrain(spec, terrain, robot.block_edge)
     return spec.compile()
 
 

@@ -18,12 +18,12 @@ from typing import Any
 
 import numpy as np
 
-from gaitjax.config import Config
+from gaitjax.config import Config, robot_spec
 from gaitjax.evolution.families import make_family
 from gaitjax.evolution.registry import ALGORITHMS
 from gaitjax.evolution.sine import PARAMS
 from gaitjax.gp.program import DIV_EPS, DIV_FALLBACK, PI_VALUE
-from gaitjax.robot.model import JOINT_LIMIT, LEG_JOINTS, LEGS, MAX_CADENCE, MIN_CADENCE
+from gaitjax.robot.model import JOINT_LIMIT, MAX_CADENCE, MIN_CADENCE
 
 
 def evaluation_rules(config: Config) -> dict[str, Any]:
@@ -37,7 +37,8 @@ def evaluation_rules(config: Config) -> dict[str, Any]:
         where they apply ``cyclic_time``, ``coordination`` and ``protected_division``.
     """
     family_name, decomposition = ALGORITHMS[config.algo]
-    family = make_family(family_name, config.gp, config.sine)
+    spec = robot_spec(config)
+    family = make_family(family_name, config.gp, config.sine, spec.layout.leg_joints)
     fitness, period = config.fitness, config.gait.period
     limit = float(np.float32(JOINT_LIMIT))
     rules: dict[str, Any] = {
@@ -54,7 +55,7 @@ def evaluation_rules(config: Config) -> dict[str, Any]:
             ),
         },
     }
-    joints = ", ".join(f"{leg}_{joint}" for leg in LEGS for joint in LEG_JOINTS)
+    joints = ", ".join(spec.joint_names)
     if family_name == "gp":
         rules["joint_functions"] = (
             f"one GP tree of the time per joint; pi is float32(pi) = {float(PI_VALUE)!r}"
@@ -97,18 +98,18 @@ def evaluation_rules(config: Config) -> dict[str, Any]:
     if decomposition != "none":
         shift = "the leg pattern's period 1 / cadence_hz" if cadenced else f"{period:g} s"
         rules["coordination"] = {
-            "legs": list(LEGS),
+            "legs": list(spec.legs),
             "period_s": None if cadenced else period,
             "directions_evolve": family.directions,
             "rule": (
-                f"one leg pattern of {len(LEG_JOINTS)} joint functions ({', '.join(LEG_JOINTS)}) "
+                f"one leg pattern of {len(spec.roles)} joint functions ({', '.join(spec.roles)}) "
                 f"runs on every leg l at tau_l(t) = s_l * (t + phi_l * {shift}): "
                 f"direction d_l = 1 (reverse) gives s_l = -1, the pattern in negated time "
                 f"(a mirrored motion), d_l = 0 gives s_l = +1; the phase phi_l in [0, 1] "
                 f"shifts the leg by phi_l gait periods"
             ),
         }
-    rules["targets"] = f"12 joint targets, leg-major: {joints}"
+    rules["targets"] = f"{len(spec.joint_names)} joint targets, leg-major: {joints}"
     rules["clip"] = {
         "limit_rad": limit,
         "rule": (

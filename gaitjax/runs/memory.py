@@ -18,8 +18,6 @@ from gaitjax.robot.model import Robot
 
 #: Bytes of a float32 and a float64 (the native backend simulates in float64).
 F32, F64 = 4, 8
-#: Joint targets per control step.
-JOINTS = 12
 
 
 def simulations_per_step(config: cfg.Config) -> int:
@@ -43,7 +41,7 @@ def batch_bytes(config: cfg.Config, robot: Robot, batch: int) -> int:
     """
     steps = config.fitness.total_steps
     width = robot.model.nsensordata
-    targets = batch * steps * JOINTS * (2 * F32 + F64)  # leg outputs, targets, host copy
+    targets = batch * steps * robot.model.nu * (2 * F32 + F64)  # leg outputs, targets, host copy
     records = batch * steps * (width * F64 + 3 * F32)  # sensor rows, tracked positions
     return targets + records
 
@@ -67,9 +65,11 @@ def memory_parts(config: cfg.Config, robot: Robot) -> dict[str, int]:
     steps = config.fitness.total_steps
     width = robot.model.nsensordata
     chunk = min(config.simulation.chunk or batch, batch)
-    rollout = chunk * steps * robot.substeps * (JOINTS + width) * F64  # per rollout call
+    joints = robot.model.nu
+    rollout = chunk * steps * robot.substeps * (joints + width) * F64  # per rollout call
     e = config.evolution
-    trees = JOINTS if config.decomposition == "none" else 3
+    layout = robot.spec.layout
+    trees = joints if config.decomposition == "none" else layout.leg_joints
     # Parents, children and the breeding temporaries of every program: opcode and value.
     population = 3 * e.population * trees * config.gp.max_len * (4 + F32)
     # A tournament draws (n, size) contestants and gathers their fitness: measured 16
@@ -77,7 +77,7 @@ def memory_parts(config: cfg.Config, robot: Robot) -> dict[str, int]:
     tournaments = 16 * e.population * e.tournament_size
     if config.decomposition == "coevolution":
         # Direction and phase per leg, parents and children; the GA's own tournaments.
-        population += 2 * e.coordination_population * 4 * (4 + F32)
+        population += 2 * e.coordination_population * layout.legs * (4 + F32)
         tournaments += 16 * e.coordination_population * config.coordination.tournament_size
     # One MjData (its arena and buffers) per MuJoCo thread of the native backend.
     threads = config.simulation.nthread or os.cpu_count() or 1

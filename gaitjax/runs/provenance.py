@@ -13,7 +13,7 @@ from typing import Any
 
 from gaitjax import config as cfg
 from gaitjax.errors import UsageError
-from gaitjax.robot.model import SENSORS, TRACKED_SITE, Robot, model_sha256
+from gaitjax.robot.model import Robot, model_sha256
 from gaitjax.runs.reader import RunDir
 
 PACKAGES = ("gaitjax", "jax", "jaxlib", "mujoco", "mujoco-mjx", "numpy", "orbax-checkpoint")
@@ -72,14 +72,16 @@ def run_record(config: cfg.Config, robot: Robot, backend: str) -> dict[str, Any]
         "versions": versions(),
         "code": code_version(),
         "replay": {
+            "robot": config.simulation.robot,
+            "robot_sha256": robot.spec.sha256,
             "model_file": config.simulation.model_file,
             "model_sha256": model_sha256(robot.model_file),
             "timestep": robot.timestep,
             "substeps": robot.substeps,
             "control_hz": config.fitness.control_hz,
             "block_edge_m": config.fitness.block_edge,
-            "tracked_site": TRACKED_SITE,
-            "position_sensor": SENSORS[0],
+            "tracked_site": robot.spec.tracked_site,
+            "position_sensor": robot.spec.position_sensor,
             "how": (
                 "reset the model, then for every row of best_controls.npy set ctrl and take "
                 "`substeps` mj_step calls; the position sensor after the last one is that "

@@ -29,8 +29,8 @@ if TYPE_CHECKING:
     from gaitjax.config import Config
     from gaitjax.robot.model import Robot
 
-#: Joint targets per control step, and tracked coordinates.
-JOINTS, COORDINATES = 12, 3
+#: Tracked coordinates per control step.
+COORDINATES = 3
 
 
 class RunDir:
@@ -151,10 +151,13 @@ class RunDir:
 
     @functools.cached_property
     def controls(self) -> np.ndarray | None:
-        """The best gait's joint targets, (steps, 12) finite radians, else None."""
+        """The best gait's joint targets, (steps, joints) finite radians, else None."""
+        from gaitjax.config import robot_spec
+
         if not self.has("best_controls.npy"):
             return None
-        return self._read(rundir.read_steps, "best_controls.npy", JOINTS, finite=True)
+        joints = robot_spec(self.config).layout.joints
+        return self._read(rundir.read_steps, "best_controls.npy", joints, finite=True)
 
     @functools.cached_property
     def trajectory(self) -> np.ndarray | None:

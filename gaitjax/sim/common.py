@@ -20,13 +20,12 @@ from jax.sharding import Mesh
 
 from gaitjax.checks import at_least, greater_than, one_of
 from gaitjax.robot.model import (
-    BLOCK_EDGE,
     DEFAULT_MODEL,
     ORIENTATION_SENSOR,
-    SENSORS,
     Robot,
     recorded_model_name,
 )
+from gaitjax.robot.spec import DEFAULT_ROBOT, load_spec, recorded_robot_name
 from gaitjax.robot.tasks import yaw_of_quaternion
 from gaitjax.robot.terrain import canonical_terrain, ground_height
 
@@ -39,10 +38,17 @@ class SimulationConfig:
     """Simulation settings.
 
     Attributes:
+        robot: the robot's spec (``gaitjax.robot.spec``): a robot shipped with gaitjax by
+            name (``crab``, the paper's; ``hexapod``), or the path of a TOML spec file.
+            Setting it also sets the settings its spec gives (``model_file``,
+            ``fitness.control_hz``, ``fitness.block_edge``, ``fitness.min_height``),
+            unless they are set too.  A relative path is made absolute, as
+            ``model_file`` is.
         model_file: the MJCF model of the robot: a path, or the name of a model shipped
-            in gaitjax's ``assets/`` (``gaitjax.robot.model.model_path``).  A relative
-            path is made absolute as the config is made, so that the run's record
-            names the one file wherever it is resumed or replayed from.
+            in gaitjax's ``assets/`` (``gaitjax.robot.model.model_path``); by default the
+            robot spec's.  A relative path is made absolute as the config is made, so
+            that the run's record names the one file wherever it is resumed or
+            replayed from.
         backend: ``auto`` (MJX where JAX sees an accelerator, native MuJoCo otherwise),
             ``mjx``, ``native`` or ``ray`` (native simulators on Ray actors, for one
             run over many CPU hosts; needs gaitjax[cluster]).
@@ -71,6 +77,7 @@ class SimulationConfig:
             the ``mjx`` backend alone, so another backend refuses ``warp``.
     """
 
+    robot: str = DEFAULT_ROBOT
     model_file: str = DEFAULT_MODEL
     backend: str = "auto"
     max_speed: float = 20.0
@@ -84,8 +91,11 @@ class SimulationConfig:
     def __post_init__(self):
         one_of(self, "backend", BACKENDS)
         one_of(self, "mjx_impl", MJX_IMPLS)
-        if not isinstance(self.model_file, str):
-            raise ValueError(f"model_file: {self.model_file!r} is not text")
+        for name in ("robot", "model_file"):
+            if not isinstance(getattr(self, name), str):
+                raise ValueError(f"{name}: {getattr(self, name)!r} is not text")
+        object.__setattr__(self, "robot", recorded_robot_name(self.robot))
+        load_spec(self.robot)  # raises ValueError naming the file and key
         object.__setattr__(self, "model_file", recorded_model_name(self.model_file))
         # One spelling per terrain; raises ValueError on a bad one.
         object.__setattr__(self, "terrain", canonical_terrain(self.terrain))
@@ -171,7 +181,7 @@ class SensorLayout:
 
     @classmethod
     def of(cls, robot: Robot) -> SensorLayout:
-        slices = [robot.sensor_slice(name) for name in SENSORS]
+        slices = [robot.sensor_slice(name) for name in robot.spec.sensors]
         orientation = (
             robot.sensor_slice(ORIENTATION_SENSOR) if robot.has_sensor(ORIENTATION_SENSOR) else None
         )
@@ -209,7 +219,7 @@ def decode_sensors(
         yaw = yaw_of_quaternion(sensors[..., layout.orientation]).astype(jnp.float32)
     position = position.astype(jnp.float32)
     if robot.terrain != "flat":
-        edge = jnp.float32(BLOCK_EDGE)
+        edge = jnp.float32(robot.spec.block_edge)
         ground = ground_height(position[..., 1] / edge, robot.terrain) * edge
     return Rollout(position=position, diverged=~ok, yaw=yaw, ground=ground)
 

@@ -30,7 +30,8 @@ from PIL import Image, ImageDraw, ImageFont
 
 from gaitjax.cli.args import VIDEO_SUFFIXES
 from gaitjax.robot.fitness import FitnessConfig
-from gaitjax.robot.model import SENSORS
+from gaitjax.robot.model import CRAB
+from gaitjax.robot.spec import RobotSpec
 from gaitjax.robot.tasks import needs_yaw, task_target
 from gaitjax.sim.native import hold, quiet_warnings
 
@@ -51,17 +52,17 @@ MARGIN = 0.4
 TARGET_FRAMING = 3.0
 
 
-def _position_columns(model: mujoco.MjModel) -> slice:
+def _position_columns(model: mujoco.MjModel, spec: RobotSpec) -> slice:
     """Where the tracked site's position sensor sits in ``sensordata``."""
-    sensor = model.sensor(SENSORS[0])
+    sensor = model.sensor(spec.position_sensor)
     return slice(int(sensor.adr[0]), int(sensor.adr[0]) + int(sensor.dim[0]))
 
 
-def start_metres(model: mujoco.MjModel) -> np.ndarray:
+def start_metres(model: mujoco.MjModel, spec: RobotSpec = CRAB) -> np.ndarray:
     """Where the tracked site starts, (x, y) in metres: the robot at rest."""
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
-    return data.sensordata[_position_columns(model)][:2].copy()
+    return data.sensordata[_position_columns(model, spec)][:2].copy()
 
 
 def target_block_edges(fitness: FitnessConfig) -> np.ndarray:
@@ -132,12 +133,17 @@ def overview_camera(model: mujoco.MjModel, points: np.ndarray, aspect: float) ->
     return camera
 
 
-def tracking_camera(model: mujoco.MjModel) -> mujoco.MjvCamera:
-    """A close camera that follows the torso: the gait's postures, not its progress."""
+def tracking_camera(model: mujoco.MjModel, spec: RobotSpec = CRAB) -> mujoco.MjvCamera:
+    """A close camera that follows the torso: the gait's postures, not its progress.
+
+    It stands off 1.6 m from the crab, whose legs span about 0.7 m; a robot of another
+    size is framed alike, at 1.6 / 0.7 of its extent (``mujoco.MjModel.stat.extent``).
+    """
     camera = mujoco.MjvCamera()
     camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
-    camera.trackbodyid = model.body("torso").id
-    camera.distance, camera.azimuth, camera.elevation = 1.6, 135.0, -25.0
+    camera.trackbodyid = model.body(spec.torso).id
+    distance = 1.6 if spec is CRAB else 1.6 / 0.7 * float(model.stat.extent)
+    camera.distance, camera.azimuth, camera.elevation = distance, 135.0, -25.0
     return camera
 
 
@@ -238,6 +244,7 @@ def frames(
     camera: mujoco.MjvCamera,
     size: tuple[int, int] = (480, 640),
     target_in_view: bool = True,
+    spec: RobotSpec = CRAB,
 ) -> Iterator[np.ndarray]:
     """Simulates a gait from rest and renders it after the control steps ``at``.
 
@@ -246,13 +253,14 @@ def frames(
 
     Args:
         model: the robot's model; it is copied to enlarge its offscreen buffer.
-        controls: (steps, 12) joint targets.
+        controls: (steps, joints) joint targets.
         substeps: physics steps per control step.
         at: increasing numbers of control steps done, 0 to ``steps``, to render after.
         fitness: where the target is, the units and times of the caption.
         camera: the view (``overview_camera``, ``tracking_camera``).
         size: height and width of a frame, pixels.
         target_in_view: whether the camera shows the target, for the caption.
+        spec: the robot's spec (its position sensor).
 
     Yields:
         (height, width, 3) uint8 RGB frames, one per entry of ``at``.
@@ -263,7 +271,7 @@ def frames(
     model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)  # the sensors of the state at rest, for frame 0
-    position = _position_columns(model)
+    position = _position_columns(model, spec)
     start, target = data.sensordata[position][:2].copy(), target_metres(fitness)
     done = 0
     with mujoco.Renderer(model, height, width) as renderer:
@@ -403,9 +411,11 @@ def _check_video(encoded: Path, path: Path, count: int) -> None:
         )
 
 
-def frames_target(model: mujoco.MjModel, fitness: FitnessConfig, trajectory: np.ndarray) -> bool:
+def frames_target(
+    model: mujoco.MjModel, fitness: FitnessConfig, trajectory: np.ndarray, spec: RobotSpec = CRAB
+) -> bool:
     """Whether an overview of this simulation frames its target (``TARGET_FRAMING``)."""
-    start = start_metres(model)
+    start = start_metres(model, spec)
     path = np.asarray(trajectory, dtype=float)[:, :2]
     reach = max(float(np.linalg.norm(path - start, axis=1).max(initial=0.0)), MARGIN)
     return float(np.linalg.norm(target_metres(fitness) - start)) <= TARGET_FRAMING * reach
@@ -417,10 +427,11 @@ def overview_of(
     trajectory: np.ndarray,
     aspect: float,
     with_target: bool,
+    spec: RobotSpec = CRAB,
 ) -> mujoco.MjvCamera:
     """The ``overview_camera`` of a simulation: its start, its path and, ``with_target``
     (where it is near enough to be seen with them: ``frames_target``), its target."""
-    ends = [start_metres(model)]
+    ends = [start_metres(model, spec)]
     if with_target:
         ends.append(target_metres(fitness))
     points = np.concatenate([np.stack(ends), np.asarray(trajectory)[:, :2]])
@@ -436,13 +447,14 @@ def save_video(
     trajectory: np.ndarray,
     size: tuple[int, int] = (480, 640),
     fps: int = 25,
+    spec: RobotSpec = CRAB,
 ) -> int:
     """Renders a whole simulation to a video, seen by an overview camera.
 
     Args:
         path: ``.mp4`` or ``.gif``.
         model: the robot's model.
-        controls: (steps, 12) joint targets.
+        controls: (steps, joints) joint targets.
         substeps: physics steps per control step.
         fitness: the fitness settings (target, units, control rate).
         trajectory: (steps, 3) tracked positions in metres, from a simulation of the
@@ -450,15 +462,18 @@ def save_video(
         size: height and width of a frame, pixels.
         fps: frames per second (a GIF's at most ``GIF_MAX_FPS``: ``shown_fps``); the
             video plays at the simulation's speed.
+        spec: the robot's spec (its position sensor).
 
     Returns:
         The number of frames written.
     """
-    shown = frames_target(model, fitness, trajectory)
-    camera = overview_of(model, fitness, trajectory, size[1] / size[0], shown)
+    shown = frames_target(model, fitness, trajectory, spec)
+    camera = overview_of(model, fitness, trajectory, size[1] / size[0], shown, spec)
     fps = shown_fps(path, fps)
     at = frame_steps(len(controls), fitness.control_hz, fps)
-    images = frames(model, controls, substeps, at, fitness, camera, size, target_in_view=shown)
+    images = frames(
+        model, controls, substeps, at, fitness, camera, size, target_in_view=shown, spec=spec
+    )
     return write_video(path, images, fps)
 
 
@@ -468,6 +483,7 @@ def show(
     substeps: int,
     fitness: FitnessConfig,
     trajectory: np.ndarray,
+    spec: RobotSpec = CRAB,
 ) -> None:
     """Plays a simulation in MuJoCo's viewer at its own speed; returns when it is closed.
 
@@ -476,24 +492,25 @@ def show(
 
     Args:
         model: the robot's model.
-        controls: (steps, 12) joint targets.
+        controls: (steps, joints) joint targets.
         substeps: physics steps per control step.
         fitness: the fitness settings (target, units, control rate).
         trajectory: (steps, 3) tracked positions of a simulation of ``controls``, metres.
+        spec: the robot's spec (its position sensor).
     """
     import mujoco.viewer  # imported here: it loads GLFW, which only a window needs
 
     data = mujoco.MjData(model)
-    position = _position_columns(model)
-    start, target = start_metres(model), target_metres(fitness)
-    in_view = frames_target(model, fitness, trajectory)
+    position = _position_columns(model, spec)
+    start, target = start_metres(model, spec), target_metres(fitness)
+    in_view = frames_target(model, fitness, trajectory, spec)
     # The side panels hidden (Tab and Shift+Tab show them): the walk gets the window.
     with mujoco.viewer.launch_passive(
         model, data, show_left_ui=False, show_right_ui=False
     ) as viewer:
         with viewer.lock():
             add_marks(viewer.user_scn, start, target)
-            overview = overview_of(model, fitness, trajectory, 4 / 3, in_view)
+            overview = overview_of(model, fitness, trajectory, 4 / 3, in_view, spec)
             viewer.cam.lookat[:] = overview.lookat
             viewer.cam.distance = overview.distance
             viewer.cam.azimuth, viewer.cam.elevation = overview.azimuth, overview.elevation

@@ -15,16 +15,16 @@ KEY = jax.random.key(0)
 
 
 def test_random_coordinations_are_bits_and_unit_phases():
-    c = co.random_coordination(KEY, 1000, directions=True)
+    c = co.random_coordination(KEY, 1000, legs=4, directions=True)
     assert set(np.unique(c.direction)) == {0, 1}
     assert 0 <= c.phase.min() and c.phase.max() <= 1
-    assert not co.random_coordination(KEY, 100, directions=False).direction.any()
+    assert not co.random_coordination(KEY, 100, legs=4, directions=False).direction.any()
 
 
 @pytest.mark.parametrize("directions", [True, False])
 def test_many_generations_keep_bits_bits_and_phases_in_range(directions):
     rates = co.CoordinationRates(jnp.float32(1.0), jnp.float32(0.5))
-    population = co.random_coordination(KEY, 50, directions=directions)
+    population = co.random_coordination(KEY, 50, legs=4, directions=directions)
     fitness = jnp.arange(50.0)
     breed = jax.jit(co.breed, static_argnames=("n", "tournament_size", "directions"))
     for key in jax.random.split(KEY, 20):
@@ -92,7 +92,7 @@ def test_tournament_win_probability():
 
 def test_breed_compiles_once_for_new_rates():
     breed = jax.jit(co.breed, static_argnames=("n", "tournament_size", "directions"))
-    population = co.random_coordination(KEY, 50, directions=True)
+    population = co.random_coordination(KEY, 50, legs=4, directions=True)
     fitness = jnp.zeros(50)
     sizes = []
     for rate in (0.1, 0.2, 0.3):

@@ -62,7 +62,7 @@ def test_a_leg_pattern_repeats_with_its_own_period():
 
 def test_a_phase_shifts_a_leg_by_a_share_of_its_own_period():
     builder = make_builder(cfg.default_config("gp_composite", "smoke"))
-    builder = type(builder)(FAMILY, 1500, 125, builder.period, builder.cyclic_time)
+    builder = type(builder)(FAMILY, 1500, 125, builder.period, builder.cyclic_time, builder.layout)
     pattern = leg(["sin(t * 5)", "t", "0.1"], 0.5)  # a period of 2 s
     coordination = Coordination(jnp.zeros((1, 4), jnp.int32), jnp.array([[0, 0.5, 0, 0.25]]))
     targets = np.asarray(builder.targets(gait.DecomposedGait(pattern, coordination)))[0]

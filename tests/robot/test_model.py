@@ -52,7 +52,7 @@ def test_model_without_the_servos_is_refused(tmp_path):
         "<mujoco><worldbody><body><freejoint/><geom size='.1 .1 .1' type='box'/>"
         "</body></worldbody></mujoco>"
     )
-    with pytest.raises(ValueError, match="actuators must be"):
+    with pytest.raises(ValueError, match="legs.nw.0.: no joint named .nw_lift."):
         load_robot(path)
 
 

@@ -19,6 +19,7 @@ from gaitjax.analysis.replay import replay_run
 from gaitjax.cli.run import main
 from gaitjax.robot.fitness import FitnessConfig, evaluate_fitness
 from gaitjax.robot.model import model_path, model_sha256
+from gaitjax.robot.spec import load_spec, shipped_robots
 from gaitjax.runs.genome import run_controls
 from gaitjax.runs.loop import run_experiment
 from gaitjax.runs.rundir import HISTORY_COLUMNS, read_history
@@ -49,13 +50,15 @@ MJX_END_TO_END = ("gp_coevolution", "sine_composite")
 
 
 @pytest.mark.parametrize(
-    ("algo", "backend"),
-    [(algo, "native") for algo in ALGORITHMS]
-    + [pytest.param(algo, "mjx", marks=pytest.mark.slow) for algo in MJX_END_TO_END],
+    ("robot", "algo", "backend"),
+    [(robot, algo, "native") for robot in shipped_robots() for algo in ALGORITHMS]
+    + [pytest.param("crab", algo, "mjx", marks=pytest.mark.slow) for algo in MJX_END_TO_END],
 )
-def test_every_algorithm_runs_at_smoke_scale(algo, backend, tmp_path):
+def test_every_algorithm_runs_at_smoke_scale(robot, algo, backend, tmp_path):
+    """On every robot shipped, so that a robot added to ``gaitjax/assets`` is tested."""
     run = tmp_path / "run"
     argv = ["--algo", algo, "--scale", "smoke", "--backend", backend, "--out", str(run)]
+    argv += [] if robot == "crab" else ["--set", f"simulation.robot={robot}"]
     assert main([*argv, "--quiet"]) == 0
     for name in RUN_FILES:
         assert (run / name).exists(), name
@@ -83,7 +86,7 @@ def test_every_algorithm_runs_at_smoke_scale(algo, backend, tmp_path):
     assert set(fitness) >= {"target", "min_height", "penalty", "startup_seconds", "block_edge"}
     controls = np.load(run / "best_controls.npy")
     steps = FitnessConfig(**{**fitness, "target": tuple(fitness["target"])}).total_steps
-    assert controls.shape == (steps, 12)
+    assert controls.shape == (steps, load_spec(robot).layout.joints)
     assert np.load(run / "best_trajectory.npy").shape == (steps, 3)
     # The stored genome rebuilds the very controls the run simulated, bit for bit.
     np.testing.assert_array_equal(run_controls(run), controls)
@@ -91,6 +94,8 @@ def test_every_algorithm_runs_at_smoke_scale(algo, backend, tmp_path):
     assert commit is None or (len(commit) == 40 and int(commit, 16) >= 0)
     gait = result["gait"]
     assert ("leg" in gait) == (ALGORITHMS[algo][1] != "none")
+    if "leg" in gait:
+        assert len(gait["coordination"]["phase"]) == load_spec(robot).layout.legs
     if ALGORITHMS[algo][0] == "gp":
         formulas = gait["leg"] if "leg" in gait else gait["joints"]
         assert all(isinstance(f, str) and f for f in formulas)

@@ -1,0 +1,1 @@
+../gaitjax/assets/hexapod.xml

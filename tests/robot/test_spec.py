@@ -1,0 +1,157 @@
+# ruff: noqa: E501 (the table of bad specs keeps one case to a line)
+"""Robot specs: the shipped robots load, and every bad spec is refused in one line that
+names its key, before anything runs."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import mujoco
+import numpy as np
+import pytest
+
+from gaitjax import config as cfg
+from gaitjax.robot.model import CRAB, load_robot
+from gaitjax.robot.spec import Layout, load_spec, shipped_robots
+from tests.shared import ROOT
+
+CRAB_TOML = (ROOT / "gaitjax" / "assets" / "crab.toml").read_text()
+
+
+def write_spec(tmp_path, old: str = "", new: str = "", name: str = "mine.toml"):
+    """The crab's spec with ``old`` replaced by ``new``, written to ``tmp_path``."""
+    assert old in CRAB_TOML
+    path = tmp_path / name
+    path.write_text(CRAB_TOML.replace(old, new, 1))
+    return path
+
+
+def test_the_shipped_robots():
+    assert {"crab", "hexapod"} <= set(shipped_robots())
+    assert CRAB.layout == Layout(legs=4, leg_joints=3)
+    assert load_spec("hexapod").layout == Layout(legs=6, leg_joints=3)
+
+
+@pytest.mark.parametrize("name", shipped_robots())
+def test_every_shipped_robot_loads_and_lies_still(name):
+    robot = load_robot(robot=name)
+    spec = robot.spec
+    actuators = [robot.model.actuator(i).name for i in range(robot.model.nu)]
+    assert tuple(actuators) == spec.actuator_names
+    assert robot.substeps == spec.substeps
+    data = mujoco.MjData(robot.model)
+    for _ in range(250):  # 1 s, every joint held at 0
+        mujoco.mj_step(robot.model, data)
+    xy = data.site(spec.tracked_site).xpos[:2] / spec.block_edge
+    np.testing.assert_allclose(xy, spec.start, atol=1e-3)
+
+
+def test_the_hexapod_is_the_crabs_modules():
+    """23 blocks of the crab's 0.5 kg each, its servo class on all 18 joints."""
+    crab, hexapod = load_robot(), load_robot(robot="hexapod")
+    assert sum(hexapod.model.body_mass) == pytest.approx(23 * 0.5)
+    for field in ("actuator_gainprm", "actuator_forcerange", "dof_damping", "dof_armature"):
+        ours, theirs = getattr(hexapod.model, field), getattr(crab.model, field)
+        np.testing.assert_array_equal(
+            np.unique(ours[-18:], axis=0), np.unique(theirs[-12:], axis=0)
+        )
+
+
+def test_the_hexapod_can_stand():
+    robot = load_robot(robot="hexapod")
+    data = mujoco.MjData(robot.model)
+    data.ctrl[:] = np.tile([1.0, -0.6, 0.0], 6)  # the crab's standing leg
+    for _ in range(500):
+        mujoco.mj_step(robot.model, data)
+    height = data.site("center").xpos[2] / robot.spec.block_edge
+    assert height > robot.spec.min_height + 0.3
+
+
+def test_setting_the_robot_sets_what_its_spec_gives():
+    hexapod = cfg.override(cfg.default_config("gp_coevolution"), {"simulation.robot": "hexapod"})
+    assert hexapod.simulation.model_file == "hexapod.xml"
+    assert cfg.robot_spec(hexapod).layout.legs == 6
+    # Set together, the setting given wins over the spec's.
+    both = cfg.override(
+        cfg.default_config(), {"simulation.robot": "hexapod", "fitness.min_height": "1.2"}
+    )
+    assert both.fitness.min_height == 1.2
+    # The default robot is the crab, and its configs are those of every committed run.
+    assert cfg.default_config().simulation.robot == "crab"
+    assert cfg.default_config().simulation.model_file == "crab_quadruped.xml"
+
+
+def test_a_relative_spec_is_recorded_absolute(tmp_path, monkeypatch):
+    write_spec(tmp_path)
+    monkeypatch.chdir(tmp_path)
+    config = cfg.override(cfg.default_config(), {"simulation.robot": "mine.toml"})
+    assert config.simulation.robot == str(tmp_path / "mine.toml")
+    monkeypatch.chdir("/")
+    assert cfg.robot_spec(config).layout == CRAB.layout
+
+
+#: The crab's actuators as a spec table, with ``{}`` for the north-west leg's.
+ACTUATORS = (
+    '[actuators]\nnw = [{}]\nne = ["ne_lift", "ne_knee", "ne_twist"]\n'
+    'sw = ["sw_lift", "sw_knee", "sw_twist"]\nse = ["se_lift", "se_knee", "se_twist"]\n\n[legs]'
+)
+NW = 'nw = ["nw_lift", "nw_knee", "nw_twist"]'
+NE = 'ne = ["ne_lift", "ne_knee", "ne_twist"]'
+
+#: (what to change in the crab's spec, what the one line must say): a table, one case
+#: a line.
+BAD_SPECS = {
+    "missing joint": ('"nw_knee", "nw_twist"]', '"nw_kne", "nw_twist"]', r"legs\.nw\[1\]: no joint named 'nw_kne'"),
+    "unequal legs": ('ne = ["ne_lift", "ne_knee", "ne_twist"]', 'ne = ["ne_lift", "ne_knee"]', r"legs\.ne: 2 joints where legs\.nw has 3"),
+    "no free joint": ('torso = "torso"', 'torso = "nw_block1"', r"torso: body 'nw_block1' has no free joint"),
+    "missing sensor": ('position = "center_pos"', 'position = "centre_pos"', r"sensors\.position: no sensor named 'centre_pos'"),
+    "missing site": ('tracked_site = "center"', 'tracked_site = "middle"', r"tracked_site: no site named 'middle'"),
+    "missing actuator": ("[legs]", ACTUATORS.format('"nw_lift", "nw_knee", "nw_twst"'), r"actuators\.nw\[2\]: no actuator named 'nw_twst'"),
+    "wrong actuator": ("[legs]", ACTUATORS.format('"nw_knee", "nw_lift", "nw_twist"'), r"actuators\.nw\[0\]: actuator 'nw_knee' does not drive 'nw_lift'"),
+    "legs out of the model's order": (f"{NW}\n{NE}", f"{NE}\n{NW}", r"legs: the model's 12 actuators must be the legs' 12, leg by leg"),
+    "unknown key": ("[sensors]", 'leggs = 4\n\n[sensors]', r"leggs: unknown key"),
+    "missing key": ('block_edge = 0.1 ', "", r"block_edge: missing"),
+    "wrong type": ("control_hz = 125", 'control_hz = "125"', r"control_hz: must be a whole number"),
+    "a joint twice": ('"sw_lift", "sw_knee"', '"nw_lift", "sw_knee"', r"legs: joint 'nw_lift' is named twice"),
+    "no such model": ('model = "crab_quadruped.xml"', 'model = "crab.xml"', r"model file not found: .*crab\.xml"),
+    "not TOML": ("[sensors]", "[sensors", r"not a TOML robot spec"),
+    "wrong start": ("start = [0.0, 0.0]", "start = [0.0, 5.0]", r"start: the robot rests at \(0, 0\) block edges"),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", BAD_SPECS)
+def test_a_bad_spec_is_refused_naming_its_key(case, tmp_path):
+    old, new, message = BAD_SPECS[case]
+    path = write_spec(tmp_path, old, new)
+    with pytest.raises((ValueError, FileNotFoundError), match=message) as error:
+        cfg.robot_of(cfg.override(cfg.default_config(), {"simulation.robot": str(path)}))
+    assert "\n" not in str(error.value)
+
+
+@pytest.mark.parametrize("case", ["missing joint", "unknown key"])
+def test_a_run_with_a_bad_spec_stops_before_anything_runs(case, tmp_path):
+    old, new, message = BAD_SPECS[case]
+    path = write_spec(tmp_path, old, new)
+    out = tmp_path / "run"
+    command = [sys.executable, "-m", "gaitjax", "run", "--algo", "sine", "--scale", "smoke"]
+    command += ["--set", f"simulation.robot={path}", "--out", str(out)]
+    done = subprocess.run(command, capture_output=True, text=True, cwd=tmp_path)
+    assert done.returncode == 2, done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1 and "Traceback" not in done.stderr
+    assert path.name in done.stderr
+    assert not out.exists()
+
+
+def test_robot_check_prints_the_legs_and_refuses_a_bad_spec(tmp_path):
+    command = [sys.executable, "-m", "gaitjax", "robot", "check"]
+    done = subprocess.run([*command, "hexapod"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert "6 legs of 3 joints" in done.stdout and "nc: nc_lift, nc_knee, nc_twist" in done.stdout
+    assert done.stdout.strip().endswith("ok")
+    bad = write_spec(tmp_path, *BAD_SPECS["no free joint"][:2])
+    done = subprocess.run([*command, str(bad)], capture_output=True, text=True)
+    assert done.returncode == 2
+    assert (
+        done.stderr.count("\n") == 1 and "torso: body 'nw_block1' has no free joint" in done.stderr
+    )
