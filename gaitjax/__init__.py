@@ -1,9 +1,10 @@
-"""gaitjax: co-evolution of walking gaits for a crab-like quadruped, vectorised in JAX.
+"""gaitjax: co-evolution of walking gaits for legged robots, vectorised in JAX.
 
 Reproduces and extends Černý & Kubalík, *Analysis of Co-evolutionary Approach for
-Robotic Gait Generation*: a GP module evolves one leg's motion (three trees, one per
-joint, each a function of time), a GA module evolves how that motion is deployed to
-the four legs, and the two co-evolve.  Whole populations are simulated at once in
+Robotic Gait Generation*: a GP module evolves one leg's motion (a tree per joint, each
+a function of time), a GA module evolves how that motion is deployed to the legs, and
+the two co-evolve; on the paper's crab-like quadruped, a hexapod, or a robot of one's
+own declared in a spec (``gaitjax.robot.spec``).  Whole populations are simulated at once in
 MuJoCo, through MJX or through MuJoCo's own C engine.
 """
 
@@ -21,6 +22,8 @@ _EXPORTS = {
     # A robot and its physics.
     "load_robot": "gaitjax.robot.model",
     "Robot": "gaitjax.robot.model",
+    "load_spec": "gaitjax.robot.spec",
+    "RobotSpec": "gaitjax.robot.spec",
     "make_simulator": "gaitjax.sim",
     "SimulationConfig": "gaitjax.sim",
     # Settings.
@@ -63,6 +66,7 @@ __all__ = [
     "GaitjaxError",
     "Progress",
     "Robot",
+    "RobotSpec",
     "RunDir",
     "RunError",
     "RunResult",
@@ -74,6 +78,7 @@ __all__ = [
     "evaluate_gait",
     "follow_waypoints",
     "load_robot",
+    "load_spec",
     "make_algorithm",
     "make_builder",
     "make_simulator",
@@ -107,6 +112,7 @@ if TYPE_CHECKING:  # what type checkers and IDEs see
     from gaitjax.evolution.registry import ALGORITHMS
     from gaitjax.robot.fitness import FitnessConfig, evaluate_fitness
     from gaitjax.robot.model import Robot, load_robot
+    from gaitjax.robot.spec import RobotSpec, load_spec
     from gaitjax.runs.loop import Progress, RunResult, run_experiment
     from gaitjax.runs.reader import RunDir
     from gaitjax.sim import SimulationConfig, make_simulator

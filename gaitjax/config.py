@@ -46,7 +46,7 @@ class EvolutionConfig:
 
     Attributes:
         population: the main population: single-leg patterns (co-evolution), composite
-            individuals, or 12-joint genomes (no decomposition).
+            individuals, or whole-robot genomes, 12 joints on the crab (no decomposition).
         generations: generations of the main population, the first (random) one included.
         tournament_size: tournament of the main population.  7 for the GP module
             (section 5.2); the paper omits it for the non-co-evolutionary algorithms and

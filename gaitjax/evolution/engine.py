@@ -42,7 +42,7 @@ class Best(NamedTuple):
         gait: one complete gait (no batch axis).
         fitness, distance, penalty, extra: its fitness and its parts (scalars): the
             paper's two and the extra terms (``FitnessConfig.extra_terms``).
-        controls: (steps, 12) the joint targets it was simulated with.
+        controls: (steps, joints) the joint targets it was simulated with.
         trajectory: (steps, 3) the tracked position, metres.
     """
 

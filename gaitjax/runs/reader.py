@@ -192,7 +192,26 @@ class RunDir:
                 f"{self.path}: the model file {path} changed since the run (sha256 "
                 f"{recorded[:12]}... then, {now[:12]}... now)"
             )
+        self._check_spec(replay)
         return path
+
+    def _check_spec(self, replay: dict) -> None:
+        """The robot spec the run records (runs before specs have none: the crab's)
+        must be the one it was made with: another leg order is another robot."""
+        from gaitjax.config import robot_spec
+
+        recorded = replay.get("robot_sha256")
+        if recorded is None:
+            return
+        try:
+            now = robot_spec(self.config).sha256
+        except ValueError as error:
+            raise RunError(f"{self.path}: {error}") from None
+        if now != recorded:
+            raise RunError(
+                f"{self.path}: the robot spec {self.config.simulation.robot} changed since "
+                f"the run (sha256 {str(recorded)[:12]}... then, {now[:12]}... now)"
+            )
 
     @functools.cached_property
     def robot(self) -> Robot:

@@ -1,6 +1,6 @@
 """What both simulation backends share: their settings, their result, divergence.
 
-A simulator takes joint targets shaped (batch, steps, 12), one row per control step,
+A simulator takes joint targets shaped (batch, steps, joints), one row per control step,
 and returns the tracked position after every control step plus a flag per
 simulation saying whether it diverged.  The controllers of the paper are open-loop
 functions of time, so the targets of a whole population are known before the
@@ -157,7 +157,7 @@ class Simulator(Protocol):
     mesh: Mesh | None
 
     def physics(self, targets: Any) -> Any:
-        """Raw results of simulating joint targets (batch, steps, 12), radians."""
+        """Raw results of simulating joint targets (batch, steps, joints), radians."""
         ...
 
     def decode(self, raw: Any) -> Rollout:
@@ -165,7 +165,7 @@ class Simulator(Protocol):
         ...
 
     def rollout(self, targets: Any) -> Rollout:
-        """Both halves: joint targets (batch, steps, 12) to a ``Rollout``."""
+        """Both halves: joint targets (batch, steps, joints) to a ``Rollout``."""
         ...
 
 

@@ -131,7 +131,7 @@ class MjxSimulator:
             self._rollout = jax.jit(lambda targets: self.decode(self.physics(targets)))
 
     def physics(self, targets: jax.Array) -> jax.Array:
-        """Targets (batch, steps, 12) to sensor rows (batch, steps, nsensordata), split
+        """Targets (batch, steps, joints) to sensor rows (batch, steps, nsensordata), split
         over the mesh: pure on one device, host arrays in and out on several."""
         if not self.pure:
             return self._spread(np.asarray(targets, np.float32))
@@ -164,5 +164,5 @@ class MjxSimulator:
         return jax.vmap(simulate)(jnp.asarray(targets, jnp.float32))
 
     def rollout(self, targets: jax.Array) -> Rollout:
-        """Simulates joint targets (batch, steps, 12); see ``Simulator``."""
+        """Simulates joint targets (batch, steps, joints); see ``Simulator``."""
         return self._rollout(targets if not self.pure else jnp.asarray(targets, jnp.float32))

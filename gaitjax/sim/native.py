@@ -158,7 +158,7 @@ class NativeSimulator:
         """Raw sensor rows (batch, steps, nsensordata), read at the end of every control step.
 
         Args:
-            targets: (batch, steps, 12) joint targets, one row per control step.
+            targets: (batch, steps, joints) joint targets, one row per control step.
         """
         targets = np.asarray(targets, dtype=np.float64)
         batch, steps, nu = targets.shape
@@ -192,7 +192,7 @@ class NativeSimulator:
         return out
 
     def rollout(self, targets: np.ndarray | jax.Array) -> Rollout:
-        """Simulates joint targets (batch, steps, 12); see ``Simulator``."""
+        """Simulates joint targets (batch, steps, joints); see ``Simulator``."""
         return self._decode(self.physics(np.asarray(targets)))
 
     def close(self) -> None:

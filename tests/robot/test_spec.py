@@ -4,6 +4,7 @@ names its key, before anything runs."""
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 
@@ -155,3 +156,25 @@ def test_robot_check_prints_the_legs_and_refuses_a_bad_spec(tmp_path):
     assert (
         done.stderr.count("\n") == 1 and "torso: body 'nw_block1' has no free joint" in done.stderr
     )
+
+
+def test_a_run_on_a_spec_of_ones_own_replays_and_knows_its_spec(tmp_path, monkeypatch):
+    """The run records the spec's absolute path and sha256; it replays from its own
+    directory wherever the command starts, and refuses a spec edited since."""
+    from gaitjax.analysis.replay import replay_run
+    from gaitjax.cli.run import main
+    from gaitjax.errors import RunError
+
+    spec = write_spec(tmp_path, 'name = "crab"', 'name = "mine"')
+    monkeypatch.chdir(tmp_path)
+    run = tmp_path / "run"
+    argv = ["--algo", "sine", "--scale", "smoke", "--set", "simulation.robot=mine.toml"]
+    assert main([*argv, "--out", str(run), "--quiet"]) == 0
+    record = json.loads((run / "config.json").read_text())
+    assert record["config"]["simulation"]["robot"] == str(spec)
+    assert record["replay"]["robot_sha256"] == load_spec(spec).sha256
+    monkeypatch.chdir("/")
+    assert replay_run(run).bit_for_bit
+    spec.write_text(spec.read_text() + "\n# edited\n")
+    with pytest.raises(RunError, match="the robot spec .* changed since the run"):
+        replay_run(run)

@@ -19,7 +19,6 @@ from mujoco import rollout
 
 from gaitjax.robot.fitness import FitnessConfig, evaluate_fitness
 from gaitjax.robot.model import (
-    BLOCK_EDGE,
     ORIENTATION_SENSOR,
     initial_state,
     load_robot,
@@ -54,7 +53,9 @@ def test_a_committed_run_replays_to_its_fitness(run):
     terrain = record["config"]["simulation"].get("terrain", "flat")
     # The model file itself; a turning task adds its orientation sensor and a terrain
     # its boxes, as the run's loader did (gaitjax.robot.model.load_robot).
-    model = load_robot(path, orientation=needs_yaw(task), terrain=terrain).model
+    robot = record["config"]["simulation"].get("robot", "crab")  # older runs: the crab's
+    loaded = load_robot(path, orientation=needs_yaw(task), terrain=terrain, robot=robot)
+    model = loaded.model
     controls = np.load(run / "best_controls.npy")
     sub = replay["substeps"]
     states, sensors = rollout.rollout(
@@ -74,7 +75,7 @@ def test_a_committed_run_replays_to_its_fitness(run):
         yaw = yaw_of_quaternion(jnp.asarray(sensors[0, sub - 1 :: sub, adr : adr + 4]))[None]
     position = position.astype(np.float32)
     if terrain != "flat":
-        edge = np.float32(BLOCK_EDGE)
+        edge = np.float32(loaded.spec.block_edge)
         ground = ground_height(jnp.asarray(position[:, 1]) / edge, terrain)[None] * edge
     fitness = evaluate_fitness(
         position[None], np.zeros(1, bool), FitnessConfig(**settings), yaw=yaw, ground=ground
