@@ -30,7 +30,7 @@ class Batch(NamedTuple):
 
     Attributes:
         gaits: complete gaits, leading axis (batch,): ``gaitjax.robot.gait.DecomposedGait``
-            or 12-joint genomes.
+            or genomes of a joint function per joint of the robot.
         pending: whatever ``tell`` needs besides the fitness (a pytree).
     """
 

@@ -69,6 +69,7 @@ def main(argv: list[str] | None = None, prog: str = "gaitjax robot") -> int:
 
 
 def _check(args) -> int:
+    import mujoco
     import numpy as np
 
     from gaitjax.robot.fitness import FitnessConfig
@@ -94,7 +95,9 @@ def _check(args) -> int:
         f"  control {spec.control_hz} Hz, {spec.substeps} physics steps of "
         f"{model.opt.timestep:g} s each; unit of distance {spec.block_edge:g} m"
     )
+    # The target at the start: the video's "distance to target" is the drift.
     fitness = FitnessConfig(
+        target=spec.start,
         control_hz=spec.control_hz,
         block_edge=spec.block_edge,
         min_height=spec.min_height,
@@ -106,19 +109,22 @@ def _check(args) -> int:
     rollout = simulator.rollout(controls[None])
     if bool(np.asarray(rollout.diverged)[0]):
         raise UsageError(f"{spec.source}: the robot's simulation diverged while lying still")
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)  # the robot as the model places it, before a step
+    placed = data.site(spec.tracked_site).xpos / spec.block_edge
     path = np.asarray(rollout.position[0]) / spec.block_edge
-    drift = float(np.linalg.norm(path[-1, :2] - np.asarray(spec.start)))
-    height = float(path[-1, 2])
+    drift = float(np.linalg.norm(path[-1] - placed))  # in 3D: a drop is a move too
     print(
         f"  lying still {REST_SECONDS:g} s: the tracked site {spec.tracked_site!r} moved "
-        f"{drift:.3g} block edges, rests {height:.3g} block edges high (posture height "
-        f"{spec.min_height:g})"
+        f"{drift:.3g} block edges (its height {placed[2]:.3g} to {path[-1, 2]:.3g}; the "
+        f"posture penalty's height is {spec.min_height:g})"
     )
     if drift > REST_DRIFT:
         raise UsageError(
             f"{spec.source}: the robot does not lie still: its tracked site moved {drift:.3g} "
             f"block edges in {REST_SECONDS:g} s with every joint held at 0 (more than "
-            f"{REST_DRIFT}); does it start above the floor, or do its parts overlap?"
+            f"{REST_DRIFT}); does it start above the floor, or do its parts overlap? Place "
+            "it resting on the floor, as it is to start every walk"
         )
     present(args, robot, controls, fitness, np.asarray(rollout.position[0]))
     print("ok")

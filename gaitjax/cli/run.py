@@ -67,8 +67,8 @@ def keys_help(width: int = 100) -> str:
 def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     parser = OneLineParser(
         prog=prog,
-        description="Evolve a walking gait for the crab quadruped with one of the six\n"
-        "algorithms of Cerny & Kubalik (Table 1).",
+        description="Evolve a walking gait for a legged robot (the paper's crab by default)\n"
+        "with one of the six algorithms of Cerny & Kubalik (Table 1).",
         epilog=keys_help(),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

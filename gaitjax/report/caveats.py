@@ -7,6 +7,8 @@ paper's while its Table 1 stands beside ours, tests that cannot be made, runs le
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from gaitjax import config as cfg
 from gaitjax.algorithms import PAPER_NAMES
 from gaitjax.report.groups import Experiment, as_json, settings_text
@@ -57,6 +59,15 @@ def caveats_of(experiment: Experiment, tests: list[dict]) -> list[str]:
             f"not the paper's settings ({apart}): the paper's columns beside ours come "
             "from another experiment"
         )
+    robot = (
+        next(iter(runs.values()))[0].settings["simulation"].get("robot", "crab") if runs else "crab"
+    )
+    if robot != "crab":
+        out.append(
+            f"the robot is {Path(robot).stem}, not the paper's crab: the reality-gap columns "
+            "scale its actuators by the MX-64 servo's ratios (the servo at 11.1 V, the "
+            "motor BAM identified), whatever its own servos are"
+        )
     if runs and not tests:
         why = "is the only algorithm here" if REFERENCE in runs else "has no runs here"
         out.append(f"no Mann-Whitney tests: {PAPER_NAMES[REFERENCE]} {why}")
@@ -80,6 +91,13 @@ def not_the_paper(settings: dict) -> str:
     paper = cfg.override(cfg.default_config(settings["algo"], PAPER_SCALE), PAPER_FITNESS)
     paper = as_json(paper)
     keys = ["scale"] if settings["scale"] != PAPER_SCALE else []
+    simulation = settings.get("simulation", {})
+    # Another robot (runs older than robot specs record none: the crab).
+    keys += [
+        f"simulation.{key}"
+        for key in ("robot", "model_file")
+        if simulation.get(key, paper["simulation"][key]) != paper["simulation"][key]
+    ]
     keys += cfg.differing_keys(settings["fitness"], paper["fitness"], "fitness.")
     if not keys:
         return ""

@@ -103,6 +103,7 @@ def tables_markdown(
     counts: list[int],
     caveats: Sequence[str] = (),
     target: Sequence[float] = (0.0, 400.0),
+    robot: tuple[str, float] = ("crab", 0.1),
 ) -> str:
     """``table1.md``: Table 1 with its notes, the rank tests and the equal-budget table.
 
@@ -114,14 +115,18 @@ def tables_markdown(
         counts: how many runs each algorithm has.
         caveats: warnings (``gaitjax.report.caveats``), set under the first line.
         target: the runs' target point, block edges.
+        robot: the runs' robot (its spec's name) and its block edge, metres; named in
+            the first line unless it is the paper's crab.
 
     Returns:
         The markdown, ending in a newline.
     """
     x, y = (f"{v:g}" for v in target)
+    name, edge = robot
+    on = "" if name == "crab" else f" on the robot `{name}` (not the paper's crab)"
     lines = [
-        f"Table 1 at scale `{scale}`, {runs_per_algorithm(counts)}.  Fitness: the best "
-        f"gait's distance to the target ({x}, {y}) in block edges (1 block edge = 0.1 m) "
+        f"Table 1 at scale `{scale}`{on}, {runs_per_algorithm(counts)}.  Fitness: the best "
+        f"gait's distance to the target ({x}, {y}) in block edges (1 block edge = {edge:g} m) "
         "plus posture penalty; lower is better.  Progress: how far north the best gait "
         "ended, block edges from its start; larger is better.",
         *(["", "Warnings:", "", *(f"- {caveat}." for caveat in caveats)] if caveats else []),
@@ -166,7 +171,7 @@ def tables_markdown(
         "progress is 40 minus the distance, how much closer it got (for a walk due "
         "north, how far north).",
         "",
-        "Progress kept: each best gait replayed under other physics (`gaitjax."
+        "Progress kept: each best gait replayed under other physics (`gaitjax.analysis."
         "reality_gap`): one at a time, friction x0.7 and x1.3, masses x1.2, servo torque "
         "x0.8, one control step of latency, a 5 Hz low-pass on its targets, physics steps "
         "of half the size, the servo at 11.1 V (the MX-64 datasheet's 5.5 N·m and 58 rpm) "

@@ -163,7 +163,9 @@ def report(
     counts = [len(r) for r in runs.values()]
     batches = population(runs)
     compared = variants(runs, others)
-    markdown = tables_markdown(table, tests, budget, scale, counts, notes, target)
+    simulation, fitness = first.settings["simulation"], first.settings["fitness"]
+    robot = (Path(simulation.get("robot", "crab")).stem, fitness["block_edge"])
+    markdown = tables_markdown(table, tests, budget, scale, counts, notes, target, robot)
     markdown += population_markdown(batches)
     markdown += variants_markdown(compared) if others else ""
     files = {

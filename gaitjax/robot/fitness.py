@@ -57,8 +57,9 @@ class FitnessConfig:
             10 times our fastest.  The distance stays far inside ``distance_cap`` (1000), and a
             float32 near 400 resolves 3e-5 block edges.  ``fitness.target=0,40`` is
             the paper's target, the reading of our earlier results.
-        min_height: the central block's minimum height, by default the robot spec's (this
-            one is the crab's).  The paper gives no value
+        min_height: the tracked site's minimum height (the crab's: its central torso
+            block's), by default the robot spec's; this one is the crab's.  The paper gives
+            no value
             (section 3.3.1).  Lying flat the block's centre is at 0.5; a relaxed stance
             of the model puts it at about 1.5.  1.0 means the torso's underside is at
             least half a block above the floor, which dragging the body never reaches.

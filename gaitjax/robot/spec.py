@@ -110,7 +110,8 @@ class RobotSpec:
         sensors: (position, velocity, clock) sensor names.
         legs: leg names, in the order of the coordination chromosome.
         joints: per leg, its joint names from the torso outwards.
-        actuators: per leg, the actuators of those joints.
+        actuators: per leg, the actuators of those joints; empty: each joint's own (the
+            one actuator whose transmission is that joint).
         roles: what joint k of every leg does (labels for reports and rules).
         control_hz: control rate, Hz.
         substeps: physics steps per control step.
@@ -148,10 +149,6 @@ class RobotSpec:
     def joint_names(self) -> tuple[str, ...]:
         """Every actuated joint, leg-major: joint ``k * leg + j`` is joint j of leg ``leg``."""
         return tuple(name for leg in self.joints for name in leg)
-
-    @property
-    def actuator_names(self) -> tuple[str, ...]:
-        return tuple(name for leg in self.actuators for name in leg)
 
     @property
     def position_sensor(self) -> str:
@@ -311,7 +308,7 @@ def from_table(table: dict[str, Any], source: str = "", sha256: str = "") -> Rob
         sensors=tuple(text(f"sensors.{k}", sensors[k]) for k in SENSOR_KEYS),
         legs=tuple(text("legs", leg) for leg in legs),
         joints=joints,
-        actuators=actuators_by_leg or joints,  # a joint's own actuator: checked on loading
+        actuators=actuators_by_leg or (),  # each joint's own: found on loading
         roles=roles,
         control_hz=whole("control_hz", table["control_hz"], 100_000),
         substeps=whole("substeps", table["substeps"], 1000),
@@ -349,6 +346,7 @@ _HINGE, _SLIDE, _FREE = (
     for t in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE, mujoco.mjtJoint.mjJNT_FREE)
 )
 _BY_JOINT = int(mujoco.mjtTrn.mjTRN_JOINT)
+_AFFINE = int(mujoco.mjtBias.mjBIAS_AFFINE)
 _SITE = int(mujoco.mjtObj.mjOBJ_SITE)
 _SENSOR_TYPES = {
     "position": int(mujoco.mjtSensor.mjSENS_FRAMEPOS),
@@ -391,28 +389,64 @@ def check_model(spec: RobotSpec, model: mujoco.MjModel, path: Path | None = None
     def exists(kind: mujoco.mjtObj, name: str) -> int:
         return mujoco.mj_name2id(model, kind, name)
 
-    for leg, joints, actuators in zip(spec.legs, spec.joints, spec.actuators, strict=True):
+    def name(a: int) -> str:
+        return mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a) or f"#{a}"
+
+    wanted = []  # the actuators of the legs' joints, leg-major
+    given = spec.actuators or tuple((None,) * len(joints) for joints in spec.joints)
+    for leg, joints, actuators in zip(spec.legs, spec.joints, given, strict=True):
         for k, (joint, actuator) in enumerate(zip(joints, actuators, strict=True)):
             j = exists(mujoco.mjtObj.mjOBJ_JOINT, joint)
             if j < 0:
                 fail(f"legs.{leg}[{k}]", f"no joint named {joint!r}")
             if int(model.jnt_type[j]) not in (_HINGE, _SLIDE):
                 fail(f"legs.{leg}[{k}]", f"joint {joint!r} is not a hinge or slide joint")
-            a = exists(mujoco.mjtObj.mjOBJ_ACTUATOR, actuator)
-            if a < 0:
-                fail(f"actuators.{leg}[{k}]", f"no actuator named {actuator!r}")
-            drives = int(model.actuator_trntype[a]) == _BY_JOINT and model.actuator_trnid[a, 0] == j
-            if not drives:
-                fail(f"actuators.{leg}[{k}]", f"actuator {actuator!r} does not drive {joint!r}")
-    found = tuple(
-        mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(model.nu)
-    )
-    if found != spec.actuator_names:
+            driving = [
+                a
+                for a in range(model.nu)
+                if int(model.actuator_trntype[a]) == _BY_JOINT and model.actuator_trnid[a, 0] == j
+            ]
+            if actuator is None:  # the joint's own actuator
+                if len(driving) != 1:
+                    fail(
+                        f"legs.{leg}[{k}]",
+                        f"{len(driving)} actuators drive joint {joint!r}, where one should; "
+                        "name each joint's actuator in an [actuators] table",
+                    )
+                a = driving[0]
+            else:
+                a = exists(mujoco.mjtObj.mjOBJ_ACTUATOR, actuator)
+                if a < 0:
+                    fail(f"actuators.{leg}[{k}]", f"no actuator named {actuator!r}")
+                if a not in driving:
+                    fail(f"actuators.{leg}[{k}]", f"actuator {actuator!r} does not drive {joint!r}")
+            servo = (
+                int(model.actuator_biastype[a]) == _AFFINE
+                and model.actuator_gainprm[a, 0] > 0
+                and model.actuator_biasprm[a, 1] == -model.actuator_gainprm[a, 0]
+            )
+            if not servo:
+                fail(
+                    f"legs.{leg}[{k}]",
+                    f"actuator {name(a)!r} of joint {joint!r} is no position servo (MJCF "
+                    "<position>): gaitjax's controls are target angles",
+                )
+            wanted.append(a)
+    others = sorted(set(range(model.nu)) - set(wanted))
+    if others:
         fail(
             "legs",
-            f"the model's {model.nu} actuators must be the legs' {len(spec.actuator_names)}, "
-            f"leg by leg in the spec's order (the controls are written in that order); "
-            f"found {', '.join(n or '?' for n in found)}",
+            f"the model's actuators {', '.join(name(a) for a in others)} belong to no leg: "
+            "every actuator gets a leg's joint target, so a robot's other actuators (a "
+            "head, a tail) must go, or their joints be fixed",
+        )
+    if wanted != sorted(wanted):
+        fail(
+            "legs",
+            f"the legs' actuators are {', '.join(name(a) for a in wanted)} in the spec's "
+            f"order, and {', '.join(name(a) for a in sorted(wanted))} in the model's: list "
+            "the legs (and their joints) in the model's order of actuators, or reorder "
+            "its <actuator> block (the controls are written in the model's order)",
         )
     body = exists(mujoco.mjtObj.mjOBJ_BODY, spec.torso)
     if body < 0:
@@ -420,7 +454,7 @@ def check_model(spec: RobotSpec, model: mujoco.MjModel, path: Path | None = None
     first = model.body_jntadr[body]
     own = model.jnt_type[first : first + model.body_jntnum[body]] if first >= 0 else []
     if _FREE not in [int(x) for x in own]:
-        fail("torso", f"body {spec.torso!r} has no free joint: a walking robot moves freely")
+        fail("torso", f"body {spec.torso!r} has no free joint (a walking robot moves freely)")
     if exists(mujoco.mjtObj.mjOBJ_SITE, spec.tracked_site) < 0:
         fail("tracked_site", f"no site named {spec.tracked_site!r}")
     for key, name in zip(SENSOR_KEYS, spec.sensors, strict=True):

@@ -190,7 +190,8 @@ class RunDir:
         if now != recorded:
             raise RunError(
                 f"{self.path}: the model file {path} changed since the run (sha256 "
-                f"{recorded[:12]}... then, {now[:12]}... now)"
+                f"{recorded[:12]}... then, {now[:12]}... now); restore the file the run "
+                "was made with to replay or resume it"
             )
         self._check_spec(replay)
         return path
@@ -210,7 +211,8 @@ class RunDir:
         if now != recorded:
             raise RunError(
                 f"{self.path}: the robot spec {self.config.simulation.robot} changed since "
-                f"the run (sha256 {str(recorded)[:12]}... then, {now[:12]}... now)"
+                f"the run (sha256 {str(recorded)[:12]}... then, {now[:12]}... now); restore "
+                "the spec the run was made with to replay or resume it"
             )
 
     @functools.cached_property

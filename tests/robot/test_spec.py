@@ -39,7 +39,7 @@ def test_every_shipped_robot_loads_and_lies_still(name):
     robot = load_robot(robot=name)
     spec = robot.spec
     actuators = [robot.model.actuator(i).name for i in range(robot.model.nu)]
-    assert tuple(actuators) == spec.actuator_names
+    assert tuple(actuators) == spec.joint_names  # the shipped robots name them alike
     assert robot.substeps == spec.substeps
     data = mujoco.MjData(robot.model)
     for _ in range(250):  # 1 s, every joint held at 0
@@ -110,7 +110,7 @@ BAD_SPECS = {
     "missing site": ('tracked_site = "center"', 'tracked_site = "middle"', r"tracked_site: no site named 'middle'"),
     "missing actuator": ("[legs]", ACTUATORS.format('"nw_lift", "nw_knee", "nw_twst"'), r"actuators\.nw\[2\]: no actuator named 'nw_twst'"),
     "wrong actuator": ("[legs]", ACTUATORS.format('"nw_knee", "nw_lift", "nw_twist"'), r"actuators\.nw\[0\]: actuator 'nw_knee' does not drive 'nw_lift'"),
-    "legs out of the model's order": (f"{NW}\n{NE}", f"{NE}\n{NW}", r"legs: the model's 12 actuators must be the legs' 12, leg by leg"),
+    "legs out of the model's order": (f"{NW}\n{NE}", f"{NE}\n{NW}", r"legs: the legs' actuators are ne_lift, .* in the spec's order, and nw_lift, .* in the model's"),
     "unknown key": ("[sensors]", 'leggs = 4\n\n[sensors]', r"leggs: unknown key"),
     "missing key": ('block_edge = 0.1 ', "", r"block_edge: missing"),
     "wrong type": ("control_hz = 125", 'control_hz = "125"', r"control_hz: must be a whole number"),
@@ -178,3 +178,51 @@ def test_a_run_on_a_spec_of_ones_own_replays_and_knows_its_spec(tmp_path, monkey
     spec.write_text(spec.read_text() + "\n# edited\n")
     with pytest.raises(RunError, match="the robot spec .* changed since the run"):
         replay_run(run)
+
+
+#: Edits of the crab's model, and what its spec's check must say.
+BAD_MODELS = {
+    "a motor, not a servo": (
+        '<position name="nw_knee" joint="nw_knee" class="servo"/>',
+        '<motor name="nw_knee" joint="nw_knee" gear="1"/>',
+        r"legs\.nw\[1\]: actuator 'nw_knee' of joint 'nw_knee' is no position servo",
+    ),
+    "two actuators on a joint": (
+        "  </actuator>",
+        '    <position name="extra" joint="se_twist" class="servo"/>\n  </actuator>',
+        r"legs\.se\[2\]: 2 actuators drive joint 'se_twist', where one should",
+    ),
+    "dropped from the air": ('<body name="torso" pos="0 0 0.05">', '<body name="torso" pos="0 0 0.45">', None),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", BAD_MODELS)
+def test_a_model_that_is_no_robot_of_servos_is_refused(case, tmp_path):
+    old, new, message = BAD_MODELS[case]
+    text = (ROOT / "gaitjax" / "assets" / "crab_quadruped.xml").read_text()
+    assert old in text
+    (tmp_path / "edited.xml").write_text(text.replace(old, new))
+    spec = write_spec(tmp_path, 'model = "crab_quadruped.xml"', 'model = "edited.xml"')
+    if message is None:  # it loads, and the check's rest shows the fall
+        done = subprocess.run(
+            [sys.executable, "-m", "gaitjax", "robot", "check", str(spec)],
+            capture_output=True,
+            text=True,
+        )
+        assert done.returncode == 2 and "does not lie still" in done.stderr, done.stderr
+        return
+    with pytest.raises(ValueError, match=message):
+        load_robot(robot=spec)
+
+
+def test_an_actuator_of_no_leg_is_refused(tmp_path):
+    text = (ROOT / "gaitjax" / "assets" / "crab_quadruped.xml").read_text()
+    extra = '    <position name="tail" joint="se_twist" class="servo"/>\n  </actuator>'
+    (tmp_path / "edited.xml").write_text(text.replace("  </actuator>", extra))
+    table = ACTUATORS.format('"nw_lift", "nw_knee", "nw_twist"')
+    spec = write_spec(tmp_path, "[legs]", table)
+    spec.write_text(
+        spec.read_text().replace('model = "crab_quadruped.xml"', 'model = "edited.xml"')
+    )
+    with pytest.raises(ValueError, match=r"legs: the model's actuators tail belong to no leg"):
+        load_robot(robot=spec)
