@@ -69,13 +69,13 @@ def main(argv: list[str] | None = None, prog: str = "gaitjax robot") -> int:
 
 
 def _check(args) -> int:
-    import mujoco
     import numpy as np
 
     from gaitjax.robot.fitness import FitnessConfig
     from gaitjax.robot.model import load_robot
     from gaitjax.robot.spec import check_timestep, load_spec
     from gaitjax.sim import SimulationConfig, make_simulator
+    from gaitjax.sim.native import at_rest  # the robot as the model places it
 
     spec = load_spec(args.spec)
     robot = load_robot(robot=spec)
@@ -109,9 +109,7 @@ def _check(args) -> int:
     rollout = simulator.rollout(controls[None])
     if bool(np.asarray(rollout.diverged)[0]):
         raise UsageError(f"{spec.source}: the robot's simulation diverged while lying still")
-    data = mujoco.MjData(model)
-    mujoco.mj_forward(model, data)  # the robot as the model places it, before a step
-    placed = data.site(spec.tracked_site).xpos / spec.block_edge
+    placed = at_rest(model).site(spec.tracked_site).xpos / spec.block_edge
     path = np.asarray(rollout.position[0]) / spec.block_edge
     drift = float(np.linalg.norm(path[-1] - placed))  # in 3D: a drop is a move too
     print(

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import os
 from pathlib import Path
 
 import mujoco
@@ -25,6 +24,7 @@ from gaitjax.robot.spec import (
     check_model,
     load_spec,
     model_path,
+    recorded_path,
 )
 
 #: Name of the default model in ``ASSETS``; run files record models by such names.
@@ -131,9 +131,8 @@ def recorded_model_name(model_file: str) -> str:
     made with (its sha256 checks that it is the same), instead of one of that name
     beside wherever the command happens to start.
     """
-    if not model_file or len(Path(model_file).parts) == 1 and (ASSETS / model_file).is_file():
-        return model_file
-    return os.path.abspath(model_file)
+    shipped = len(Path(model_file).parts) == 1 and (ASSETS / model_file).is_file()
+    return recorded_path(model_file, shipped)
 
 
 def model_sha256(path: str | Path) -> str:

@@ -167,12 +167,17 @@ def shipped_robots() -> list[str]:
     return sorted(p.stem for p in ASSETS.glob("*.toml"))
 
 
+def recorded_path(setting: str, shipped: bool) -> str:
+    """A file's setting as a run records it: a name of gaitjax's ``assets/`` (``shipped``)
+    as it is, any other relative path made absolute against the working directory of
+    the moment, so that a run resumed or replayed from another folder finds the file
+    it was made with (its sha256 checks that it is the same)."""
+    return setting if not setting or shipped else os.path.abspath(setting)
+
+
 def recorded_robot_name(robot: str) -> str:
-    """A robot setting as a run records it: a shipped name as it is, a path absolute
-    (as ``gaitjax.robot.model.recorded_model_name`` records a model file)."""
-    if not robot or _is_shipped_name(robot):
-        return robot
-    return os.path.abspath(robot)
+    """A robot setting as a run records it (``recorded_path``)."""
+    return recorded_path(robot, _is_shipped_name(robot))
 
 
 def _is_shipped_name(robot: str) -> bool:
@@ -468,8 +473,8 @@ def check_model(spec: RobotSpec, model: mujoco.MjModel, path: Path | None = None
             site = exists(mujoco.mjtObj.mjOBJ_SITE, spec.tracked_site)
             if int(model.sensor_objtype[s]) != _SITE or model.sensor_objid[s] != site:
                 fail(f"sensors.{key}", f"sensor {name!r} does not read site {spec.tracked_site!r}")
-    data = mujoco.MjData(model)
-    mujoco.mj_forward(model, data)
-    rest = data.site(spec.tracked_site).xpos[:2] / spec.block_edge
+    from gaitjax.sim.native import at_rest  # physics lives in gaitjax.sim
+
+    rest = at_rest(model).site(spec.tracked_site).xpos[:2] / spec.block_edge
     if not np.allclose(rest, spec.start, atol=1e-6):
         fail("start", f"the robot rests at ({rest[0]:.6g}, {rest[1]:.6g}) block edges")
