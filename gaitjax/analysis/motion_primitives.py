@@ -73,6 +73,7 @@ def source_config(run: Path) -> tuple[dict, cfg.Config]:
         UsageError: ``run`` is no finished co-evolution run, or not one of a paper task.
     """
     opened = RunDir(run, needs=("result.json",))
+    opened.model_file  # noqa: B018 (refused where its model or robot spec changed)
     config = opened.config
     recorded = cfg.normalised(opened.record["config"])
     if config.decomposition != "coevolution":

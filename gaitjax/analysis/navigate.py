@@ -261,6 +261,7 @@ def load_primitives(run: Path, folder: Path) -> tuple[dict[str, Primitive], obje
     primitives = {}
     for name, where in found.items():
         opened = RunDir(where, needs=("result.json", "best_controls.npy"))
+        opened.model_file  # noqa: B018 (refused where its model or robot spec changed)
         controls, other = opened.controls, opened.config
         if name != "forward" and other.fitness.task != name:
             raise UsageError(f"{where}: a run of task {other.fitness.task}, not {name}")

@@ -23,10 +23,12 @@ from gaitjax.errors import UsageError
 
 #: Seconds the robot lies still in the check.
 REST_SECONDS = 2.0
-#: The most the tracked site may move while the robot lies still, block edges: a
-#: model at rest that creeps further is unsettled (interpenetrating parts, a start
-#: above the floor).
-REST_DRIFT = 0.05
+#: The most the tracked site may move while the robot lies still, metres: a model at
+#: rest that creeps further is unsettled (interpenetrating parts, a start above the
+#: floor).  The shipped robots settle by 3 micrometres; 5 mm is a centimetre-sized
+#: robot's visible creep, and in metres, so that a robot's unit of distance (its
+#: ``block_edge``) does not move the line.
+REST_DRIFT = 0.005
 
 
 def build_parser(prog: str) -> OneLineParser:
@@ -117,12 +119,12 @@ def _check(args) -> int:
         f"{drift:.3g} block edges (its height {placed[2]:.3g} to {path[-1, 2]:.3g}; the "
         f"posture penalty's height is {spec.min_height:g})"
     )
-    if drift > REST_DRIFT:
+    if drift * spec.block_edge > REST_DRIFT:
         raise UsageError(
             f"{spec.source}: the robot does not lie still: its tracked site moved {drift:.3g} "
             f"block edges in {REST_SECONDS:g} s with every joint held at 0 (more than "
-            f"{REST_DRIFT}); does it start above the floor, or do its parts overlap? Place "
-            "it resting on the floor, as it is to start every walk"
+            f"{REST_DRIFT * 1000:g} mm); does it start above the floor, or do its parts "
+            "overlap? Place it resting on the floor, as it is to start every walk"
         )
     present(args, robot, controls, fitness, np.asarray(rollout.position[0]))
     print("ok")

@@ -64,7 +64,7 @@ def caveats_of(experiment: Experiment, tests: list[dict]) -> list[str]:
     )
     if robot != "crab":
         out.append(
-            f"the robot is {Path(robot).stem}, not the paper's crab: the reality-gap columns "
+            f"the robot is {robot_label(robot)}, not the paper's crab: the reality-gap columns "
             "scale its actuators by the MX-64 servo's ratios (the servo at 11.1 V, the "
             "motor BAM identified), whatever its own servos are"
         )
@@ -102,3 +102,16 @@ def not_the_paper(settings: dict) -> str:
     if not keys:
         return ""
     return f"{settings_text(settings, keys)} where the paper has {settings_text(paper, keys)}"
+
+
+def robot_label(setting: str) -> str:
+    """How a report names a run's robot: "" for the paper's crab, else its spec's name
+    (the file's, where the spec cannot be read any more)."""
+    from gaitjax.robot.spec import DEFAULT_ROBOT, load_spec
+
+    if setting == DEFAULT_ROBOT:
+        return ""
+    try:
+        return load_spec(setting).name
+    except ValueError:
+        return Path(setting).stem

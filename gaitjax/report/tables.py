@@ -103,7 +103,7 @@ def tables_markdown(
     counts: list[int],
     caveats: Sequence[str] = (),
     target: Sequence[float] = (0.0, 400.0),
-    robot: tuple[str, float] = ("crab", 0.1),
+    robot: tuple[str, float] = ("", 0.1),
 ) -> str:
     """``table1.md``: Table 1 with its notes, the rank tests and the equal-budget table.
 
@@ -115,15 +115,15 @@ def tables_markdown(
         counts: how many runs each algorithm has.
         caveats: warnings (``gaitjax.report.caveats``), set under the first line.
         target: the runs' target point, block edges.
-        robot: the runs' robot (its spec's name) and its block edge, metres; named in
-            the first line unless it is the paper's crab.
+        robot: the runs' robot (its spec's name, "" for the paper's crab) and its block
+            edge, metres; a robot other than the crab is named in the first line.
 
     Returns:
         The markdown, ending in a newline.
     """
     x, y = (f"{v:g}" for v in target)
     name, edge = robot
-    on = "" if name == "crab" else f" on the robot `{name}` (not the paper's crab)"
+    on = f" on the robot `{name}` (not the paper's crab)" if name else ""
     lines = [
         f"Table 1 at scale `{scale}`{on}, {runs_per_algorithm(counts)}.  Fitness: the best "
         f"gait's distance to the target ({x}, {y}) in block edges (1 block edge = {edge:g} m) "

@@ -10,7 +10,7 @@ import warnings
 from pathlib import Path
 
 from gaitjax.algorithms import PAPER_NAMES
-from gaitjax.report.caveats import ReportWarning, caveats_of
+from gaitjax.report.caveats import ReportWarning, caveats_of, robot_label
 from gaitjax.report.figures import convergence_figure, png_bytes, trajectories_figure
 from gaitjax.report.groups import load_experiment
 from gaitjax.report.render import figure3
@@ -164,7 +164,7 @@ def report(
     batches = population(runs)
     compared = variants(runs, others)
     simulation, fitness = first.settings["simulation"], first.settings["fitness"]
-    robot = (Path(simulation.get("robot", "crab")).stem, fitness["block_edge"])
+    robot = (robot_label(simulation.get("robot", "crab")), fitness["block_edge"])
     markdown = tables_markdown(table, tests, budget, scale, counts, notes, target, robot)
     markdown += population_markdown(batches)
     markdown += variants_markdown(compared) if others else ""

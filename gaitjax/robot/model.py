@@ -22,6 +22,7 @@ from gaitjax.robot.spec import (
     DEFAULT_ROBOT,
     RobotSpec,
     check_model,
+    is_bare_name,
     load_spec,
     model_path,
     recorded_path,
@@ -131,7 +132,7 @@ def recorded_model_name(model_file: str) -> str:
     made with (its sha256 checks that it is the same), instead of one of that name
     beside wherever the command happens to start.
     """
-    shipped = len(Path(model_file).parts) == 1 and (ASSETS / model_file).is_file()
+    shipped = is_bare_name(model_file) and (ASSETS / model_file).is_file()
     return recorded_path(model_file, shipped)
 
 
@@ -171,10 +172,15 @@ def load_robot(
     """
     spec = robot if isinstance(robot, RobotSpec) else load_spec(robot)
     model_file = spec.model_file if model_file is None else model_file
+    own = model_path(model_file) == spec.model_file  # named by the spec's key ``model``
     control_hz = spec.control_hz if control_hz is None else control_hz
+    if isinstance(control_hz, bool) or not isinstance(control_hz, int) or control_hz < 1:
+        raise ValueError(f"control_hz must be a whole number of at least 1, got {control_hz!r}")
     path = model_path(model_file)
     if not path.is_file():
-        raise FileNotFoundError(f"model file not found: {path}")
+        where = f"{spec.source or spec.name}: model: " if own else ""
+        what = "no regular file" if path.exists() else "not found"
+        raise FileNotFoundError(f"{where}model file {what}: {path}")
     try:
         model = _compile(path, orientation, terrain, spec)
     except ValueError as error:  # MuJoCo's XML errors arrive as ValueError

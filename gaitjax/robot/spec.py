@@ -139,6 +139,16 @@ class RobotSpec:
     source: str = ""
     sha256: str = ""
 
+    def __post_init__(self):
+        # A spec made in Python is checked as a file's is: legs alike, a role a joint.
+        joints = {len(leg) for leg in self.joints}
+        if len(self.legs) != len(self.joints) or len(joints) != 1:
+            raise ValueError("a robot spec gives every leg a name and the same number of joints")
+        if len(self.roles) != joints.pop():
+            raise ValueError("a robot spec gives one role per joint of a leg")
+        if self.actuators and [len(a) for a in self.actuators] != [len(j) for j in self.joints]:
+            raise ValueError("a robot spec's actuators are one per joint of every leg")
+
     @property
     def layout(self) -> Layout:
         """n legs of k joints: k GP trees (or k sine triples) per leg pattern, n
@@ -181,7 +191,7 @@ def recorded_robot_name(robot: str) -> str:
 
 
 def _is_shipped_name(robot: str) -> bool:
-    return len(Path(robot).parts) == 1 and not robot.endswith(".toml")
+    return is_bare_name(robot) and not robot.endswith(".toml")
 
 
 def load_spec(robot: str | Path = DEFAULT_ROBOT) -> RobotSpec:
@@ -194,10 +204,15 @@ def load_spec(robot: str | Path = DEFAULT_ROBOT) -> RobotSpec:
         ValueError: no such file, unreadable TOML, or a key missing, unknown or of the
             wrong type; the message names the file and the key.
     """
+    if not isinstance(robot, str | os.PathLike):
+        raise ValueError(f"robot must be a shipped robot's name or a spec's path, got {robot!r}")
     path = spec_path(robot)
     if not str(robot):
         raise ValueError("simulation.robot is empty: name a shipped robot or a spec file")
     try:
+        if path.exists() and not path.is_file():  # a fifo would hang the read
+            kind = "a folder" if path.is_dir() else "no regular file"
+            raise ValueError(f"robot spec {path} is {kind}, not a TOML file")
         data = path.read_bytes()
     except FileNotFoundError:
         known = ", ".join(shipped_robots())
@@ -213,7 +228,9 @@ def load_spec(robot: str | Path = DEFAULT_ROBOT) -> RobotSpec:
 def _parse(data: bytes, source: str) -> RobotSpec:
     where = source
     try:
-        table = tomllib.loads(data.decode("utf-8"))
+        table = tomllib.loads(data.decode("utf-8-sig"))  # an editor's BOM is no error
+    except RecursionError:
+        raise ValueError(f"{where}: not a TOML robot spec: nested too deeply") from None
     except (UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
         said = " ".join(str(error).split())
         raise ValueError(f"{where}: not a TOML robot spec: {said}") from None
@@ -303,6 +320,13 @@ def from_table(table: dict[str, Any], source: str = "", sha256: str = "") -> Rob
     start = table["start"]
     if not (isinstance(start, list) and len(start) == 2):
         fail("start", f"must be [x, y] in block edges, got {start!r}")
+    if start != [0, 0]:
+        fail(
+            "start",
+            f"must be [0.0, 0.0], got {start!r}: the fitness's target, the progress and "
+            "the terrains are measured from the arena's origin, so a robot starts there "
+            "(place its torso so that the tracked site rests at x = y = 0)",
+        )
     model = text("model", table["model"])
     base = Path(source).parent if source else Path.cwd()
     return RobotSpec(
@@ -317,7 +341,7 @@ def from_table(table: dict[str, Any], source: str = "", sha256: str = "") -> Rob
         roles=roles,
         control_hz=whole("control_hz", table["control_hz"], 100_000),
         substeps=whole("substeps", table["substeps"], 1000),
-        block_edge=number("block_edge", table["block_edge"], 0.0, 1e3),
+        block_edge=number("block_edge", table["block_edge"], 1e-4, 1e3),
         min_height=number("min_height", table["min_height"], 0.0, 1e3),
         start=tuple(number(f"start[{i}]", v, -1e6, 1e6) for i, v in enumerate(start)),
         source=source,
@@ -326,10 +350,15 @@ def from_table(table: dict[str, Any], source: str = "", sha256: str = "") -> Rob
 
 
 def _model_file(model: str, base: Path) -> Path:
-    shipped = model_path(model)
-    if shipped != Path(model):
-        return shipped  # a model shipped in assets/, by its name
-    return base / model
+    """A spec's model: relative to the spec's folder (the shipped specs' is ``ASSETS``),
+    so a model beside a copied spec is that copy, whatever its name; a bare name with
+    no such file beside the spec is a shipped model's (a copy of ``crab.toml``
+    elsewhere still finds ``crab_quadruped.xml``)."""
+    beside = base / model
+    shipped = ASSETS / model
+    if beside.exists() or not is_bare_name(model) or not shipped.is_file():
+        return beside
+    return shipped
 
 
 def model_path(model_file: str | Path) -> Path:
@@ -337,12 +366,19 @@ def model_path(model_file: str | Path) -> Path:
 
     A bare name such as ``crab_quadruped.xml`` means the model shipped with gaitjax,
     even where the working directory holds a file of that name, so a run directory
-    that records it stays valid when the checkout moves.
+    that records it stays valid when the checkout moves; ``./crab_quadruped.xml`` is
+    the file of the working directory.
     """
-    path = Path(model_file)
-    if len(path.parts) == 1 and (ASSETS / path).is_file():
-        return ASSETS / path
-    return path
+    if is_bare_name(model_file) and (ASSETS / str(model_file)).is_file():
+        return ASSETS / str(model_file)
+    return Path(model_file)
+
+
+def is_bare_name(setting: str | Path) -> bool:
+    """Whether a file setting is a bare name (``crab``, ``hexapod.xml``), which names
+    what gaitjax ships, rather than a path (``./hexapod.xml``, ``models/x.xml``)."""
+    text = str(setting)
+    return bool(text) and os.sep not in text and (os.altsep or os.sep) not in text
 
 
 # MuJoCo's enumerations, as the ints its model arrays hold.
@@ -460,8 +496,18 @@ def check_model(spec: RobotSpec, model: mujoco.MjModel, path: Path | None = None
     own = model.jnt_type[first : first + model.body_jntnum[body]] if first >= 0 else []
     if _FREE not in [int(x) for x in own]:
         fail("torso", f"body {spec.torso!r} has no free joint (a walking robot moves freely)")
-    if exists(mujoco.mjtObj.mjOBJ_SITE, spec.tracked_site) < 0:
+    site = exists(mujoco.mjtObj.mjOBJ_SITE, spec.tracked_site)
+    if site < 0:
         fail("tracked_site", f"no site named {spec.tracked_site!r}")
+    carrier = int(model.site_bodyid[site])
+    while carrier not in (body, 0):  # up the tree to the torso, or to the world
+        carrier = int(model.body_parentid[carrier])
+    if carrier != body:
+        fail(
+            "tracked_site",
+            f"site {spec.tracked_site!r} is not on the torso {spec.torso!r} or a body it "
+            "carries: the fitness would track something that does not walk",
+        )
     for key, name in zip(SENSOR_KEYS, spec.sensors, strict=True):
         s = exists(mujoco.mjtObj.mjOBJ_SENSOR, name)
         if s < 0:
@@ -477,4 +523,8 @@ def check_model(spec: RobotSpec, model: mujoco.MjModel, path: Path | None = None
 
     rest = at_rest(model).site(spec.tracked_site).xpos[:2] / spec.block_edge
     if not np.allclose(rest, spec.start, atol=1e-6):
-        fail("start", f"the robot rests at ({rest[0]:.6g}, {rest[1]:.6g}) block edges")
+        fail(
+            "start",
+            f"the robot rests at ({rest[0]:.6g}, {rest[1]:.6g}) block edges, not at the "
+            "origin: place its torso so that the tracked site rests at x = y = 0",
+        )

@@ -20,6 +20,7 @@ from gaitjax.algorithms import make_builder
 from gaitjax.evolution import sine
 from gaitjax.gp import program
 from gaitjax.robot.gait import GaitBuilder
+from gaitjax.robot.model import MAX_CADENCE, MIN_CADENCE
 from gaitjax.runs import rundir
 
 GENOME_FILE = rundir.GENOME_FILE
@@ -73,7 +74,8 @@ def _out_of_range(name: str, value: np.ndarray) -> str | None:
     """Why a genome's leaf holds values no algorithm makes (None where it holds none).
 
     A leaf is known by its field's name: ``ops`` and ``consts`` of GP programs,
-    ``direction`` and ``phase`` of a coordination, and otherwise sine parameters.  An
+    ``direction`` and ``phase`` of a coordination, ``cadence`` of a cadenced GP leg
+    pattern, and otherwise sine parameters.  An
     opcode of 127 or a phase of 1e30 would replay as some other gait, which would read
     as a run that does not reproduce rather than as a damaged file.
     """
@@ -90,6 +92,10 @@ def _out_of_range(name: str, value: np.ndarray) -> str | None:
     elif field == "phase":
         if not np.all((value >= 0) & (value <= 1)):
             return "holds phases outside 0..1"
+    elif field == "cadence":  # a GP leg pattern's own (gp.cadence)
+        low, high = np.float32(MIN_CADENCE), np.float32(MAX_CADENCE)
+        if not np.all((value >= low) & (value <= high)):
+            return f"holds cadences outside {low} to {high} Hz"
     elif field != "consts" and not np.all((value >= sine.LOWER) & (value <= sine.UPPER)):
         return f"holds sine parameters ({', '.join(sine.PARAMS)}) outside their bounds"
     return None

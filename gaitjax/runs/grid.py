@@ -154,6 +154,9 @@ def recorded_commits(folder: Path) -> set[str]:
 #: More seeds than this make no experiment for one runner (and a list too long to plan).
 MAX_SEEDS = 10_000
 
+#: Settings that name files: the grid passes them on as the config records them.
+PATH_SETTINGS = ("simulation.robot", "simulation.model_file")
+
 
 def planned_settings(args) -> dict[str, dict]:
     """The settings each algorithm's runs would get (seed 0), as ``config.json`` holds them.
@@ -172,6 +175,10 @@ def planned_settings(args) -> dict[str, dict]:
     configs = {a: cfg.override(cfg.default_config(a, args.scale), overrides) for a in args.algos}
     for config in configs.values():  # before any run: an impossible backend, say
         check_simulation(config.simulation)
+    try:  # and the robot: a spec whose model is missing or lacks a part
+        cfg.robot_of(next(iter(configs.values())))
+    except (ValueError, FileNotFoundError) as error:
+        raise cfg.ConfigError(str(error).splitlines()[0]) from None
     return {algo: json.loads(json.dumps(cfg.as_dict(c))) for algo, c in configs.items()}
 
 
@@ -272,7 +279,12 @@ def _main(argv: list[str] | None, prog: str, default_results: Path) -> int:
     except UsageError as error:
         parser.error(str(error))
     threads = max(1, (os.cpu_count() or 1) // args.jobs)
-    extra = [f"--set={item}" for item in args.set]
+    # Paths as the runs record them, absolute: the runs start in the checkout, not here.
+    planned = next(iter(settings.values()))["simulation"]
+    extra = [
+        f"--set={key}={planned[key.split('.')[1]] if key in PATH_SETTINGS else value}"
+        for key, value in cfg.read_settings(args.set).items()
+    ]
     args.results = args.results.resolve()
     code = code_version()
     others = recorded_commits(args.results / args.scale) - {code["commit"]}

@@ -117,3 +117,20 @@ def test_the_readable_form_gives_back_the_very_genome():
 def test_a_bad_readable_form_is_refused_in_one_line(joints, message):
     with pytest.raises(ValueError, match=message):
         FAMILY.from_description(joints)
+
+
+def test_a_genome_file_keeps_every_cadence_of_the_range(tmp_path):
+    """A cadence above pi/2 Hz (a sine amplitude's bound, not a cadence's) is a genome
+    like any other: its file reads back, and one beyond the range is refused."""
+    from gaitjax.robot.model import MAX_CADENCE, MIN_CADENCE
+    from gaitjax.runs.genome import load_genome, save_genome
+
+    one = jax.tree.map(lambda x: x[0], FAMILY.init(jax.random.key(5), (1, 3)))
+    for cadence in (MIN_CADENCE, 2.0, MAX_CADENCE):
+        genome = one._replace(cadence=jnp.full((1,), cadence, jnp.float32))
+        save_genome(tmp_path / "g.npz", genome)
+        back = load_genome(tmp_path / "g.npz", genome)
+        np.testing.assert_array_equal(np.asarray(back.cadence), np.asarray(genome.cadence))
+    save_genome(tmp_path / "g.npz", one._replace(cadence=jnp.full((1,), 3.0, jnp.float32)))
+    with pytest.raises(ValueError, match="cadences outside"):
+        load_genome(tmp_path / "g.npz", one)

@@ -115,9 +115,9 @@ BAD_SPECS = {
     "missing key": ('block_edge = 0.1 ', "", r"block_edge: missing"),
     "wrong type": ("control_hz = 125", 'control_hz = "125"', r"control_hz: must be a whole number"),
     "a joint twice": ('"sw_lift", "sw_knee"', '"nw_lift", "sw_knee"', r"legs: joint 'nw_lift' is named twice"),
-    "no such model": ('model = "crab_quadruped.xml"', 'model = "crab.xml"', r"model file not found: .*crab\.xml"),
+    "no such model": ('model = "crab_quadruped.xml"', 'model = "crab.xml"', r"mine\.toml: model: model file not found: .*crab\.xml"),
     "not TOML": ("[sensors]", "[sensors", r"not a TOML robot spec"),
-    "wrong start": ("start = [0.0, 0.0]", "start = [0.0, 5.0]", r"start: the robot rests at \(0, 0\) block edges"),
+    "start elsewhere": ("start = [0.0, 0.0]", "start = [0.0, 5.0]", r"start: must be \[0.0, 0.0\], got \[0.0, 5.0\]: the fitness.s target"),
 }  # fmt: skip
 
 
@@ -192,6 +192,8 @@ BAD_MODELS = {
         '    <position name="extra" joint="se_twist" class="servo"/>\n  </actuator>',
         r"legs\.se\[2\]: 2 actuators drive joint 'se_twist', where one should",
     ),
+    "resting elsewhere": ('<body name="torso" pos="0 0 0.05">', '<body name="torso" pos="0.3 0 0.05">', r"start: the robot rests at \(3, 0\) block edges, not at the origin"),
+    "a site of the world": ('    <body name="torso"', '    <site name="fixed" pos="0 0 0.05"/>\n    <body name="torso"', None),
     "dropped from the air": ('<body name="torso" pos="0 0 0.05">', '<body name="torso" pos="0 0 0.45">', None),
 }  # fmt: skip
 
@@ -203,6 +205,11 @@ def test_a_model_that_is_no_robot_of_servos_is_refused(case, tmp_path):
     assert old in text
     (tmp_path / "edited.xml").write_text(text.replace(old, new))
     spec = write_spec(tmp_path, 'model = "crab_quadruped.xml"', 'model = "edited.xml"')
+    if case == "a site of the world":
+        spec.write_text(
+            spec.read_text().replace('tracked_site = "center"', 'tracked_site = "fixed"')
+        )
+        message = r"tracked_site: site 'fixed' is not on the torso 'torso' or a body it carries"
     if message is None:  # it loads, and the check's rest shows the fall
         done = subprocess.run(
             [sys.executable, "-m", "gaitjax", "robot", "check", str(spec)],
@@ -226,3 +233,66 @@ def test_an_actuator_of_no_leg_is_refused(tmp_path):
     )
     with pytest.raises(ValueError, match=r"legs: the model's actuators tail belong to no leg"):
         load_robot(robot=spec)
+
+
+def test_a_model_beside_a_copied_spec_is_that_copy(tmp_path):
+    """A spec's model is relative to the spec's folder, even where it has a shipped
+    model's name: the copy, edited, is the robot, not the model shipped."""
+    text = (ROOT / "gaitjax" / "assets" / "crab_quadruped.xml").read_text()
+    heavier = text.replace('mass="2.5"', 'mass="3.5"')
+    (tmp_path / "crab_quadruped.xml").write_text(heavier)
+    spec = write_spec(tmp_path)
+    robot = load_robot(robot=spec)
+    assert robot.model_file == tmp_path / "crab_quadruped.xml"
+    assert sum(robot.model.body_mass) == pytest.approx(9.5)
+    config = cfg.override(cfg.default_config(), {"simulation.robot": str(spec)})
+    assert config.simulation.model_file == str(tmp_path / "crab_quadruped.xml")
+
+
+@pytest.mark.parametrize(
+    "robot, message",
+    [(None, "robot must be a shipped robot's name or a spec's path"), (123, "got 123")],
+)
+def test_a_robot_that_is_no_name_is_refused_by_the_api(robot, message):
+    with pytest.raises(ValueError, match=message):
+        load_spec(robot)
+
+
+def test_a_spec_that_is_a_fifo_or_nested_too_deep_is_one_line(tmp_path):
+    import os
+
+    os.mkfifo(tmp_path / "fifo.toml")
+    with pytest.raises(ValueError, match="is no regular file"):
+        load_spec(tmp_path / "fifo.toml")
+    (tmp_path / "deep.toml").write_text("name = " + "[" * 600 + "]" * 600 + "\n")
+    with pytest.raises(ValueError, match="nested too deeply"):
+        load_spec(tmp_path / "deep.toml")
+    (tmp_path / "bom.toml").write_bytes(b"\xef\xbb\xbf" + CRAB_TOML.encode())
+    assert load_spec(tmp_path / "bom.toml").layout == CRAB.layout
+
+
+def test_a_grid_passes_a_relative_spec_on_as_the_runs_record_it(tmp_path):
+    """The grid's runs start in the checkout: a spec named relative to where the grid
+    started is passed on absolute; a spec whose model is missing stops it at once."""
+    write_spec(tmp_path, 'name = "crab"', 'name = "mine"')
+    command = [sys.executable, "-m", "gaitjax", "grid", "--scale", "smoke", "--seeds", "1"]
+    command += ["--algos", "sine", "--jobs", "1", "--results", str(tmp_path / "runs")]
+    command += ["--set", "evolution.generations=2"]
+    done = subprocess.run(
+        [*command, "--set", "simulation.robot=mine.toml"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
+    assert done.returncode == 0, done.stderr
+    record = json.loads((tmp_path / "runs/smoke/sine/seed0/config.json").read_text())
+    assert record["config"]["simulation"]["robot"] == str(tmp_path / "mine.toml")
+    write_spec(tmp_path, 'model = "crab_quadruped.xml"', 'model = "gone.xml"', "gone.toml")
+    done = subprocess.run(
+        [*command, "--set", "simulation.robot=gone.toml", "--results", str(tmp_path / "other")],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
+    assert done.returncode == 2 and "model: model file not found" in done.stderr, done.stderr
+    assert done.stderr.count("\n") <= 2 and not (tmp_path / "other").exists()
