@@ -15,14 +15,12 @@ Each subcommand is a module's own command line, under one name:
 
 from __future__ import annotations
 
-import importlib
 import os
-import signal
 import sys
 from collections.abc import Sequence
 
 try:  # a Ctrl-C in the first moments, while Python imports NumPy, is no traceback
-    from gaitjax.cli.args import quiet_xla_logs, run_command
+    from gaitjax.cli.args import import_holding_interrupts, quiet_xla_logs, run_command
     from gaitjax.cli.display import gl_setting_error
 except KeyboardInterrupt:
     sys.exit(sys.stderr.write("gaitjax: interrupted\n") and 130)
@@ -79,21 +77,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     # a fitness term of one's own (fitness.extra_terms="myterms:f=1") is found.
     if "" not in sys.path and os.getcwd() not in sys.path:
         sys.path.insert(0, "")
-    # A Ctrl-C while the command imports (JAX: seconds) is held until the import is
-    # done: raised there it could land in a callback of JAX's that swallows it, and the
-    # run would go on as if nothing had been pressed.
-    # (A process started with Ctrl-C ignored, as ``nohup`` and ``&`` do, keeps ignoring it.)
-    pressed: list[int] = []
-    previous = signal.getsignal(signal.SIGINT)
-    if previous is not signal.SIG_IGN:
-        signal.signal(signal.SIGINT, lambda signum, frame: pressed.append(signum))
     try:
-        module = importlib.import_module(COMMANDS[name][0])
-    finally:
-        signal.signal(signal.SIGINT, previous)
-    try:
-        if pressed:
-            raise KeyboardInterrupt
+        # A Ctrl-C while the command imports (JAX: seconds) is held until it is done.
+        module = import_holding_interrupts(COMMANDS[name][0])
         prog = f"gaitjax {name}"
         return run_command(prog, lambda: module.main(rest, prog=prog))
     except KeyboardInterrupt:  # before the command took charge of its interrupts

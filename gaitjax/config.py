@@ -465,19 +465,27 @@ def _short_type(kind: Any) -> str:
 def parse_value(text: str, kind: Any, key: str) -> Any:
     """Converts override text to a field's type (int, float, bool, str or a tuple of floats)."""
     try:
-        if kind is bool:
-            lowered = text.strip().lower()
-            if lowered not in ("true", "false", "1", "0", "yes", "no"):
+        if kind is bool:  # as config.json writes a flag, or as 1 and 0
+            lowered = text.lower()
+            if lowered not in ("true", "false", "1", "0"):
                 raise ValueError
-            return lowered in ("true", "1", "yes")
+            return lowered in ("true", "1")
         if kind is int:
             return read_number(text, int)
         if kind is float:
             return _finite(read_number(text, float))
         if typing.get_origin(kind) is tuple:
-            # A list may be written with spaces after its commas ("0, 40"), as Python
-            # writes one; each part is then a number written as numbers are.
-            parts = [_finite(read_number(p.strip(), float)) for p in text.strip("()[] ").split(",")]
+            # Numbers separated by commas, each optionally after spaces ("0, 40", as
+            # Python writes a list), within one pair of brackets or none: each part a
+            # number written as numbers are.
+            inner = re.fullmatch(r"\((.*)\)|\[(.*)\]|([^()\[\]]*)", text, re.DOTALL)
+            if inner is None:
+                raise ValueError
+            body = next(group for group in inner.groups() if group is not None)
+            first, *rest = body.split(",")
+            parts = [
+                _finite(read_number(p, float)) for p in [first, *(r.lstrip(" ") for r in rest)]
+            ]
             if len(parts) != len(typing.get_args(kind)):
                 raise ValueError
             return tuple(parts)

@@ -8,11 +8,14 @@ from __future__ import annotations
 import sys
 
 try:  # a Ctrl-C while Python imports (NumPy, JAX: seconds) is one line, no traceback
-    from gaitjax.cli.args import quiet_xla_logs, run_command
+    from gaitjax.cli.args import import_holding_interrupts, quiet_xla_logs, run_command
 
     quiet_xla_logs()  # XLA reads its log level when jax is imported
 
-    from gaitjax.cli.run import main
+    if __name__ == "__main__":  # held until the import is done (JAX could swallow it)
+        main = import_holding_interrupts("gaitjax.cli.run").main
+    else:
+        from gaitjax.cli.run import main
 except KeyboardInterrupt:
     if __name__ != "__main__":
         raise

@@ -17,6 +17,7 @@ the functions, not at the top: ``main`` must choose the GL backend first (MuJoCo
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import sys
 from collections.abc import Callable
@@ -28,6 +29,7 @@ import numpy as np
 from gaitjax.cli.args import (
     OneLineParser,
     add_video_arguments,
+    check_fps,
     check_viewer,
     given_path,
     non_negative_float,
@@ -286,6 +288,9 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.analysis.
     check_viewer(parser, args)
     if not choose_gl_for(prog, render=args.video is not None):
         return 2
+    if args.video is not None:  # a frame rate above the run's control rate: before physics
+        with contextlib.suppress(GaitjaxError):  # an unreadable run: said below
+            check_fps(parser, args, RunDir(args.runs[0]).config.fitness.control_hz)
     failed = errors = 0
     for run in args.runs:  # a bad run is one line, and the others are still checked
         try:

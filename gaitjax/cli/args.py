@@ -9,10 +9,13 @@ arguments and chooses its GL backend (``gaitjax.cli.display``) before MuJoCo is 
 from __future__ import annotations
 
 import argparse
+import atexit
+import importlib
 import importlib.metadata
 import math
 import os
 import re
+import signal
 import subprocess
 import sys
 from collections.abc import Callable, Sequence
@@ -129,6 +132,29 @@ def unknown_xla_flag() -> str | None:
     return None
 
 
+def import_holding_interrupts(name: str) -> Any:
+    """Imports module ``name`` with a Ctrl-C held until the import is done.
+
+    Raised during the import (JAX: seconds) a KeyboardInterrupt can land in a callback
+    of JAX's that swallows it, and the command would go on as if nothing had been
+    pressed.  A process started with Ctrl-C ignored (``nohup``, ``&``) keeps ignoring it.
+
+    Raises:
+        KeyboardInterrupt: after the import, where Ctrl-C was pressed during it.
+    """
+    pressed: list[int] = []
+    previous = signal.getsignal(signal.SIGINT)
+    if previous is not signal.SIG_IGN:
+        signal.signal(signal.SIGINT, lambda signum, frame: pressed.append(signum))
+    try:
+        module = importlib.import_module(name)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if pressed:
+        raise KeyboardInterrupt
+    return module
+
+
 def run_command(prog: str, command: Callable[[], int | None]) -> int:
     """Runs a command's ``main`` and flushes standard output before it ends.
 
@@ -173,9 +199,24 @@ def run_command(prog: str, command: Callable[[], int | None]) -> int:
         _stdout_to_null()
         print(f"{prog}: error: {os_error_line(error)}", file=sys.stderr)
         return 2
+    finally:
+        _calm_exit()
     if ended is not None:
         raise ended
     return status or 0
+
+
+def _calm_exit() -> None:
+    """Ignores Ctrl-C once the process exits: pressed again while JAX's own exit
+    handlers run (they run after this one, registered later), it would print their
+    traceback.  The command's work is done, and saved, by then."""
+    global _CALM_REGISTERED
+    if not _CALM_REGISTERED:
+        atexit.register(signal.signal, signal.SIGINT, signal.SIG_IGN)
+        _CALM_REGISTERED = True
+
+
+_CALM_REGISTERED = False
 
 
 def os_error_line(error: OSError) -> str:
@@ -306,6 +347,13 @@ def add_video_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="play the simulation in MuJoCo's viewer (needs a display)",
     )
+
+
+def check_fps(parser: argparse.ArgumentParser, args: argparse.Namespace, control_hz: int) -> None:
+    """Refuses a ``--fps`` above the control rate in one line, before any simulation:
+    a video shows at most one frame per control step."""
+    if args.video is not None and not 1 <= args.fps <= control_hz:
+        parser.error(f"--fps must be 1 to {control_hz} (the control rate), got {args.fps}")
 
 
 def check_viewer(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:

@@ -12,6 +12,7 @@ import sys
 from gaitjax.cli.args import (
     OneLineParser,
     add_video_arguments,
+    check_fps,
     check_viewer,
     os_error_line,
     present,
@@ -67,6 +68,7 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.cli.demo"
     args = parser.parse_args(argv)
 
     fitness_config = FitnessConfig()
+    check_fps(parser, args, fitness_config.control_hz)  # before the physics
     robot = load_robot()
     simulator = make_simulator(robot, SimulationConfig(backend=args.backend))
     times = np.arange(fitness_config.total_steps) / fitness_config.control_hz

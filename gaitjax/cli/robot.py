@@ -14,6 +14,7 @@ import sys
 from gaitjax.cli.args import (
     OneLineParser,
     add_video_arguments,
+    check_fps,
     check_viewer,
     os_error_line,
     present,
@@ -60,6 +61,7 @@ def main(argv: list[str] | None = None, prog: str = "gaitjax robot") -> int:
     check_viewer(parser, args)
     if not choose_gl_for(prog, render=args.video is not None):
         return 2
+    args.parser = parser
     try:
         return _check(args)
     except (ValueError, FileNotFoundError, UsageError) as error:
@@ -80,6 +82,7 @@ def _check(args) -> int:
     from gaitjax.sim.native import at_rest  # the robot as the model places it
 
     spec = load_spec(args.spec)
+    check_fps(args.parser, args, spec.control_hz)  # a video's frames: at most one a step
     robot = load_robot(robot=spec)
     check_timestep(spec, robot.model)
     model = robot.model

@@ -14,6 +14,7 @@ import datetime
 import json
 import logging
 import os
+import re
 import signal
 import sys
 import textwrap
@@ -137,12 +138,17 @@ def host_and_port(text: str) -> str:
     process (SIGABRT) on a port it cannot bind."""
     host, sep, port = text.rpartition(":")
     try:
-        number = read_number(port, int)
+        number = read_number(port, int) if port.isascii() and port.isdigit() else 0
     except ValueError:
         number = 0
-    if not sep or not host or not 1 <= number <= 65535:
+    # A name or IPv4 address of letters, digits, dots and dashes, or an IPv6 address in
+    # brackets: anything else (a space, a scheme, a bare IPv6) waits minutes for a
+    # coordinator that never answers.
+    name = re.fullmatch(r"[A-Za-z0-9.-]+|\[[0-9A-Fa-f:.]+\]", host)
+    if not sep or not name or not 1 <= number <= 65535:
         raise argparse.ArgumentTypeError(
-            f"{text!r} is not HOST:PORT with a port from 1 to 65535 (e.g. 10.0.0.1:8476)"
+            f"{text!r} is not HOST:PORT with a port from 1 to 65535 (e.g. 10.0.0.1:8476, "
+            "or [::1]:8476 for an IPv6 address)"
         )
     return text
 

@@ -537,9 +537,10 @@ def _run(
     finally:
         try:
             checkpointer.close()
-        except OSError:
+        except (OSError, ValueError):
             # A background save that fails as the run stops anyway (its folder moved,
-            # the disk full) must not hide why it stopped; the resume point is earlier.
+            # the disk full: orbax says so as OSError or ValueError) must not hide why it
+            # stopped; the resume point is earlier.
             if not stopping:
                 raise
     wall = elapsed0 + time.perf_counter() - start

@@ -108,6 +108,10 @@ def test_damaged_runs_and_bad_arguments_give_one_line_and_status_2(smoke_run, tm
     (tmp_path / "a.mp4").mkdir()
     one_line_error([str(smoke_run), "--video", str(tmp_path / "a.mp4")], capsys, "is a folder")
     one_line_error([str(smoke_run), "--backend", "gpu"], capsys, "invalid choice")
+    video = str(tmp_path / "v.gif")
+    one_line_error(
+        [str(smoke_run), "--video", video, "--fps", "126"], capsys, "--fps must be 1 to 125"
+    )
     run = copy_of(smoke_run, tmp_path)
     (run / GENOME_FILE).write_bytes(b"not a zip file")
     one_line_error([str(run)], capsys, "unreadable genome")

@@ -348,6 +348,7 @@ def test_a_ctrl_c_during_the_commands_import_is_held_then_ends_it(monkeypatch, c
     import signal
 
     import gaitjax.__main__ as entry
+    from gaitjax.cli import args
 
     real = importlib.import_module
 
@@ -355,7 +356,7 @@ def test_a_ctrl_c_during_the_commands_import_is_held_then_ends_it(monkeypatch, c
         os.kill(os.getpid(), signal.SIGINT)
         return real(name)
 
-    monkeypatch.setattr(entry.importlib, "import_module", import_pressed)
+    monkeypatch.setattr(args.importlib, "import_module", import_pressed)
     # As at a terminal, whatever the process that runs the tests was started with.
     before = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
@@ -364,3 +365,21 @@ def test_a_ctrl_c_during_the_commands_import_is_held_then_ends_it(monkeypatch, c
         assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # put back
     finally:
         signal.signal(signal.SIGINT, before)
+
+
+def test_a_ctrl_c_while_the_experiment_module_starts_ends_it_in_one_line(tmp_path):
+    """``python -m gaitjax.experiment``, as the grid starts its runs: a Ctrl-C while it
+    imports JAX once landed in a callback of JAX's that swallowed it, and the run went
+    on to its end."""
+    import signal
+    import subprocess
+    import time
+
+    command = [sys.executable, "-m", "gaitjax.experiment", "--algo", "sine", "--scale", "smoke"]
+    command += ["--out", str(tmp_path / "run"), "--quiet"]
+    child = subprocess.Popen(command, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    time.sleep(0.6)  # importing: measured swallowed at 0.3 to 1.0 s
+    child.send_signal(signal.SIGINT)
+    err = child.communicate(timeout=120)[1]
+    assert child.returncode == 130, err
+    assert err.count("\n") == 1 and "interrupted" in err, err
