@@ -299,7 +299,10 @@ class SineFamily:
                 f"sine joints must each give {', '.join(sine.PARAMS)} as numbers, and "
                 "nothing else; a GP gait (formulas) needs a GP algorithm's config"
             )
-        rows = np.asarray([[float(joint[name]) for name in sine.PARAMS] for joint in joints])
+        try:
+            rows = np.asarray([[float(joint[name]) for name in sine.PARAMS] for joint in joints])
+        except OverflowError:  # an int beyond any float: 10**400
+            raise ValueError("sine parameters must be finite float32 numbers") from None
         with np.errstate(over="ignore"):
             rows = rows.astype(np.float32)
         if not np.all(np.isfinite(rows)):

@@ -59,7 +59,8 @@ from gaitjax.gp.program import (
 
 _TOKEN = re.compile(
     r"\s*(?:(?P<number>(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)"
-    r"|(?P<name>[A-Za-z_π][A-Za-z_0-9]*)|(?P<symbol>[-+*/(),]))"
+    r"|(?P<name>[A-Za-z_π][A-Za-z_0-9]*)|(?P<symbol>[-+*/(),]))",
+    re.ASCII,  # digits 0-9 only: "٣" is no number here, as nowhere in gaitjax
 )
 _BINARY = {"+": (ADD, 1), "-": (SUB, 1), "*": (MUL, 2), "/": (DIV, 2)}
 _FUNCTIONS = {"sin": SIN, "cos": COS, "max": MAX, "min": MIN}

@@ -47,8 +47,8 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.report") 
         label, sep, folder = item.partition("=")
         if not sep or not label or not folder:
             parser.error(f"--variant takes LABEL=DIR, got {item!r}")
-        if "|" in label or label in variant_dirs:
-            parser.error(f"--variant label {label!r} is repeated or holds '|'")
+        if "|" in label or not label.isprintable() or label in variant_dirs:
+            parser.error(f"--variant label {label!r} is repeated, or holds '|' or a control")
         variant_dirs[label] = Path(folder)
     # The folders are checked before GL is chosen (a probe in a child process, and a
     # line): a mistyped path is refused at once, alone.
@@ -73,7 +73,22 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.report") 
     hint = "or give --no-render for everything but Figure 3"
     if not choose_gl_for(parser.prog, render=not args.no_render, hint=hint):
         return 2
+    from gaitjax.report.runs import find_runs
     from gaitjax.report.write import report  # imports mujoco: after choose_gl
+
+    # The same run twice (a folder given twice, a link into another folder) would be
+    # compared with itself.
+    seen: dict[Path, str] = {}
+    for role, folder in [("DIRECTORY", args.directory)] + [
+        (f"--variant {label}", folder) for label, folder in variant_dirs.items()
+    ]:
+        for run in find_runs(folder)[0]:
+            where = Path(run).resolve()
+            if seen.setdefault(where, role) != role:
+                parser.error(
+                    f"{role} and {seen[where]} hold the same run {where}, which would be "
+                    "compared with itself; give folders of runs of their own"
+                )
 
     try:
         with warnings.catch_warnings(record=True) as caught:

@@ -25,6 +25,7 @@ formulas become 0 or the nearer limit).
 from __future__ import annotations
 
 import dataclasses
+import numbers
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
@@ -219,10 +220,18 @@ class GaitBuilder:
         """
         if isinstance(description, dict) and {"joints", "leg"} <= set(description):
             raise ValueError('a gait gives either "joints" or "leg" and "coordination", not both')
-        if not isinstance(description, dict) or not (
-            {"joints"} <= set(description) or ({"leg", "coordination"} <= set(description))
+        if not isinstance(description, dict) or set(description) not in (
+            {"joints"},
+            {"leg", "coordination"},
         ):
-            raise ValueError('a gait is {"joints": [...]} or {"leg": [...], "coordination": {...}}')
+            raise ValueError(
+                'a gait is {"joints": [...]} or {"leg": [...], "coordination": {...}}, '
+                "and nothing else"
+            )
+        for part in ("joints", "leg"):
+            joints = description.get(part, [None])
+            if not isinstance(joints, list | tuple) or not joints:
+                raise ValueError(f'a gait\'s "{part}" is a non-empty list of joint functions')
         if "joints" in description:
             genome = self.family.from_description(description["joints"])
             _check_joints(genome, self.layout.joints)
@@ -232,15 +241,23 @@ class GaitBuilder:
         n = self.layout.legs
         coordination = description["coordination"]
         try:
-            bits = coordination["direction"]
-            # Bits exactly 0 or 1 (not 0.7, not "1"): a truncated number is another gait.
+            if set(coordination) != {"direction", "phase"}:
+                raise ValueError
+            bits, phases = coordination["direction"], coordination["phase"]
+            # Bits exactly 0 or 1 (not 0.7, not "1"): a truncated number is another gait;
+            # phases numbers (not "0.5", not True), as every number of a gait.
             if not all(type(b) is int and b in (0, 1) for b in bits):
                 raise ValueError
+            if not all(
+                isinstance(p, numbers.Real) and not isinstance(p, bool | np.bool_) for p in phases
+            ):
+                raise ValueError
             direction = np.asarray(bits, np.int32)
-            phase = np.asarray(coordination["phase"], np.float64).astype(np.float32)
+            phase = np.asarray(phases, np.float64).astype(np.float32)
         except (KeyError, TypeError, ValueError, OverflowError):
             raise ValueError(
-                f"coordination must give {n} direction bits (0 or 1) and {n} phases in [0, 1]"
+                f"coordination must give {n} direction bits (0 or 1) and {n} phases in [0, 1], "
+                "and nothing else"
             ) from None
         if direction.shape != (n,) or phase.shape != (n,):
             raise ValueError(f"coordination must give {n} direction bits and {n} phases")

@@ -308,6 +308,13 @@ def test_readable_gaits_that_are_not_of_the_algorithm_are_refused():
         ({"leg": leg, "coordination": {**coordination, "direction": ["1", 0, 0, 0]}}, "0 or 1"),
         ({"leg": [5, None, "t"], "coordination": coordination}, "formulas"),
         ({"joints": leg * 4}, "not a gait of gp_composite"),
+        ({"leg": leg, "coordination": coordination, "junk": 1}, "nothing else"),
+        ({"leg": leg, "coordination": {**coordination, "x": 1}}, "nothing else"),
+        ({"leg": leg, "coordination": {**coordination, "phase": ["0", "0.5", 0, 0]}}, "phases"),
+        ({"leg": leg, "coordination": {**coordination, "phase": [True, 0, 0, 0]}}, "phases"),
+        ({"leg": [], "coordination": coordination}, "non-empty list"),
+        ({"leg": None, "coordination": coordination}, "non-empty list"),
+        ({"leg": ["\u0663", "t", "t"], "coordination": coordination}, "unexpected character"),
     ]:
         with pytest.raises(ValueError, match=needle):
             gaitjax.evaluate_gait(bad, gp_config)
@@ -324,6 +331,7 @@ def test_readable_gaits_that_are_not_of_the_algorithm_are_refused():
         ({**joint, "amplitude": 100}, "outside their bounds"),
         ({**joint, "frequency": -1}, "outside their bounds"),
         ({**joint, "phase": 1e30}, "outside their bounds"),
+        ({**joint, "amplitude": 10**400}, "finite float32"),
     ]:
         with pytest.raises(ValueError, match=needle):
             gaitjax.evaluate_gait({"joints": [bad] * 12}, sine_config)

@@ -1049,3 +1049,24 @@ def test_a_variant_folder_that_holds_or_lies_in_the_report_folder_is_refused(
     err = capsys.readouterr().err
     assert "hold each other's runs" in err and err.count("\n") == 1, err
     assert sorted(p.name for p in folder.iterdir()) == ["base"]  # nothing written
+
+
+def test_a_variant_that_holds_the_reports_own_runs_by_a_link_is_refused(tmp_path, capsys):
+    """A link into the report's folder, or one folder under two labels, would compare
+    runs with themselves; a label is one line of a table."""
+    folder, other = tmp_path / "runs", tmp_path / "other"
+    (folder / "sine").mkdir(parents=True)
+    shutil.copytree(COMMITTED / "sine" / "seed0", folder / "sine" / "seed0")
+    (other / "sine").mkdir(parents=True)
+    (other / "sine" / "seed0").symlink_to(folder / "sine" / "seed0")
+    for argv, needle in [
+        (["--variant", f"x={other}"], "hold the same run"),
+        (["--variant", f"x={other}", "--variant", f"y={other}"], "hold the same run"),
+        (["--variant", f"x\ny={other}"], "or a control"),
+    ]:
+        with pytest.raises(SystemExit) as done:
+            report_main([str(folder), "--no-render", *argv])
+        assert done.value.code == 2
+        err = capsys.readouterr().err
+        assert needle in err and err.count("\n") == 1, err
+    assert sorted(p.name for p in folder.iterdir()) == ["sine"]  # nothing written
