@@ -120,6 +120,7 @@ def unknown_xla_flag() -> str | None:
         capture_output=True,
         text=True,
         timeout=600,
+        env={**os.environ, "TF_CPP_MIN_LOG_LEVEL": "0"},  # XLA's errors say why
     )
     unknown = re.search(r"Unknown flags? in XLA_FLAGS: *(.*)", probe.stderr)
     if probe.returncode != 0 and unknown:
@@ -128,6 +129,12 @@ def unknown_xla_flag() -> str | None:
             f"{importlib.metadata.version('jaxlib')}) does not know and would end the "
             "process on; remove it"
         )
+    if probe.returncode != 0:  # a flag's value XLA cannot read, or no flag at all
+        # XLA's first error or fatal line says why (a usage listing follows it).
+        said = [line for line in probe.stderr.splitlines() if re.match(r"[EF]\d{4} ", line)]
+        said = [re.sub(r"^\S+ \S+ +\d+ \S+\] ", "", line) for line in said]
+        why = " ".join(said[0].split())[:200] if said else f"exit status {probe.returncode}"
+        return f"XLA_FLAGS={flags[:100]!r} ends XLA's start ({why}); fix or unset it"
     os.environ[XLA_FLAGS_CHECKED] = flags
     return None
 

@@ -1243,21 +1243,30 @@ def test_jax_settings_that_change_a_run_are_refused_before_any_file(env, needle,
     assert done.stderr.count("\n") == 1 and not out.exists()
 
 
-@pytest.mark.parametrize("command", ["run", "replay"])
-def test_an_xla_flag_that_xla_lacks_is_one_line_before_anything(command, tmp_path):
-    """XLA ends a process on an unknown flag in XLA_FLAGS, with a fatal log line that
-    no except catches; the commands try the flags in a child process first."""
+@pytest.mark.parametrize(
+    ("command", "flags", "needle"),
+    [
+        ("run", "--xla_no_such_flag", "'--xla_no_such_flag'"),
+        ("replay", "--xla_no_such_flag", "'--xla_no_such_flag'"),
+        ("run", "--xla_force_host_platform_device_count=abc", "Couldn't interpret value abc"),
+        ("run", "garbage", "Could not open file"),
+    ],
+)
+def test_an_xla_flag_that_xla_lacks_is_one_line_before_anything(command, flags, needle, tmp_path):
+    """XLA ends a process on an unknown flag in XLA_FLAGS (or one it cannot read),
+    with a fatal log line that no except catches; the commands try the flags in a
+    child process first."""
     out = tmp_path / "run"
     committed = ROOT / "experiments" / "results" / "near_target" / "quick" / "sine" / "seed0"
     argv = [*SINE[:-1], "--out", str(out)] if command == "run" else [str(committed)]
     done = subprocess.run(
         [sys.executable, "-m", "gaitjax", command, *argv],
-        env={**os.environ, "XLA_FLAGS": "--xla_no_such_flag"},
+        env={**os.environ, "XLA_FLAGS": flags},
         capture_output=True,
         text=True,
     )
     assert done.returncode == 2, done.stderr
-    assert done.stderr.count("\n") == 1 and "'--xla_no_such_flag'" in done.stderr, done.stderr
+    assert done.stderr.count("\n") == 1 and needle in done.stderr, done.stderr
     assert not out.exists()
 
 
