@@ -82,7 +82,11 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.report") 
     for role, folder in [("DIRECTORY", args.directory)] + [
         (f"--variant {label}", folder) for label, folder in variant_dirs.items()
     ]:
-        for run in find_runs(folder)[0]:
+        try:
+            found = find_runs(folder)[0]
+        except (OSError, ValueError):  # a damaged folder: the report below says how
+            continue
+        for run in found:
             where = Path(run).resolve()
             if seen.setdefault(where, role) != role:
                 parser.error(
