@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import atexit
+import functools
 import importlib
 import importlib.metadata
 import math
@@ -213,17 +214,12 @@ def run_command(prog: str, command: Callable[[], int | None]) -> int:
     return status or 0
 
 
+@functools.cache  # once a process
 def _calm_exit() -> None:
     """Ignores Ctrl-C once the process exits: pressed again while JAX's own exit
     handlers run (they run after this one, registered later), it would print their
     traceback.  The command's work is done, and saved, by then."""
-    global _CALM_REGISTERED
-    if not _CALM_REGISTERED:
-        atexit.register(signal.signal, signal.SIGINT, signal.SIG_IGN)
-        _CALM_REGISTERED = True
-
-
-_CALM_REGISTERED = False
+    atexit.register(signal.signal, signal.SIGINT, signal.SIG_IGN)
 
 
 def os_error_line(error: OSError) -> str:

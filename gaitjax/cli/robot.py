@@ -61,9 +61,8 @@ def main(argv: list[str] | None = None, prog: str = "gaitjax robot") -> int:
     check_viewer(parser, args)
     if not choose_gl_for(prog, render=args.video is not None):
         return 2
-    args.parser = parser
     try:
-        return _check(args)
+        return _check(parser, args)
     except (ValueError, FileNotFoundError, UsageError) as error:
         print(f"{prog}: error: {str(error).splitlines()[0]}", file=sys.stderr)
         return 2
@@ -72,7 +71,7 @@ def main(argv: list[str] | None = None, prog: str = "gaitjax robot") -> int:
         return 2
 
 
-def _check(args) -> int:
+def _check(parser: OneLineParser, args) -> int:
     import numpy as np
 
     from gaitjax.robot.fitness import FitnessConfig
@@ -82,7 +81,7 @@ def _check(args) -> int:
     from gaitjax.sim.native import at_rest  # the robot as the model places it
 
     spec = load_spec(args.spec)
-    check_fps(args.parser, args, spec.control_hz)  # a video's frames: at most one a step
+    check_fps(parser, args, spec.control_hz)  # a video's frames: at most one a step
     robot = load_robot(robot=spec)
     check_timestep(spec, robot.model)
     model = robot.model

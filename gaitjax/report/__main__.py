@@ -57,9 +57,10 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.report") 
             rundir.refuse_run_directory(args.directory, "the report's folder")
         except GaitjaxError as error:
             parser.error(cli_line(error))
-    for role, folder in [("DIRECTORY", args.directory)] + [
+    folders = [("DIRECTORY", args.directory)] + [
         (f"--variant {label}", folder) for label, folder in variant_dirs.items()
-    ]:
+    ]
+    for role, folder in folders:
         if not folder.is_dir():
             parser.error(f"{role} {folder}: no such folder")
         mine, theirs = args.directory.resolve(), folder.resolve()
@@ -79,9 +80,7 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.report") 
     # The same run twice (a folder given twice, a link into another folder) would be
     # compared with itself.
     seen: dict[Path, str] = {}
-    for role, folder in [("DIRECTORY", args.directory)] + [
-        (f"--variant {label}", folder) for label, folder in variant_dirs.items()
-    ]:
+    for role, folder in folders:
         try:
             found = find_runs(folder)[0]
         except (OSError, ValueError):  # a damaged folder: the report below says how

@@ -228,10 +228,9 @@ class GaitBuilder:
                 'a gait is {"joints": [...]} or {"leg": [...], "coordination": {...}}, '
                 "and nothing else"
             )
-        for part in ("joints", "leg"):
-            joints = description.get(part, [None])
-            if not isinstance(joints, list | tuple) or not joints:
-                raise ValueError(f'a gait\'s "{part}" is a non-empty list of joint functions')
+        part = "joints" if "joints" in description else "leg"
+        if not isinstance(description[part], list | tuple) or not description[part]:
+            raise ValueError(f'a gait\'s "{part}" is a non-empty list of joint functions')
         if "joints" in description:
             genome = self.family.from_description(description["joints"])
             _check_joints(genome, self.layout.joints)

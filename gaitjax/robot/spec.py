@@ -219,7 +219,7 @@ def load_spec(robot: str | Path = DEFAULT_ROBOT) -> RobotSpec:
         raise ValueError(
             f"robot spec not found: {path} (a spec file's path, or a shipped robot: {known})"
         ) from None
-    except (IsADirectoryError, PermissionError, OSError) as error:
+    except OSError as error:  # permissions, a folder
         raise ValueError(f"cannot read robot spec {path}: {error.strerror or error}") from None
     return _parse(data, str(path.resolve()))
 
@@ -251,8 +251,9 @@ def from_table(table: dict[str, Any], source: str = "", sha256: str = "") -> Rob
     unknown = sorted(set(table) - set(KEYS))
     if unknown:
         fail(unknown[0], f"unknown key (a spec has {', '.join(KEYS)})")
-    for key in set(KEYS) - {"roles", "actuators"} - set(table):
-        fail(key, "missing")
+    for key in KEYS:
+        if key not in table and key not in ("roles", "actuators"):
+            fail(key, "missing")
 
     def text(key: str, value: Any) -> str:
         if not isinstance(value, str) or not value or value != value.strip():
@@ -389,10 +390,11 @@ _HINGE, _SLIDE, _FREE = (
 _BY_JOINT = int(mujoco.mjtTrn.mjTRN_JOINT)
 _AFFINE = int(mujoco.mjtBias.mjBIAS_AFFINE)
 _SITE = int(mujoco.mjtObj.mjOBJ_SITE)
+#: Each spec sensor's MuJoCo type, and its MJCF element.
 _SENSOR_TYPES = {
-    "position": int(mujoco.mjtSensor.mjSENS_FRAMEPOS),
-    "velocity": int(mujoco.mjtSensor.mjSENS_FRAMELINVEL),
-    "clock": int(mujoco.mjtSensor.mjSENS_CLOCK),
+    "position": (int(mujoco.mjtSensor.mjSENS_FRAMEPOS), "framepos"),
+    "velocity": (int(mujoco.mjtSensor.mjSENS_FRAMELINVEL), "framelinvel"),
+    "clock": (int(mujoco.mjtSensor.mjSENS_CLOCK), "clock"),
 }
 
 
@@ -508,17 +510,16 @@ def check_model(spec: RobotSpec, model: mujoco.MjModel, path: Path | None = None
             f"site {spec.tracked_site!r} is not on the torso {spec.torso!r} or a body it "
             "carries: the fitness would track something that does not walk",
         )
-    for key, name in zip(SENSOR_KEYS, spec.sensors, strict=True):
-        s = exists(mujoco.mjtObj.mjOBJ_SENSOR, name)
+    for key, sensor in zip(SENSOR_KEYS, spec.sensors, strict=True):
+        s = exists(mujoco.mjtObj.mjOBJ_SENSOR, sensor)
         if s < 0:
-            fail(f"sensors.{key}", f"no sensor named {name!r}")
-        if int(model.sensor_type[s]) != _SENSOR_TYPES[key]:
-            kind = {"position": "framepos", "velocity": "framelinvel", "clock": "clock"}[key]
-            fail(f"sensors.{key}", f"sensor {name!r} is not a {kind} sensor")
-        if key != "clock":
-            site = exists(mujoco.mjtObj.mjOBJ_SITE, spec.tracked_site)
-            if int(model.sensor_objtype[s]) != _SITE or model.sensor_objid[s] != site:
-                fail(f"sensors.{key}", f"sensor {name!r} does not read site {spec.tracked_site!r}")
+            fail(f"sensors.{key}", f"no sensor named {sensor!r}")
+        kind, element = _SENSOR_TYPES[key]
+        if int(model.sensor_type[s]) != kind:
+            fail(f"sensors.{key}", f"sensor {sensor!r} is not a {element} sensor")
+        reads = int(model.sensor_objtype[s]) == _SITE and model.sensor_objid[s] == site
+        if key != "clock" and not reads:
+            fail(f"sensors.{key}", f"sensor {sensor!r} does not read site {spec.tracked_site!r}")
     from gaitjax.sim.native import at_rest  # physics lives in gaitjax.sim
 
     rest = at_rest(model).site(spec.tracked_site).xpos[:2] / spec.block_edge

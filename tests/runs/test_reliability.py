@@ -157,26 +157,34 @@ def test_killed_five_times_and_resumed_ends_as_an_uninterrupted_run(reference_ru
     same_result(reference_run, run)
 
 
-def test_sigterm_checkpoints_the_last_step_and_resumes_to_the_same_result(reference_run, tmp_path):
-    """With the default (timed) checkpoints a smoke run writes none before its end:
-    SIGTERM must checkpoint the step it reached, so that no finished step is lost."""
-    run = tmp_path / "run"
+def run_after_steps(run, steps: int) -> subprocess.Popen:
+    """A smoke run started in a child process, returned once its history holds
+    ``steps`` steps and it still runs (to be interrupted there)."""
     process = subprocess.Popen(
         [sys.executable, "-m", "gaitjax.experiment", *SMOKE, "--out", str(run), "--quiet"],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
         # Compiling each phase as it first comes keeps the steps slow enough to catch
-        # the run between its second step and its end; a warm cache would not.
+        # the run between its steps and its end; a warm cache would not.
         env={**os.environ, "GAITJAX_COMPILE_CACHE": "off"},
     )
     history = run / "history.csv"
     deadline = time.monotonic() + 300
     while time.monotonic() < deadline and process.poll() is None:
-        if history.exists() and len(history.read_text().splitlines()) >= 3:  # 2 steps
+        if history.exists() and len(history.read_text().splitlines()) >= steps + 1:  # + header
             break
         time.sleep(0.05)
     assert process.poll() is None, "the run ended before it could be interrupted"
+    return process
+
+
+def test_sigterm_checkpoints_the_last_step_and_resumes_to_the_same_result(reference_run, tmp_path):
+    """With the default (timed) checkpoints a smoke run writes none before its end:
+    SIGTERM must checkpoint the step it reached, so that no finished step is lost."""
+    run = tmp_path / "run"
+    process = run_after_steps(run, 2)
+    history = run / "history.csv"
     process.send_signal(signal.SIGTERM)
     _, err = process.communicate(timeout=120)
     assert process.returncode == 128 + signal.SIGTERM, err
@@ -194,20 +202,7 @@ def test_a_second_ctrl_c_stops_at_once_in_one_line_and_the_run_resumes(reference
     process at once, with one line and no traceback, wherever it lands (it raised, and
     once in six tries landed in a JAX callback that printed a traceback)."""
     run = tmp_path / "run"
-    process = subprocess.Popen(
-        [sys.executable, "-m", "gaitjax.experiment", *SMOKE, "--out", str(run), "--quiet"],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-        env={**os.environ, "GAITJAX_COMPILE_CACHE": "off"},  # slow steps, as above
-    )
-    history = run / "history.csv"
-    deadline = time.monotonic() + 300
-    while time.monotonic() < deadline and process.poll() is None:
-        if history.exists() and len(history.read_text().splitlines()) >= 2:  # 1 step
-            break
-        time.sleep(0.05)
-    assert process.poll() is None, "the run ended before it could be interrupted"
+    process = run_after_steps(run, 1)
     process.send_signal(signal.SIGINT)
     time.sleep(0.01)
     process.send_signal(signal.SIGINT)
