@@ -99,6 +99,10 @@ def _number(text: str, token: _Token, negative: bool) -> np.float32:
         value = np.float32(float(token[1]))
     if not np.isfinite(value):
         raise _error(text, token[2], f"number {token[1]} is out of float32 range")
+    if value != 0 and abs(value) < np.finfo(np.float32).smallest_normal:
+        # XLA on CPU flushes subnormals to zero, numpy does not: such a constant would
+        # evaluate differently in the run and in a reference evaluation.
+        raise _error(text, token[2], f"number {token[1]} is below float32's normal range; write 0")
     return -value if negative else value
 
 

@@ -198,9 +198,18 @@ def _check_directory(out: Path, resume: bool) -> None:
         raise UsageError(f"{out} lies inside the run directory {inside}; choose another")
     if resume and not rundir.holds_run(out):
         raise UsageError(f"{out} holds no run to resume (no {rundir.CONFIG})")
+    for name in (rundir.CONFIG, *rundir.RUN_FILES):
+        # A run writes its files in place: through a link it would write elsewhere
+        # (``best_trajectory.npy -> /etc/x``), and its directory would not replay alone.
+        # ``checkpoints`` may be a link to a folder on a bigger disk: orbax writes inside.
+        if name != "checkpoints" and os.path.islink(out / name):
+            raise UsageError(
+                f"{out / name} is a link to {os.readlink(out / name)}; a run's files must "
+                "be its own: replace the link with a copy, or remove it"
+            )
     for name in BEST_FILES:  # written at the end: refused now, not after the physics
         why = rundir.not_a_file(out / name) if os.path.lexists(out / name) else None
-        if why not in (None, "a link to nothing"):
+        if why is not None:
             raise UsageError(f"{out / name} is {why}, where the run writes a file; remove it")
 
 
@@ -484,7 +493,7 @@ def _run(
         def checkpoint(step: int) -> None:
             nonlocal saved
             if lock is not None:
-                lock.check_in_place()
+                lock.check_in_place(checkpointed=saved > 0)
             if history is not None:
                 history.sync()
             # Marked first: an interrupt during the save must not save the step again.

@@ -590,20 +590,32 @@ def check_path(path: Path) -> None:
     """Refuses, before anything is written, a path that a run could not finish in.
 
     Orbax and XLA take paths as UTF-8 text: a name holding other bytes (``$'x\\xff'``)
-    would fail at the first checkpoint, after the run's first files.  A link that
-    loops (to itself, or a ``checkpoints`` link in a circle) resolves nowhere.
+    would fail at the first checkpoint, after the run's first files.  A control
+    character (a newline) would split every line that names the run.  A link that
+    loops (to itself, or a ``checkpoints`` link in a circle) resolves nowhere, and a
+    folder above it that is a link to nothing can never be made.
 
     Raises:
-        UsageError: ``path`` is no UTF-8 text or loops.
+        UsageError: ``path`` is no UTF-8 text, holds a control character, loops, or lies
+            below a link to nothing.
     """
-    if not _is_utf8(os.fspath(path)):
+    text = os.fspath(path)
+    if not _is_utf8(text):
         raise UsageError(
             f"{os.fsencode(path)!r} is not UTF-8 text, which orbax and XLA need; rename it"
         )
+    if any(ord(c) < 32 or ord(c) == 127 for c in text):
+        raise UsageError(f"{text!r} holds a control character; give a path without one")
     try:
         Path(path).resolve()
     except (RuntimeError, OSError):  # Python 3.11 raises RuntimeError("Symlink loop ...")
         raise UsageError(f"{path}: a symbolic link that loops; it leads to no folder") from None
+    for above in Path(path).parents:
+        if os.path.islink(above) and not above.exists():
+            raise UsageError(
+                f"{above} is a link to {os.readlink(above)}, which does not exist; make that "
+                "folder or give another path"
+            )
 
 
 def check_text(settings: dict, where: str = "") -> None:
@@ -698,10 +710,15 @@ class RunLock:
         self._file = file
         return self
 
-    def check_in_place(self) -> None:
+    def check_in_place(self, checkpointed: bool = True) -> None:
         """Raises ``UsageError`` where the run directory was moved, replaced or removed
         since the lock was taken: its path no longer holds this lock file, so whatever
-        the run wrote there now would split the run in two folders."""
+        the run wrote there now would split the run in two folders.
+
+        Args:
+            checkpointed: whether the run has saved a checkpoint, which its resume
+                continues from (else a resume starts it again).
+        """
         held = os.fstat(self._file.fileno())
         try:
             here = os.stat(self.path)
@@ -715,12 +732,15 @@ class RunLock:
             now = None
         where = f" (it is now {now})" if now is not None and now.exists() else ""
         directory = self.path.parent
-        resume = now if where else "its new path"
+        if checkpointed:
+            stopped, verb = "it stopped, at its last checkpoint", "continue it"
+        else:
+            stopped, verb = "it stopped before its first checkpoint", "start it again"
+        said = f"the run directory {directory} was moved or removed while the run ran{where}"
         raise UsageError(
-            f"the run directory {directory} was moved or removed while the run ran{where}; "
-            f"it stopped, at its last checkpoint: continue it with resume=True in {resume}",
-            cli=f"the run directory {directory} was moved or removed while the run ran"
-            f"{where}; it stopped, at its last checkpoint: continue it with --resume "
+            f"{said}; {stopped}: {verb} with resume=True in "
+            + (str(now) if where else "its new path"),
+            cli=f"{said}; {stopped}: {verb} with --resume "
             + (shell_path(now) if where else "NEW_PATH"),
         )
 

@@ -376,7 +376,33 @@ def test_a_history_that_is_a_device_is_refused_not_read_without_end(stopped_run,
     run = copy_of(stopped_run, tmp_path)
     (run / "history.csv").unlink()
     (run / "history.csv").symlink_to("/dev/zero")
-    fails_cleanly(["--resume", str(run), "--quiet"], capsys, "history.csv is not a regular file")
+    fails_cleanly(["--resume", str(run), "--quiet"], capsys, "history.csv is a link to /dev/zero")
+
+
+@pytest.mark.parametrize("name", ["best_trajectory.npy", "history.csv", "config.json"])
+def test_a_run_file_that_is_a_link_is_refused_so_nothing_is_written_elsewhere(
+    stopped_run, tmp_path, capsys, name
+):
+    run = copy_of(stopped_run, tmp_path)
+    outside = tmp_path / "outside"
+    if (run / name).exists():
+        os.replace(run / name, outside)
+    (run / name).symlink_to(outside)
+    before = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()}
+    fails_cleanly(["--resume", str(run), "--quiet"], capsys, "is a link to", "must be its own")
+    assert {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()} == before
+
+
+def test_an_out_below_a_link_to_nothing_names_the_link(tmp_path, capsys):
+    (tmp_path / "dangling").symlink_to(tmp_path / "gone")
+    out = tmp_path / "dangling" / "sub"
+    fails_cleanly([*SINE, "--out", str(out)], capsys, f"{tmp_path / 'dangling'} is a link to")
+    assert not (tmp_path / "gone").exists()
+
+
+def test_an_out_holding_a_newline_is_refused_before_any_file(tmp_path, capsys):
+    fails_cleanly([*SINE, "--out", str(tmp_path / "a\nb")], capsys, "control character")
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_a_huge_history_is_refused_on_resume_before_it_is_read(stopped_run, tmp_path, capsys):

@@ -137,6 +137,8 @@ def test_numbers_round_trip_as_float32(x):
         ("sin", 3, "expected '(' after 'sin'"),
         ("t + y", 4, "unknown name 'y'"),
         ("-1e39", 1, "out of float32 range"),
+        ("t + 1e-45", 4, "below float32's normal range"),
+        ("-1e-39", 1, "below float32's normal range"),
         ("(" * 300 + "t" + ")" * 300, 256, "more than 256 nested"),
     ],
 )

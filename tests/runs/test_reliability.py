@@ -289,6 +289,21 @@ def test_a_run_whose_folder_is_moved_stops_and_resumes_where_it_went(reference_r
     same_result(reference_run, moved)
 
 
+def test_a_folder_moved_before_its_first_checkpoint_is_said_to_start_again(tmp_path):
+    run, moved = tmp_path / "run", tmp_path / "moved"
+    config = resolve_config(build_parser().parse_args([*SMOKE, *EVERY_STEP]))
+
+    def move_at_once(progress) -> bool:
+        if progress.step == 1:
+            run.rename(moved)
+        return False
+
+    with pytest.raises(UsageError, match="before its first checkpoint: start it again") as caught:
+        run_experiment(config, run, callback=move_at_once)
+    assert "last checkpoint" not in str(caught.value)
+    assert f"--resume {moved}" in caught.value.cli
+
+
 # -- physics faults -------------------------------------------------------------------
 
 
