@@ -6,10 +6,14 @@
   e.g. a report's ``table1.md`` or ``experiments/results/beyond.md``, as it is committed.
 - The figures those pages show live beside the runs under ``experiments/results``; they
   are added to the site at their repository paths rather than copied into ``docs/``.
+  Pages link them by their path in the repository (``../../experiments/...`` from
+  ``docs/results/``), so the links work on GitHub too; on the site, where
+  ``experiments/`` sits beside the pages, they are rewritten to the site's path.
 """
 
 from __future__ import annotations
 
+import posixpath
 import re
 from pathlib import Path
 
@@ -20,6 +24,8 @@ from mkdocs.structure.pages import Page
 ROOT = Path(__file__).resolve().parent.parent
 CONFIG_MARKER = "<!-- config-keys -->"
 INCLUDE = re.compile(r"<!-- include: (\S+) -->")
+#: A Markdown link or image target that climbs out of ``docs/``.
+REPOSITORY_LINK = re.compile(r"\]\(((?:\.\./)+experiments/[^)\s]+)\)")
 #: The committed figures the docs show, by their path in the repository.
 FIGURES = (
     "experiments/results/near_target/quick/figure4_trajectories.png",
@@ -54,7 +60,15 @@ def on_page_markdown(markdown: str, page: Page, config: MkDocsConfig, files: Fil
             raise FileNotFoundError(f"{page.file.src_uri}: no file {match.group(1)} to include")
         return path.read_text()
 
-    return INCLUDE.sub(include, markdown)
+    def site_link(match: re.Match) -> str:
+        # The page's folder in the repository, and the figure's path from the root.
+        folder = posixpath.dirname(f"docs/{page.file.src_uri}")
+        target = posixpath.normpath(posixpath.join(folder, match.group(1)))
+        if target not in FIGURES:
+            raise FileNotFoundError(f"{page.file.src_uri}: {match.group(1)} is not in FIGURES")
+        return f"]({posixpath.relpath(target, posixpath.dirname(page.file.src_uri) or '.')})"
+
+    return REPOSITORY_LINK.sub(site_link, INCLUDE.sub(include, markdown))
 
 
 def on_files(files: Files, config: MkDocsConfig) -> Files:

@@ -268,6 +268,20 @@ def commit_snapshots(name: str, campaign: Campaign) -> int:
     return len(moved)
 
 
+def status(name: str, campaign: Campaign) -> str:
+    """One line: how many of the campaign's runs are finished, can resume from a
+    committed checkpoint, or have not started, and where they go."""
+    runs = run_dirs(campaign)
+    done = sum(finished(r) for r in runs)
+    resumable = sum(not finished(r) and snapshot_step(r) is not None for r in runs)
+    return (
+        f"{name}: {done} of {len(runs)} finished, {resumable} resume from a committed "
+        f"checkpoint, {len(runs) - done - resumable} not started ({campaign.scale}, "
+        f"{', '.join(campaign.algos)}, seeds 0-{campaign.seeds - 1}, commit "
+        f"{campaign.commit[:7]}, in {campaign.folder.relative_to(ROOT)})"
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="experiments/campaign.py",
@@ -277,9 +291,15 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument(
         "names",
-        nargs="+",
+        nargs="*",
         metavar="NAME",
         help="campaigns (experiments/campaigns/NAME.json), continued one after another",
+    )
+    parser.add_argument(
+        "--status",
+        action="store_true",
+        help="say how far each campaign (all where none is named) has got, and exit; "
+        "nothing is started or written",
     )
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="runs at once")
     parser.add_argument(
@@ -309,6 +329,12 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.jobs < 1 or not (args.snapshot_minutes > 0 and args.report_minutes > 0):
         parser.error("--jobs must be at least 1, --snapshot-minutes and --report-minutes above 0")
+    if args.status:
+        for name in args.names or sorted(p.stem for p in CAMPAIGNS.glob("*.json")):
+            print(status(name, load(name)))
+        return 0
+    if not args.names:
+        fail("name at least one campaign (experiments/campaigns/NAME.json), or --status")
     if args.add_algos and len(args.names) > 1:
         parser.error("--add-algos widens one campaign; name only that one")
     campaigns = {name: load(name) for name in args.names}

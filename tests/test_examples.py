@@ -17,6 +17,7 @@ SAYS = {
     "evolve_and_replay.py": "replayed: fitness ",
     "primitives_and_navigation.py": "closest approach to each waypoint",
     "score_a_gait.py": "pronk (all legs in step): fitness ",
+    "your_own_robot.py": "myrobot: 2 GP trees (one per joint of a leg), 4 direction bits",
 }
 
 
@@ -37,3 +38,11 @@ def test_the_example_runs(script, tmp_path):
     assert done.returncode == 0, done.stderr[-3000:]
     assert SAYS[script.name] in done.stdout, done.stdout
     assert "Traceback" not in done.stderr
+
+
+def test_the_example_robot_is_the_guides_spec():
+    """``examples/myrobot/myrobot.toml`` is the spec "Add your robot" shows, so the
+    guide's commands run on it as written."""
+    guide = (ROOT / "docs" / "guides" / "robots.md").read_text()
+    shown = guide.split("```toml\n", 1)[1].split("```", 1)[0]
+    assert (ROOT / "examples" / "myrobot" / "myrobot.toml").read_text() == shown

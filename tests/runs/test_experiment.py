@@ -235,3 +235,18 @@ def test_a_run_moved_by_its_committed_checkpoint_ends_as_an_uninterrupted_one(
         r["best"] for r in read_history(whole / "history.csv")
     ]
     assert not campaign.snapshot(there) and not campaign.restore(there)  # finished
+
+
+def test_campaign_status_counts_every_run_and_starts_nothing(capsys):
+    campaign = _campaign_module()
+    names = sorted(p.stem for p in (ROOT / "experiments" / "campaigns").glob("*.json"))
+    assert campaign.main(["--status"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split(":")[0] for line in lines] == names
+    for name, line in zip(names, lines, strict=True):
+        grid = campaign.load(name)
+        runs = campaign.run_dirs(grid)
+        assert f"{sum(campaign.finished(r) for r in runs)} of {len(runs)} finished" in line
+    with pytest.raises(SystemExit) as exit_info:
+        campaign.main([])
+    assert exit_info.value.code == 2 and capsys.readouterr().err.count("\n") == 1
