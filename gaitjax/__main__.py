@@ -20,7 +20,12 @@ import sys
 from collections.abc import Sequence
 
 try:  # a Ctrl-C in the first moments, while Python imports NumPy, is no traceback
-    from gaitjax.cli.args import import_holding_interrupts, quiet_xla_logs, run_command
+    from gaitjax.cli.args import (
+        import_holding_interrupts,
+        jax_setting_error,
+        quiet_xla_logs,
+        run_command,
+    )
     from gaitjax.cli.display import gl_setting_error
 except KeyboardInterrupt:
     sys.exit(sys.stderr.write("gaitjax: interrupted\n") and 130)
@@ -69,7 +74,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         return 2
     quiet_xla_logs()  # before jax's import
-    problem = gl_setting_error()
+    problem = jax_setting_error() or gl_setting_error()
     if problem is not None:
         sys.stderr.write(f"gaitjax: error: {problem}\n")
         return 2

@@ -8,11 +8,18 @@ from __future__ import annotations
 import sys
 
 try:  # a Ctrl-C while Python imports (NumPy, JAX: seconds) is one line, no traceback
-    from gaitjax.cli.args import import_holding_interrupts, quiet_xla_logs, run_command
+    from gaitjax.cli.args import (
+        import_holding_interrupts,
+        jax_setting_error,
+        quiet_xla_logs,
+        run_command,
+    )
 
     quiet_xla_logs()  # XLA reads its log level when jax is imported
 
     if __name__ == "__main__":  # held until the import is done (JAX could swallow it)
+        if (problem := jax_setting_error()) is not None:  # before JAX reads them
+            sys.exit(sys.stderr.write(f"python -m gaitjax.experiment: error: {problem}\n") and 2)
         main = import_holding_interrupts("gaitjax.cli.run").main
     else:
         from gaitjax.cli.run import main

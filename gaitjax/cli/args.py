@@ -100,6 +100,47 @@ def _stdout_to_null() -> None:
     os.dup2(devnull, sys.stdout.fileno())
 
 
+#: JAX's variables that change what a run computes, or stop it, with the values that
+#: leave it as gaitjax computes it (JAX's defaults, as it spells them).  No config.json
+#: records them: a run made, resumed or replayed under another value would not be what
+#: its config says (another random stream, other rounding), and a value JAX cannot read
+#: ends its import in a traceback.  An empty set: the variable must not be set at all.
+JAX_VARIABLES = {
+    "JAX_ENABLE_X64": {"0", "false"},
+    "JAX_DISABLE_JIT": {"0", "false"},
+    "JAX_THREEFRY_PARTITIONABLE": {"1", "true"},
+    "JAX_DEFAULT_PRNG_IMPL": {"threefry2x32"},
+    "JAX_NUMPY_RANK_PROMOTION": {"allow"},
+    "JAX_NUMPY_DTYPE_PROMOTION": {"standard"},
+    "JAX_DEFAULT_MATMUL_PRECISION": set(),
+    "JAX_TRANSFER_GUARD": {"allow"},
+    "JAX_TRANSFER_GUARD_HOST_TO_DEVICE": {"allow"},
+    "JAX_TRANSFER_GUARD_DEVICE_TO_DEVICE": {"allow"},
+    "JAX_TRANSFER_GUARD_DEVICE_TO_HOST": {"allow"},
+    "JAX_DEFAULT_DEVICE": set(),
+    "JAX_CPU_COLLECTIVES_IMPLEMENTATION": {"none", "gloo", "mpi"},
+}
+
+
+def jax_setting_error() -> str | None:
+    """What is wrong with JAX's environment variables (``JAX_VARIABLES``), in one line,
+    or None; read before JAX is imported, which would fail on a value it cannot read."""
+    if "JAX_PLATFORM_NAME" in os.environ:
+        return (
+            "JAX_PLATFORM_NAME is JAX's old name for JAX_PLATFORMS; unset it "
+            "(JAX_PLATFORMS=cpu chooses the CPU)"
+        )
+    for variable, allowed in JAX_VARIABLES.items():
+        value = os.environ.get(variable)
+        if value is not None and value.strip().lower() not in allowed:
+            kept = f" ({', '.join(sorted(allowed))})" if allowed else ""
+            return (
+                f"{variable}={value[:60]!r} changes what gaitjax computes, or stops it, and "
+                f"no run records it; unset it{kept and ' or give one of'}{kept}"
+            )
+    return None
+
+
 #: Set to the ``XLA_FLAGS`` that ``unknown_xla_flag`` found good, for this process and
 #: the processes it starts (a grid's runs), which then need not try them again.
 XLA_FLAGS_CHECKED = "GAITJAX_XLA_FLAGS_CHECKED"

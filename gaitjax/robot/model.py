@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import stat
 from pathlib import Path
 
 import mujoco
@@ -181,6 +182,7 @@ def load_robot(
         where = f"{spec.source or spec.name}: model: " if own else ""
         what = "no regular file" if path.exists() else "not found"
         raise FileNotFoundError(f"{where}model file {what}: {path}")
+    _check_referenced_files(path)
     try:
         model = _compile(path, orientation, terrain, spec)
     except ValueError as error:  # MuJoCo's XML errors arrive as ValueError
@@ -195,6 +197,48 @@ def load_robot(
             f"1/{control_hz} s"
         )
     return Robot(model=model, model_file=path, substeps=substeps, terrain=terrain, spec=spec)
+
+
+def _check_referenced_files(path: Path, depth: int = 0) -> None:
+    """Refuses a model whose ``file=`` attributes (an ``<include>``, a mesh, a texture,
+    a height field) name a fifo or a device: MuJoCo would open it and wait for a
+    writer for ever, or read without end.  Included files are checked in turn.
+
+    Raises:
+        ValueError: naming the file, its element and the model.
+    """
+    import xml.etree.ElementTree as ElementTree
+
+    try:
+        root = ElementTree.parse(path).getroot()
+    except (ElementTree.ParseError, OSError, RecursionError):
+        return  # MuJoCo's own load says what is wrong, in one line
+    base = path.parent
+    compiler = root.find("compiler")
+    folders = (
+        [base / compiler.get(key, "") for key in ("meshdir", "texturedir", "assetdir")]
+        if compiler is not None
+        else []
+    )
+    for element in root.iter():
+        name = element.get("file")
+        if not name:
+            continue
+        for candidate in [base / name, *(folder / name for folder in folders)]:
+            try:
+                mode = candidate.stat().st_mode
+            except OSError:
+                continue
+            if not stat.S_ISREG(mode):
+                if stat.S_ISDIR(mode):
+                    continue  # MuJoCo says it cannot read it
+                raise ValueError(
+                    f"cannot load model {path}: its <{element.tag}> file {candidate} is "
+                    "no regular file (a fifo or a device)"
+                )
+            if element.tag == "include" and depth < 8:
+                _check_referenced_files(candidate, depth + 1)
+            break
 
 
 def _compile(path: Path, orientation: bool, terrain: str, robot: RobotSpec) -> mujoco.MjModel:

@@ -194,6 +194,11 @@ def _is_shipped_name(robot: str) -> bool:
     return is_bare_name(robot) and not robot.endswith(".toml")
 
 
+#: The longest spec file read: the shipped ones are about 1 KB, and a file of megabytes
+#: is no spec (it would take seconds to be refused).
+SPEC_BYTES = 64 * 1024
+
+
 def load_spec(robot: str | Path = DEFAULT_ROBOT) -> RobotSpec:
     """Reads and checks a spec file (not yet against its model: ``check_model``).
 
@@ -209,11 +214,16 @@ def load_spec(robot: str | Path = DEFAULT_ROBOT) -> RobotSpec:
     path = spec_path(robot)
     if not str(robot):
         raise ValueError("simulation.robot is empty: name a shipped robot or a spec file")
+    if not str(robot).isprintable():  # a newline would split every line that names it
+        raise ValueError(f"robot spec {str(robot)!r}: its path holds a control character")
     try:
         if path.exists() and not path.is_file():  # a fifo would hang the read
             kind = "a folder" if path.is_dir() else "no regular file"
             raise ValueError(f"robot spec {path} is {kind}, not a TOML file")
-        data = path.read_bytes()
+        with open(path, "rb") as file:
+            data = file.read(SPEC_BYTES + 1)
+        if len(data) > SPEC_BYTES:
+            raise ValueError(f"robot spec {path} is longer than {SPEC_BYTES:,} bytes")
     except FileNotFoundError:
         known = ", ".join(shipped_robots())
         raise ValueError(
@@ -246,7 +256,7 @@ def from_table(table: dict[str, Any], source: str = "", sha256: str = "") -> Rob
     where = source or "robot spec"
 
     def fail(key: str, message: str):
-        raise ValueError(f"{where}: {key}: {message}")
+        raise ValueError(f"{where}: {key if key.isprintable() else repr(key)}: {message}")
 
     unknown = sorted(set(table) - set(KEYS))
     if unknown:
@@ -256,7 +266,12 @@ def from_table(table: dict[str, Any], source: str = "", sha256: str = "") -> Rob
             fail(key, "missing")
 
     def text(key: str, value: Any) -> str:
-        if not isinstance(value, str) or not value or value != value.strip():
+        if (
+            not isinstance(value, str)
+            or not value
+            or value != value.strip()
+            or not value.isprintable()  # a newline in a name would split reports' lines
+        ):
             fail(key, f"must be a name (text without surrounding spaces), got {value!r}")
         return value
 
@@ -285,6 +300,8 @@ def from_table(table: dict[str, Any], source: str = "", sha256: str = "") -> Rob
         fail("legs", "must be a table of legs, each a list of joint names")
     if len(legs) > MAX_LEGS:
         fail("legs", f"at most {MAX_LEGS} legs, got {len(legs)}")
+    for leg in legs:
+        text("legs", leg)  # a leg's name, as the spec's other names
     joints = tuple(names(f"legs.{leg}", value) for leg, value in legs.items())
     first = next(iter(legs))
     for leg, leg_joints in zip(legs, joints, strict=True):
@@ -520,6 +537,26 @@ def check_model(spec: RobotSpec, model: mujoco.MjModel, path: Path | None = None
         reads = int(model.sensor_objtype[s]) == _SITE and model.sensor_objid[s] == site
         if key != "clock" and not reads:
             fail(f"sensors.{key}", f"sensor {sensor!r} does not read site {spec.tracked_site!r}")
+        # The fitness reads the site's world position, the divergence test its speed,
+        # the reset test the clock, each as it is now: a clipped, relative, delayed or
+        # sampled reading would score every gait wrongly, silently.
+        altered = [
+            attribute
+            for attribute, off in (
+                ("cutoff", model.sensor_cutoff[s] == 0),
+                ("reftype/refname", model.sensor_refid[s] < 0),
+                ("delay", not np.any(model.sensor_delay[s])),
+                ("interval", not np.any(model.sensor_interval[s])),
+                ("nsample", not np.any(model.sensor_history[s])),
+            )
+            if not off
+        ]
+        if altered:
+            fail(
+                f"sensors.{key}",
+                f"sensor {sensor!r} sets {', '.join(altered)}: gaitjax reads its plain "
+                "world-frame value at every step; remove the attribute",
+            )
     from gaitjax.sim.native import at_rest  # physics lives in gaitjax.sim
 
     rest = at_rest(model).site(spec.tracked_site).xpos[:2] / spec.block_edge

@@ -178,6 +178,16 @@ class Checkpointer:
                 self._warn_damaged(step, error)
                 damaged.append(step)
                 continue
+            held = getattr(restored.state, "step", None)
+            if held is not None and int(held) != step:  # a folder renamed or copied
+                warnings.warn(
+                    f"checkpoint {step} in {self.directory} holds the state of step "
+                    f"{int(held)} (its folder was renamed or copied); falling back to an "
+                    "earlier one",
+                    stacklevel=2,
+                )
+                damaged.append(step)
+                continue
             self._set_aside(damaged + [s for s in self._half_deleted if s not in damaged])
             return step, restored.state
         raise CheckpointError(f"no readable checkpoint in {self.directory} (tried {steps})")

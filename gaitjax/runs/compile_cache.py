@@ -20,11 +20,13 @@ Commands turn it on (never an import: it is process-wide state) in ``directory()
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import importlib.metadata
 import logging
 import os
 import platform
+import stat
 import sys
 from pathlib import Path
 
@@ -111,6 +113,29 @@ def discard_loaded() -> int:
     return len(keys)
 
 
+def _remove_unreadable_entries(folder: Path) -> int:
+    """Removes the cache's entries that are fifos, devices or sockets (or links to
+    them): JAX would open one and wait for a writer for ever, deaf to SIGTERM.  A folder
+    in an entry's place JAX reports and compiles afresh.  Returns how many went."""
+    removed = 0
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return 0
+    for entry in entries:
+        if not entry.name.endswith(("-cache", "-atime")):
+            continue
+        try:
+            mode = os.stat(entry.path).st_mode
+        except OSError:  # a link to nothing: JAX finds no entry and compiles
+            continue
+        if stat.S_ISFIFO(mode) or stat.S_ISCHR(mode) or stat.S_ISBLK(mode) or stat.S_ISSOCK(mode):
+            with contextlib.suppress(OSError):
+                os.unlink(entry.path)
+                removed += 1
+    return removed
+
+
 def enable(folder: Path | None, prog: str) -> Path | None:
     """Turns the cache on in ``folder`` (None: leaves it off); returns the folder used.
 
@@ -139,6 +164,13 @@ def enable(folder: Path | None, prog: str) -> Path | None:
             file=sys.stderr,
         )
         return None
+    removed = _remove_unreadable_entries(folder)
+    if removed:
+        print(
+            f"{prog}: warning: removed {removed} compilation cache entries in "
+            f"{str(folder)!r} that were no files (a fifo, a device)",
+            file=sys.stderr,
+        )
     jax.config.update("jax_compilation_cache_dir", str(folder))
     jax.config.update("jax_persistent_cache_min_compile_time_secs", MIN_COMPILE_SECONDS)
     global _loaded, _folder

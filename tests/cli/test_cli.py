@@ -391,3 +391,13 @@ def test_a_ctrl_c_while_the_experiment_module_starts_ends_it_in_one_line(tmp_pat
     err = child.communicate(timeout=120)[1]
     assert child.returncode == 130, err
     assert err.count("\n") == 1 and "interrupted" in err, err
+
+
+def test_a_compile_cache_entry_that_is_a_fifo_is_removed_not_waited_on(tmp_path):
+    """JAX opens an entry and would wait for ever on a fifo in its place."""
+    (tmp_path / "jit_step-abc-cache").write_bytes(b"program")
+    os.mkfifo(tmp_path / "jit_ask-def-cache")
+    (tmp_path / "jit_ask-def-atime").symlink_to("/dev/zero")
+    os.mkfifo(tmp_path / "not-ours")
+    assert jit_cache._remove_unreadable_entries(tmp_path) == 2
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["jit_step-abc-cache", "not-ours"]

@@ -1253,20 +1253,42 @@ def test_a_run_whose_progress_cannot_be_shown_still_finishes(tmp_path, monkeypat
 @pytest.mark.parametrize(
     "env, needle",
     [
-        ({"JAX_ENABLE_X64": "1"}, "jax_enable_x64 is on"),
-        ({"JAX_DISABLE_JIT": "1"}, "jax_disable_jit is on"),
+        ({"JAX_ENABLE_X64": "1"}, "JAX_ENABLE_X64='1' changes what gaitjax computes"),
+        ({"JAX_DISABLE_JIT": "1"}, "JAX_DISABLE_JIT='1'"),
+        ({"JAX_THREEFRY_PARTITIONABLE": "0"}, "JAX_THREEFRY_PARTITIONABLE='0'"),
+        ({"JAX_DEFAULT_PRNG_IMPL": "rbg"}, "JAX_DEFAULT_PRNG_IMPL='rbg'"),
+        ({"JAX_DEFAULT_MATMUL_PRECISION": "bogus"}, "JAX_DEFAULT_MATMUL_PRECISION='bogus'"),
+        ({"JAX_NUMPY_RANK_PROMOTION": "raise"}, "unset it or give one of (allow)"),
+        ({"JAX_PLATFORM_NAME": "gpu"}, "JAX's old name for JAX_PLATFORMS"),
         ({"JAX_PLATFORMS": "gpu"}, "JAX_PLATFORMS='gpu'"),
     ],
 )
-def test_jax_settings_that_change_a_run_are_refused_before_any_file(env, needle, tmp_path):
+@pytest.mark.parametrize("module", ["gaitjax", "gaitjax.experiment"])
+def test_jax_settings_that_change_a_run_are_refused_before_any_file(env, needle, module, tmp_path):
     out = tmp_path / "run"
+    command = ["run"] if module == "gaitjax" else []
     done = subprocess.run(
-        [sys.executable, "-m", "gaitjax", "run", "--algo", "sine", "--scale", "smoke",
+        [sys.executable, "-m", module, *command, "--algo", "sine", "--scale", "smoke",
          "--out", str(out)],
         capture_output=True, text=True, env={**os.environ, **env}, timeout=300,
     )  # fmt: skip
     assert done.returncode == 2 and needle in done.stderr, done.stderr
     assert done.stderr.count("\n") == 1 and not out.exists()
+
+
+def test_jax_set_to_float64_in_a_script_is_refused_by_the_api(tmp_path):
+    script = (
+        "import jax; jax.config.update('jax_enable_x64', True); import gaitjax\n"
+        "try:\n"
+        "    gaitjax.run_experiment(gaitjax.default_config('sine', 'smoke'), 'run')\n"
+        "except gaitjax.UsageError as error:\n"
+        "    print(error)\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, timeout=300
+    )
+    assert "jax_enable_x64 is on" in done.stdout, done.stdout + done.stderr
+    assert not (tmp_path / "run").exists()
 
 
 @pytest.mark.parametrize(

@@ -5,6 +5,7 @@ names its key, before anything runs."""
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 
@@ -117,6 +118,8 @@ BAD_SPECS = {
     "a joint twice": ('"sw_lift", "sw_knee"', '"nw_lift", "sw_knee"', r"legs: joint 'nw_lift' is named twice"),
     "no such model": ('model = "crab_quadruped.xml"', 'model = "crab.xml"', r"mine\.toml: model: model file not found: .*crab\.xml"),
     "not TOML": ("[sensors]", "[sensors", r"not a TOML robot spec"),
+    "a leg's name of two lines": (NW, NW.replace("nw", '"n\\nw"', 1), r"legs: must be a name .*got 'n\\nw'"),
+    "a name that writes a heading": ('name = "crab"', 'name = "crab\\n# INJECTED"', r"name: must be a name"),
     "start elsewhere": ("start = [0.0, 0.0]", "start = [0.0, 5.0]", r"start: must be \[0.0, 0.0\], got \[0.0, 5.0\]: the fitness.s target"),
 }  # fmt: skip
 
@@ -195,6 +198,10 @@ BAD_MODELS = {
     "resting elsewhere": ('<body name="torso" pos="0 0 0.05">', '<body name="torso" pos="0.3 0 0.05">', r"start: the robot rests at \(3, 0\) block edges, not at the origin"),
     "a site of the world": ('    <body name="torso"', '    <site name="fixed" pos="0 0 0.05"/>\n    <body name="torso"', None),
     "dropped from the air": ('<body name="torso" pos="0 0 0.05">', '<body name="torso" pos="0 0 0.45">', None),
+    "a clipped position": ('objname="center"/>', 'objname="center" cutoff="0.06"/>', r"sensors\.position: sensor 'center_pos' sets cutoff"),
+    "a position relative to the torso": ('<framepos name="center_pos" objtype="site" objname="center"/>', '<framepos name="center_pos" objtype="site" objname="center" reftype="body" refname="torso"/>', r"sensors\.position: sensor 'center_pos' sets reftype/refname"),
+    "a clipped clock": ('<clock name="clock"/>', '<clock name="clock" cutoff="0.5"/>', r"sensors\.clock: sensor 'clock' sets cutoff"),
+    "a delayed velocity": ('<framelinvel name="center_vel" objtype="site" objname="center"/>', '<framelinvel name="center_vel" objtype="site" objname="center" nsample="2" delay="0.004"/>', r"sensors\.velocity: sensor 'center_vel' sets delay, nsample"),
 }  # fmt: skip
 
 
@@ -296,3 +303,29 @@ def test_a_grid_passes_a_relative_spec_on_as_the_runs_record_it(tmp_path):
     )
     assert done.returncode == 2 and "model: model file not found" in done.stderr, done.stderr
     assert done.stderr.count("\n") <= 2 and not (tmp_path / "other").exists()
+
+
+def test_a_spec_path_holding_a_newline_is_refused(tmp_path):
+    folder = tmp_path / "new\nline"
+    folder.mkdir()
+    spec = write_spec(folder, 'name = "crab"', 'name = "crab"')
+    with pytest.raises(ValueError, match="control character") as error:
+        load_spec(str(spec))
+    assert "\n" not in str(error.value)
+
+
+def test_a_model_including_a_fifo_is_refused_not_waited_on(tmp_path):
+    text = (ROOT / "gaitjax" / "assets" / "crab_quadruped.xml").read_text()
+    (tmp_path / "edited.xml").write_text(
+        text.replace("  <sensor>", '  <include file="part.xml"/>\n  <sensor>')
+    )
+    os.mkfifo(tmp_path / "part.xml")
+    spec = write_spec(tmp_path, 'model = "crab_quadruped.xml"', 'model = "edited.xml"')
+    with pytest.raises(ValueError, match=r"<include> file .*part\.xml is no regular file"):
+        load_robot(robot=spec)
+
+
+def test_a_spec_of_megabytes_is_refused_before_it_is_parsed(tmp_path):
+    spec = write_spec(tmp_path, 'name = "crab"', 'name = "crab"\n' + "# x\n" * 300_000)
+    with pytest.raises(ValueError, match="longer than 65,536 bytes"):
+        load_spec(str(spec))

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import os
 import random
+import shutil
 import signal
 import subprocess
 import sys
@@ -254,6 +255,22 @@ def test_a_damaged_latest_checkpoint_falls_back_to_the_previous_one(
         warnings.simplefilter("always")
         run_experiment(config, run, resume=True)
     assert any("unreadable" in str(w.message) for w in caught)
+    same_result(reference_run, run)
+
+
+def test_a_checkpoint_folder_copied_to_another_step_is_set_aside(
+    reference_run, tmp_path, stop_after
+):
+    run = tmp_path / "run"
+    config = resolve_config(build_parser().parse_args([*SMOKE, *EVERY_STEP]))
+    assert not run_experiment(config, run, callback=stop_after(4)).finished
+    latest = Checkpointer(run / "checkpoints").steps()[-1]
+    shutil.copytree(run / "checkpoints" / str(latest), run / "checkpoints" / "999")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        run_experiment(config, run, resume=True)
+    assert any(f"holds the state of step {latest}" in str(w.message) for w in caught)
+    assert [p.name.split("-")[0] for p in (run / "damaged_checkpoints").iterdir()] == ["999"]
     same_result(reference_run, run)
 
 
