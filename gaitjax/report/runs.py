@@ -76,10 +76,27 @@ class Run:
         """The best gait's trajectory (``best_trajectory.npy``), (steps, 3) in metres.
 
         Raises:
-            RunError: the file is missing, unreadable, or not (steps, 3) floats; the
-                message names it.  Positions of diverged physics may be NaN.
+            RunError: the file is missing, unreadable, or not (steps, 3) floats, or it
+                does not end where ``result.json``'s ``final_xy`` says (edited, or
+                overwritten with NaN); the message names it.  Positions of diverged
+                physics may be NaN, where the result's are too.
         """
-        return self._array("trajectory")
+        trajectory = self._array("trajectory")
+        final = np.asarray(self.result["final_xy"], dtype=np.float64)
+        edge = self.record["replay"]["block_edge_m"]
+        finite = np.all(np.isfinite(trajectory), axis=1)
+        if final.shape == (2,) and np.all(np.isfinite(final)):
+            # It starts where the robot rests, and final_xy is its end in block edges
+            # (to float32's rounding), unless its physics diverged on the way.
+            end = trajectory[-1, :2].astype(np.float64) / edge if len(trajectory) else final
+            if not finite.any() or (
+                finite[-1] and not np.allclose(end, final, rtol=0, atol=1e-3)
+            ):
+                raise RunError(
+                    f"{self.path / 'best_trajectory.npy'}: does not end where result.json's "
+                    f"final_xy says ({final[0]:.3f}, {final[1]:.3f}); it was edited or damaged"
+                )
+        return trajectory
 
     @property
     def controls(self) -> np.ndarray:

@@ -271,6 +271,8 @@ def _drop_history_column(column):
         (_write_file("best_trajectory.npy", b"garbage"), "best_trajectory.npy: unreadable"),
         (_write_file("best_trajectory.npy", None), "best_trajectory.npy: missing"),
         (_save_array("best_trajectory.npy", np.zeros((5, 2))), "shaped (steps, 3)"),
+        (_save_array("best_trajectory.npy", np.full((5, 3), np.nan)), "does not end where"),
+        (_save_array("best_trajectory.npy", np.zeros((5, 3))), "it was edited or damaged"),
     ],
 )
 def test_report_refuses_damaged_or_mixed_runs_in_one_line(
