@@ -89,9 +89,7 @@ class Run:
             # It starts where the robot rests, and final_xy is its end in block edges
             # (to float32's rounding), unless its physics diverged on the way.
             end = trajectory[-1, :2].astype(np.float64) / edge if len(trajectory) else final
-            if not finite.any() or (
-                finite[-1] and not np.allclose(end, final, rtol=0, atol=1e-3)
-            ):
+            if not finite.any() or (finite[-1] and not np.allclose(end, final, rtol=0, atol=1e-3)):
                 raise RunError(
                     f"{self.path / 'best_trajectory.npy'}: does not end where result.json's "
                     f"final_xy says ({final[0]:.3f}, {final[1]:.3f}); it was edited or damaged"
