@@ -28,6 +28,8 @@ INCLUDE = re.compile(r"<!-- include: (\S+) -->")
 REPOSITORY_LINK = re.compile(r"\]\(((?:\.\./)+experiments/[^)\s]+)\)")
 #: The committed figures the docs show, by their path in the repository.
 FIGURES = (
+    "experiments/results/quick/figure4_trajectories.png",
+    "experiments/results/quick/convergence.png",
     "experiments/results/near_target/quick/figure4_trajectories.png",
     "experiments/results/near_target/quick/convergence.png",
     "experiments/results/near_target/quick/figure3_filmstrip.png",

@@ -63,8 +63,9 @@ PAGE = ROOT / "docs" / "guides" / "beyond.md"
 #: The page's marker pair of a section.
 MARKERS = "<!-- beyond:{name} -->", "<!-- /beyond:{name} -->"
 #: The report whose Table 1 the README shows (its headline: up to the end of its first
-#: table), between the README's own marker pair.
-TABLE1 = RESULTS / "near_target" / SCALE / "table1.md"
+#: table), between the README's own marker pair: the far-target experiment's, Table 1
+#: since the target moved out of reach (issue 27).
+TABLE1 = RESULTS / SCALE / "table1.md"
 README_MARKERS = "<!-- {name} -->", "<!-- /{name} -->"
 
 
