@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import datetime
 import json
 import logging
 import os
@@ -367,15 +366,23 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG, again: str | None 
                         file=sys.stderr,
                     )
                 return 0
+            if args.num_processes is not None and args.out is None and args.resume is None:
+                raise UsageError("a run of several processes needs --out, the folder they share")
             join_processes(args)
             cache = None if args.no_compile_cache else jit_cache.directory()
             jit_cache.enable(cache, parser.prog)
             if args.resume is not None:
                 out, resume = args.resume, True
             else:
-                stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
-                name = f"{config.algo}-{config.scale}-seed{config.seed}-{stamp}"
-                out, resume = args.out or Path("runs") / name, False
+                out, resume = args.out, False
+                if out is None:  # a folder of its own, even beside a run started this second
+                    stem = f"{config.algo}-{config.scale}-seed{config.seed}"
+                    try:
+                        out = rundir.new_folder(Path("runs"), stem)
+                    except OSError as error:
+                        raise UsageError(
+                            f"cannot make a run directory in runs/: {error.strerror or error}"
+                        ) from None
             started_bar, show, close = (
                 (None, None, lambda: None) if args.quiet else _progress_bar(config, parser.prog)
             )

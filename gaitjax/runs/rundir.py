@@ -799,6 +799,26 @@ def unused_path(directory: Path, stem: str) -> Path:
     return path
 
 
+def new_folder(directory: Path, stem: str) -> Path:
+    """Makes and returns a new, empty ``<directory>/<stem>-<time>[-n]``: made with an
+    exclusive ``mkdir``, so that two processes starting in the same second never get
+    the same folder.
+
+    Raises:
+        OSError: ``directory`` cannot be made or written.
+    """
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    Path(directory).mkdir(parents=True, exist_ok=True)
+    for n in range(10_000):
+        path = Path(directory) / f"{stem}-{stamp}{f'-{n}' if n else ''}"
+        try:
+            path.mkdir()
+        except FileExistsError:
+            continue
+        return path
+    raise FileExistsError(errno.EEXIST, "no unused name", str(Path(directory) / stem))
+
+
 def read_record(path: Path) -> dict:
     """A run's ``config.json`` record, which holds a ``config`` object.
 

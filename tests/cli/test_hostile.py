@@ -1329,3 +1329,13 @@ def test_closed_standard_streams_are_no_traceback(tmp_path):
         [*print_config[:-1], "--seed", "x"], stdout=subprocess.PIPE, preexec_fn=lambda: os.close(2)
     )
     assert bad.returncode == 2
+
+
+def test_runs_without_out_get_folders_of_their_own_even_in_one_second(tmp_path, capsys):
+    from gaitjax.runs.rundir import new_folder
+
+    made = [new_folder(tmp_path / "runs", "sine-smoke-seed0") for _ in range(3)]
+    assert len(set(made)) == 3 and all(p.is_dir() for p in made)
+    # Several processes share one folder, which each must be given.
+    argv = ["--coordinator", "localhost:1234", "--num-processes", "2", "--process-id", "0"]
+    fails_cleanly([*SINE, *argv], capsys, "needs --out")
