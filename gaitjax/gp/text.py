@@ -285,7 +285,12 @@ def parse(text: str | Sequence, max_len: int = GPConfig.max_len) -> Programs:
 
 def _format_number(value: np.float32) -> str:
     # numpy prints a float32 as the shortest decimal that reads back as the same float32.
-    return str(np.float32(value))
+    # A subnormal is written 0 (with its sign), which is what XLA on CPU computes with
+    # (it flushes them to zero) and what ``parse`` reads (it refuses subnormals).
+    value = np.float32(value)
+    if value != 0 and abs(value) < np.finfo(np.float32).smallest_normal:
+        value = np.copysign(np.float32(0), value)
+    return str(value)
 
 
 def _infix_one(ops: np.ndarray, consts: np.ndarray) -> str:

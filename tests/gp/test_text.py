@@ -97,6 +97,9 @@ def test_leading_axes():
 def test_numbers_round_trip_as_float32(x):
     program = prog.from_nodes([(prog.CONST, x)], 4)
     back = gp.parse(gp.to_infix(program), max_len=4)
+    # Subnormals come back as zeros of their sign: XLA on CPU flushes them to zero.
+    if abs(np.float32(x)) < np.finfo(np.float32).smallest_normal:
+        x = np.copysign(np.float32(0), np.float32(x))
     assert np.asarray(back.consts)[0].view(np.int32) == np.float32(x).view(np.int32)
 
 
