@@ -22,6 +22,7 @@ from collections.abc import Sequence
 try:  # a Ctrl-C in the first moments, while Python imports NumPy, is no traceback
     from gaitjax.cli.args import (
         import_holding_interrupts,
+        jax_import_error,
         jax_setting_error,
         quiet_xla_logs,
         run_command,
@@ -90,6 +91,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:  # before the command took charge of its interrupts
         sys.stderr.write(f"gaitjax {name}: interrupted\n")
         return 130
+    except ValueError as error:  # JAX's import, refusing a variable of its own
+        if (line := jax_import_error(error)) is None:
+            raise
+        sys.stderr.write(f"gaitjax {name}: error: {line}\n")
+        return 2
 
 
 if __name__ == "__main__":

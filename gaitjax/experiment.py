@@ -10,6 +10,7 @@ import sys
 try:  # a Ctrl-C while Python imports (NumPy, JAX: seconds) is one line, no traceback
     from gaitjax.cli.args import (
         import_holding_interrupts,
+        jax_import_error,
         jax_setting_error,
         quiet_xla_logs,
         run_command,
@@ -27,6 +28,10 @@ except KeyboardInterrupt:
     if __name__ != "__main__":
         raise
     sys.exit(sys.stderr.write("python -m gaitjax.experiment: interrupted\n") and 130)
+except ValueError as error:  # JAX's import, refusing a variable of its own
+    if __name__ != "__main__" or (line := jax_import_error(error)) is None:
+        raise
+    sys.exit(sys.stderr.write(f"python -m gaitjax.experiment: error: {line}\n") and 2)
 
 __all__ = ["main"]
 

@@ -119,7 +119,23 @@ JAX_VARIABLES = {
     "JAX_TRANSFER_GUARD_DEVICE_TO_HOST": {"allow"},
     "JAX_DEFAULT_DEVICE": set(),
     "JAX_CPU_COLLECTIVES_IMPLEMENTATION": {"none", "gloo", "mpi"},
+    "JAX_RANDOM_SEED_OFFSET": {"0"},
+    "JAX_LEGACY_PRNG_KEY": {"allow"},
+    "JAX_NO_EXECUTION": {"0", "false"},
+    "JAX_NO_TRACING": {"0", "false"},
+    # A diverged simulation's NaN is a worst fitness, not an error to raise.
+    "JAX_DEBUG_NANS": {"0", "false"},
+    "JAX_DEBUG_INFS": {"0", "false"},
 }
+
+
+def jax_import_error(error: ValueError) -> str | None:
+    """One line for a ``ValueError`` that JAX's import raised over an environment
+    variable of its own (``JAX_LOG_COMPILES=maybe``), or None for another error."""
+    said = " ".join(str(error).split())
+    if "JAX" not in said and "jax_" not in said:
+        return None
+    return f"JAX cannot start with this environment: {said[:200]}; fix or unset the variable"
 
 
 def jax_setting_error() -> str | None:
@@ -132,7 +148,7 @@ def jax_setting_error() -> str | None:
         )
     for variable, allowed in JAX_VARIABLES.items():
         value = os.environ.get(variable)
-        if value is not None and value.strip().lower() not in allowed:
+        if value is not None and value not in allowed:  # as written: JAX strips nothing
             kept = f" ({', '.join(sorted(allowed))})" if allowed else ""
             return (
                 f"{variable}={value[:60]!r} changes what gaitjax computes, or stops it, and "
@@ -328,6 +344,8 @@ def output_file(text: str) -> Path:
     """A file argument to write at the end (``--markdown``): checked at the start, so
     that a long measurement is not lost to a missing folder."""
     path = given_path(text)
+    if not text.isprintable():  # it would split the line that says it was written
+        raise argparse.ArgumentTypeError(f"{text!r} holds a control character")
     if not path.parent.is_dir():
         raise argparse.ArgumentTypeError(f"{text!r}: no folder {str(path.parent)!r} to write in")
     if path.exists() and not path.is_file():

@@ -82,17 +82,26 @@ class Run:
                 physics may be NaN, where the result's are too.
         """
         trajectory = self._array("trajectory")
+        where = self.path / "best_trajectory.npy"
+        steps = cfg.from_dict(self.record["config"]).fitness.total_steps
+        if len(trajectory) != steps:
+            raise RunError(f"{where}: {len(trajectory)} rows, where the run has {steps} steps")
+        edge = self.record["replay"].get("block_edge_m")
+        if isinstance(edge, bool) or not isinstance(edge, int | float) or not 0 < edge < 1e6:
+            raise RunError(f"{self.path / CONFIG}: replay.block_edge_m is {edge!r}, no length")
         final = np.asarray(self.result["final_xy"], dtype=np.float64)
-        edge = self.record["replay"]["block_edge_m"]
         finite = np.all(np.isfinite(trajectory), axis=1)
-        if final.shape == (2,) and np.all(np.isfinite(final)):
-            # It starts where the robot rests, and final_xy is its end in block edges
-            # (to float32's rounding), unless its physics diverged on the way.
-            end = trajectory[-1, :2].astype(np.float64) / edge if len(trajectory) else final
-            if not finite.any() or (finite[-1] and not np.allclose(end, final, rtol=0, atol=1e-3)):
+        # Physics that diverges stays diverged: only the rows after it may be NaN.
+        diverged_from = int(np.argmin(finite)) if not finite.all() else len(finite)
+        if not finite[0] or finite[diverged_from:].any():
+            raise RunError(f"{where}: holds NaN or infinite positions among finite ones; damaged")
+        if finite.all() and final.shape == (2,) and np.all(np.isfinite(final)):
+            # final_xy is the trajectory's end in block edges, to float32's rounding.
+            end = trajectory[-1, :2].astype(np.float64) / edge
+            if not np.allclose(end, final, rtol=0, atol=1e-3):
                 raise RunError(
-                    f"{self.path / 'best_trajectory.npy'}: does not end where result.json's "
-                    f"final_xy says ({final[0]:.3f}, {final[1]:.3f}); it was edited or damaged"
+                    f"{where}: does not end where result.json's final_xy says "
+                    f"({final[0]:.3f}, {final[1]:.3f}); it was edited or damaged"
                 )
         return trajectory
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import re
 import stat
 from pathlib import Path
 
@@ -199,46 +200,51 @@ def load_robot(
     return Robot(model=model, model_file=path, substeps=substeps, terrain=terrain, spec=spec)
 
 
-def _check_referenced_files(path: Path, depth: int = 0) -> None:
-    """Refuses a model whose ``file=`` attributes (an ``<include>``, a mesh, a texture,
-    a height field) name a fifo or a device: MuJoCo would open it and wait for a
-    writer for ever, or read without end.  Included files are checked in turn.
+#: The most of a model file searched for the files it names (the shipped ones: 10 KB).
+TEXT_LIMIT = 16 * 2**20
+
+#: An attribute naming a file in MJCF: ``file``, and a cube texture's ``fileright`` etc.
+_FILE_ATTRIBUTE = re.compile(r"""\bfile\w*\s*=\s*(["'])(.*?)\1""", re.DOTALL)
+#: The compiler's folders that asset files are looked up in.
+_ASSET_FOLDER = re.compile(r"""\b(?:meshdir|texturedir|assetdir)\s*=\s*(["'])(.*?)\1""")
+
+
+def _check_referenced_files(path: Path) -> None:
+    """Refuses a model whose files (an ``<include>``, a mesh, a texture, a height
+    field) include a fifo or a device: MuJoCo would open it and wait for a writer for
+    ever, or read without end.  The files are found in the text itself, not through
+    an XML parser (MuJoCo reads what some parsers refuse), and looked up where MuJoCo
+    may look: beside the main model, beside the file naming them, and in the
+    compiler's asset folders.  Included XML files are searched in turn.
 
     Raises:
-        ValueError: naming the file, its element and the model.
+        ValueError: naming the file and the model.
     """
-    import xml.etree.ElementTree as ElementTree
-
-    try:
-        root = ElementTree.parse(path).getroot()
-    except (ElementTree.ParseError, OSError, RecursionError):
-        return  # MuJoCo's own load says what is wrong, in one line
-    base = path.parent
-    compiler = root.find("compiler")
-    folders = (
-        [base / compiler.get(key, "") for key in ("meshdir", "texturedir", "assetdir")]
-        if compiler is not None
-        else []
-    )
-    for element in root.iter():
-        name = element.get("file")
-        if not name:
-            continue
-        for candidate in [base / name, *(folder / name for folder in folders)]:
-            try:
-                mode = candidate.stat().st_mode
-            except OSError:
-                continue
-            if not stat.S_ISREG(mode):
-                if stat.S_ISDIR(mode):
-                    continue  # MuJoCo says it cannot read it
-                raise ValueError(
-                    f"cannot load model {path}: its <{element.tag}> file {candidate} is "
-                    "no regular file (a fifo or a device)"
-                )
-            if element.tag == "include" and depth < 8:
-                _check_referenced_files(candidate, depth + 1)
-            break
+    base, seen, todo = path.parent, {path}, [path]
+    while todo:
+        current = todo.pop()
+        try:
+            with open(current, "rb") as file:
+                text = file.read(TEXT_LIMIT).decode("utf-8", "replace")
+        except OSError:
+            continue  # MuJoCo's own load says what is wrong, in one line
+        folders = [base / m.group(2) for m in _ASSET_FOLDER.finditer(text)]
+        for match in _FILE_ATTRIBUTE.finditer(text):
+            name = match.group(2)
+            for candidate in {base / name, current.parent / name, *(f / name for f in folders)}:
+                try:
+                    mode = candidate.stat().st_mode
+                except (OSError, ValueError):
+                    continue
+                if stat.S_ISREG(mode):
+                    if candidate.suffix.lower() == ".xml" and candidate not in seen:
+                        seen.add(candidate)
+                        todo.append(candidate)
+                elif not stat.S_ISDIR(mode):
+                    raise ValueError(
+                        f"cannot load model {path}: the file {candidate} it names is no "
+                        "regular file (a fifo or a device)"
+                    )
 
 
 def _compile(path: Path, orientation: bool, terrain: str, robot: RobotSpec) -> mujoco.MjModel:

@@ -527,6 +527,11 @@ def check_model(spec: RobotSpec, model: mujoco.MjModel, path: Path | None = None
             f"site {spec.tracked_site!r} is not on the torso {spec.torso!r} or a body it "
             "carries: the fitness would track something that does not walk",
         )
+    if model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_SENSOR:
+        fail(
+            "sensors",
+            'the model disables its sensors (<flag sensor="disable"/>), which the fitness reads',
+        )
     for key, sensor in zip(SENSOR_KEYS, spec.sensors, strict=True):
         s = exists(mujoco.mjtObj.mjOBJ_SENSOR, sensor)
         if s < 0:

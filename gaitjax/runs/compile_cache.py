@@ -114,9 +114,10 @@ def discard_loaded() -> int:
 
 
 def _remove_unreadable_entries(folder: Path) -> int:
-    """Removes the cache's entries that are fifos, devices or sockets (or links to
-    them): JAX would open one and wait for a writer for ever, deaf to SIGTERM.  A folder
-    in an entry's place JAX reports and compiles afresh.  Returns how many went."""
+    """Removes the cache's entries that are fifos, devices or sockets, or links (to
+    them, or to nothing): JAX would open one and wait for a writer for ever, deaf to
+    SIGTERM, or write a program where the link points.  A folder in an entry's place
+    JAX reports and compiles afresh.  Returns how many went."""
     removed = 0
     try:
         entries = list(os.scandir(folder))
@@ -127,9 +128,10 @@ def _remove_unreadable_entries(folder: Path) -> int:
             continue
         try:
             mode = os.stat(entry.path).st_mode
-        except OSError:  # a link to nothing: JAX finds no entry and compiles
-            continue
-        if stat.S_ISFIFO(mode) or stat.S_ISCHR(mode) or stat.S_ISBLK(mode) or stat.S_ISSOCK(mode):
+        except OSError:  # a link to nothing, or a loop
+            mode = 0
+        odd = stat.S_ISFIFO(mode) or stat.S_ISCHR(mode) or stat.S_ISBLK(mode) or stat.S_ISSOCK(mode)
+        if odd or entry.is_symlink():
             with contextlib.suppress(OSError):
                 os.unlink(entry.path)
                 removed += 1

@@ -312,6 +312,10 @@ def _main(argv: list[str] | None, prog: str, default_results: Path) -> int:
             if (run / "result.json").exists():
                 continue
             log = args.results / args.scale / "logs" / f"{algo}-seed{seed}.log"
+            # Appended to by the run: a fifo would block it for ever, a link write elsewhere.
+            why = "a link" if os.path.islink(log) else rundir.not_a_file(log)
+            if os.path.lexists(log) and why is not None:
+                parser.error(f"{log} is {why}, where the grid writes its run's log; remove it")
             todo.append(Job(run, algo, args.scale, seed, threads, extra, log))
     total = args.seeds * len(args.algos)
     print(f"{total - len(todo)} of {total} runs already done; {len(todo)} to run", flush=True)

@@ -604,7 +604,7 @@ def check_path(path: Path) -> None:
         raise UsageError(
             f"{os.fsencode(path)!r} is not UTF-8 text, which orbax and XLA need; rename it"
         )
-    if any(ord(c) < 32 or ord(c) == 127 for c in text):
+    if not text.isprintable():  # C0 and C1 controls, and line separators
         raise UsageError(f"{text!r} holds a control character; give a path without one")
     try:
         Path(path).resolve()
@@ -690,6 +690,11 @@ class RunLock:
         self._file = None
 
     def __enter__(self) -> RunLock:
+        if os.path.islink(self.path):  # it would lock (and make) a file elsewhere
+            raise UsageError(
+                f"{self.path} is a link to {os.readlink(self.path)}; a run's lock must be "
+                "its own file: remove the link"
+            )
         try:
             handle = open_regular(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT)
         except OSError as error:

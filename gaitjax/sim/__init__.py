@@ -55,6 +55,24 @@ def check_simulation(config: SimulationConfig) -> str:
                 f"float32 with jit, and runs and replays would not be what their config "
                 f"says; unset it"
             )
+    # These change every random draw, or stop a run; set through the environment or
+    # jax.config, by a script as much as by the command line's users.
+    for flag, default in (
+        ("jax_threefry_partitionable", True),
+        ("jax_default_prng_impl", "threefry2x32"),
+        ("jax_random_seed_offset", 0),
+        ("jax_numpy_rank_promotion", "allow"),
+        ("jax_default_matmul_precision", None),
+        ("jax_debug_nans", False),
+        ("jax_debug_infs", False),
+    ):
+        value = getattr(jax.config, flag, default)
+        if value != default:
+            raise ConfigError(
+                f"JAX's {flag} is {value!r} ({flag.upper()}, or jax.config), where gaitjax "
+                f"computes with {default!r}: runs would not be what their config says; "
+                "unset it"
+            )
     backend = resolve_backend(config.backend)
     if config.mjx_impl != "jax" and backend != "mjx":
         raise ConfigError(

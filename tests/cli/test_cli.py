@@ -399,5 +399,6 @@ def test_a_compile_cache_entry_that_is_a_fifo_is_removed_not_waited_on(tmp_path)
     os.mkfifo(tmp_path / "jit_ask-def-cache")
     (tmp_path / "jit_ask-def-atime").symlink_to("/dev/zero")
     os.mkfifo(tmp_path / "not-ours")
-    assert jit_cache._remove_unreadable_entries(tmp_path) == 2
+    (tmp_path / "jit_tell-ghi-cache").symlink_to(tmp_path / "elsewhere")  # JAX writes there
+    assert jit_cache._remove_unreadable_entries(tmp_path) == 3
     assert sorted(p.name for p in tmp_path.iterdir()) == ["jit_step-abc-cache", "not-ours"]

@@ -239,6 +239,19 @@ def _save_array(name, array):
     return edit
 
 
+def _edit_trajectory(change):
+    def edit(run):
+        trajectory = np.load(run / "best_trajectory.npy")
+        change(trajectory)
+        np.save(run / "best_trajectory.npy", trajectory)
+
+    return edit
+
+
+def _nan_in_the_middle(trajectory):
+    trajectory[len(trajectory) // 2] = np.nan
+
+
 def _drop_history_column(column):
     def edit(run):
         with open(run / "history.csv", newline="") as f:
@@ -271,8 +284,10 @@ def _drop_history_column(column):
         (_write_file("best_trajectory.npy", b"garbage"), "best_trajectory.npy: unreadable"),
         (_write_file("best_trajectory.npy", None), "best_trajectory.npy: missing"),
         (_save_array("best_trajectory.npy", np.zeros((5, 2))), "shaped (steps, 3)"),
-        (_save_array("best_trajectory.npy", np.full((5, 3), np.nan)), "does not end where"),
-        (_save_array("best_trajectory.npy", np.zeros((5, 3))), "it was edited or damaged"),
+        (_save_array("best_trajectory.npy", np.zeros((5, 3))), "5 rows, where the run has"),
+        (_edit_trajectory(lambda t: t.fill(np.nan)), "NaN or infinite positions"),
+        (_edit_trajectory(_nan_in_the_middle), "NaN or infinite positions among finite"),
+        (_edit_trajectory(lambda t: t.__setitem__(-1, 0.0)), "it was edited or damaged"),
     ],
 )
 def test_report_refuses_damaged_or_mixed_runs_in_one_line(

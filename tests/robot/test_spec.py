@@ -200,6 +200,7 @@ BAD_MODELS = {
     "dropped from the air": ('<body name="torso" pos="0 0 0.05">', '<body name="torso" pos="0 0 0.45">', None),
     "a clipped position": ('objname="center"/>', 'objname="center" cutoff="0.06"/>', r"sensors\.position: sensor 'center_pos' sets cutoff"),
     "a position relative to the torso": ('<framepos name="center_pos" objtype="site" objname="center"/>', '<framepos name="center_pos" objtype="site" objname="center" reftype="body" refname="torso"/>', r"sensors\.position: sensor 'center_pos' sets reftype/refname"),
+    "sensors disabled": ('<flag eulerdamp="disable"/>', '<flag eulerdamp="disable" sensor="disable"/>', r"sensors: the model disables its sensors"),
     "a clipped clock": ('<clock name="clock"/>', '<clock name="clock" cutoff="0.5"/>', r"sensors\.clock: sensor 'clock' sets cutoff"),
     "a delayed velocity": ('<framelinvel name="center_vel" objtype="site" objname="center"/>', '<framelinvel name="center_vel" objtype="site" objname="center" nsample="2" delay="0.004"/>', r"sensors\.velocity: sensor 'center_vel' sets delay, nsample"),
 }  # fmt: skip
@@ -321,7 +322,7 @@ def test_a_model_including_a_fifo_is_refused_not_waited_on(tmp_path):
     )
     os.mkfifo(tmp_path / "part.xml")
     spec = write_spec(tmp_path, 'model = "crab_quadruped.xml"', 'model = "edited.xml"')
-    with pytest.raises(ValueError, match=r"<include> file .*part\.xml is no regular file"):
+    with pytest.raises(ValueError, match=r"the file .*part\.xml it names is no regular file"):
         load_robot(robot=spec)
 
 
@@ -329,3 +330,26 @@ def test_a_spec_of_megabytes_is_refused_before_it_is_parsed(tmp_path):
     spec = write_spec(tmp_path, 'name = "crab"', 'name = "crab"\n' + "# x\n" * 300_000)
     with pytest.raises(ValueError, match="longer than 65,536 bytes"):
         load_spec(str(spec))
+
+
+@pytest.mark.parametrize(
+    "addition",
+    [
+        '<include file="sub/a.xml"/>',  # which includes fifo2, looked up beside the model
+        '<!-- a -- b --><include file="fifo2"/>',  # XML that strict parsers refuse
+        '<asset><texture name="sky" type="skybox" fileright="fifo2" fileleft="fifo2" '
+        'fileup="fifo2" filedown="fifo2" filefront="fifo2" fileback="fifo2"/></asset>',
+    ],
+    ids=["nested include", "odd comment", "cube texture"],
+)
+def test_a_fifo_named_anywhere_in_a_model_is_refused(addition, tmp_path):
+    text = (ROOT / "gaitjax" / "assets" / "crab_quadruped.xml").read_text()
+    (tmp_path / "edited.xml").write_text(
+        text.replace("  <worldbody>", f"  {addition}\n  <worldbody>")
+    )
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "a.xml").write_text('<mujoco><include file="fifo2"/></mujoco>')
+    os.mkfifo(tmp_path / "fifo2")
+    spec = write_spec(tmp_path, 'model = "crab_quadruped.xml"', 'model = "edited.xml"')
+    with pytest.raises(ValueError, match=r"fifo2 it names is no regular file"):
+        load_robot(robot=spec)
