@@ -1260,6 +1260,9 @@ def test_a_run_whose_progress_cannot_be_shown_still_finishes(tmp_path, monkeypat
         ({"JAX_DEFAULT_MATMUL_PRECISION": "bogus"}, "JAX_DEFAULT_MATMUL_PRECISION='bogus'"),
         ({"JAX_NUMPY_RANK_PROMOTION": "raise"}, "unset it or give one of (allow)"),
         ({"JAX_PLATFORM_NAME": "gpu"}, "JAX's old name for JAX_PLATFORMS"),
+        ({"JAX_RANDOM_SEED_OFFSET": "5"}, "JAX_RANDOM_SEED_OFFSET='5'"),
+        ({"JAX_ENABLE_X64": " 0"}, "JAX_ENABLE_X64=' 0'"),  # JAX itself refuses the space
+        ({"JAX_LOG_COMPILES": "bogus"}, "JAX cannot start with this environment"),
         ({"JAX_PLATFORMS": "gpu"}, "JAX_PLATFORMS='gpu'"),
     ],
 )
@@ -1276,9 +1279,13 @@ def test_jax_settings_that_change_a_run_are_refused_before_any_file(env, needle,
     assert done.stderr.count("\n") == 1 and not out.exists()
 
 
-def test_jax_set_to_float64_in_a_script_is_refused_by_the_api(tmp_path):
+@pytest.mark.parametrize(
+    ("setting", "needle"),
+    [("'jax_enable_x64', True", "jax_enable_x64 is on"), ("'jax_random_seed_offset', 3", "is 3")],
+)
+def test_jax_settings_set_in_a_script_are_refused_by_the_api(setting, needle, tmp_path):
     script = (
-        "import jax; jax.config.update('jax_enable_x64', True); import gaitjax\n"
+        f"import jax; jax.config.update({setting}); import gaitjax\n"
         "try:\n"
         "    gaitjax.run_experiment(gaitjax.default_config('sine', 'smoke'), 'run')\n"
         "except gaitjax.UsageError as error:\n"
@@ -1287,7 +1294,7 @@ def test_jax_set_to_float64_in_a_script_is_refused_by_the_api(tmp_path):
     done = subprocess.run(
         [sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, timeout=300
     )
-    assert "jax_enable_x64 is on" in done.stdout, done.stdout + done.stderr
+    assert needle in done.stdout, done.stdout + done.stderr
     assert not (tmp_path / "run").exists()
 
 
@@ -1339,3 +1346,30 @@ def test_runs_without_out_get_folders_of_their_own_even_in_one_second(tmp_path, 
     # Several processes share one folder, which each must be given.
     argv = ["--coordinator", "localhost:1234", "--num-processes", "2", "--process-id", "0"]
     fails_cleanly([*SINE, *argv], capsys, "needs --out")
+
+
+def test_a_lock_that_is_a_link_is_refused_and_nothing_is_made_where_it_points(
+    stopped_run, tmp_path, capsys
+):
+    run = copy_of(stopped_run, tmp_path)
+    (run / ".lock").unlink(missing_ok=True)
+    (run / ".lock").symlink_to(tmp_path / "elsewhere")
+    fails_cleanly(["--resume", str(run), "--quiet"], capsys, "lock must be its own file")
+    assert not (tmp_path / "elsewhere").exists()
+
+
+def test_an_out_holding_a_line_separator_is_refused(tmp_path, capsys):
+    fails_cleanly([*SINE, "--out", str(tmp_path / "a\u2028b")], capsys, "control character")
+
+
+def test_a_grid_log_that_is_a_fifo_is_refused_before_any_run(tmp_path, capsys):
+    from gaitjax.runs.grid import main as grid
+
+    logs = tmp_path / "smoke" / "logs"
+    logs.mkdir(parents=True)
+    os.mkfifo(logs / "sine-seed0.log")
+    with pytest.raises(SystemExit) as exit_info:
+        grid(["--scale", "smoke", "--seeds", "1", "--algos", "sine", "--results", str(tmp_path)])
+    err = capsys.readouterr().err.splitlines()[-1]  # after a dirty checkout's warning
+    assert exit_info.value.code == 2 and err.startswith("python -m gaitjax.runs.grid: error:")
+    assert "sine-seed0.log is a fifo" in err and not (tmp_path / "smoke" / "sine").exists()
