@@ -295,6 +295,15 @@ def test_a_run_whose_folder_is_moved_stops_and_resumes_where_it_went(reference_r
 
     def move_after_two(progress) -> bool:
         if progress.step == 2:
+            # Moved between saves: orbax's background save of step 1 writes to the path
+            # it was given, so a folder moved while it runs would get it at the old path.
+            deadline, folder = time.monotonic() + 60, run / "checkpoints"
+            while time.monotonic() < deadline and (
+                not any(p.name.isdigit() for p in folder.iterdir())
+                or any("tmp" in p.name for p in folder.iterdir())  # orbax's, still writing
+            ):
+                time.sleep(0.05)
+            time.sleep(0.5)  # its last renames and the commit marker
             run.rename(moved)
         return False
 
