@@ -99,7 +99,7 @@ def _number(text: str, token: _Token, negative: bool) -> np.float32:
         value = np.float32(float(token[1]))
     if not np.isfinite(value):
         raise _error(text, token[2], f"number {token[1]} is out of float32 range")
-    if value != 0 and abs(value) < np.finfo(np.float32).smallest_normal:
+    if _subnormal(value):
         # XLA on CPU flushes subnormals to zero, numpy does not: such a constant would
         # evaluate differently in the run and in a reference evaluation.
         raise _error(text, token[2], f"number {token[1]} is below float32's normal range; write 0")
@@ -288,9 +288,13 @@ def _format_number(value: np.float32) -> str:
     # A subnormal is written 0 (with its sign), which is what XLA on CPU computes with
     # (it flushes them to zero) and what ``parse`` reads (it refuses subnormals).
     value = np.float32(value)
-    if value != 0 and abs(value) < np.finfo(np.float32).smallest_normal:
+    if _subnormal(value):
         value = np.copysign(np.float32(0), value)
     return str(value)
+
+
+def _subnormal(value: np.float32) -> bool:
+    return value != 0 and abs(value) < np.finfo(np.float32).smallest_normal
 
 
 def _infix_one(ops: np.ndarray, consts: np.ndarray) -> str:

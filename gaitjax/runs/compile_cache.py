@@ -26,11 +26,12 @@ import importlib.metadata
 import logging
 import os
 import platform
-import stat
 import sys
 from pathlib import Path
 
 import jax
+
+from gaitjax.runs import rundir
 
 #: The environment variable naming the cache folder, or ``off``.
 VARIABLE = "GAITJAX_COMPILE_CACHE"
@@ -126,12 +127,7 @@ def _remove_unreadable_entries(folder: Path) -> int:
     for entry in entries:
         if not entry.name.endswith(("-cache", "-atime")):
             continue
-        try:
-            mode = os.stat(entry.path).st_mode
-        except OSError:  # a link to nothing, or a loop
-            mode = 0
-        odd = stat.S_ISFIFO(mode) or stat.S_ISCHR(mode) or stat.S_ISBLK(mode) or stat.S_ISSOCK(mode)
-        if odd or entry.is_symlink():
+        if entry.is_symlink() or rundir.not_a_file(Path(entry.path)) not in (None, "a folder"):
             with contextlib.suppress(OSError):
                 os.unlink(entry.path)
                 removed += 1

@@ -44,20 +44,11 @@ def check_simulation(config: SimulationConfig) -> str:
     from gaitjax.config import ConfigError
 
     # A run is a function of its config: these JAX settings change its arithmetic
-    # (float64 arrays, eager ops rounded otherwise), and no config.json records them.
-    for flag, variable in (
-        ("jax_enable_x64", "JAX_ENABLE_X64"),
-        ("jax_disable_jit", "JAX_DISABLE_JIT"),
-    ):
-        if getattr(jax.config, flag):
-            raise ConfigError(
-                f"JAX's {flag} is on ({variable}, or jax.config): gaitjax computes in "
-                f"float32 with jit, and runs and replays would not be what their config "
-                f"says; unset it"
-            )
-    # These change every random draw, or stop a run; set through the environment or
-    # jax.config, by a script as much as by the command line's users.
+    # (float64 arrays, eager ops rounded otherwise) or every random draw, or stop it,
+    # and no config.json records them; a script sets them as much as the environment.
     for flag, default in (
+        ("jax_enable_x64", False),
+        ("jax_disable_jit", False),
         ("jax_threefry_partitionable", True),
         ("jax_default_prng_impl", "threefry2x32"),
         ("jax_random_seed_offset", 0),
@@ -68,8 +59,9 @@ def check_simulation(config: SimulationConfig) -> str:
     ):
         value = getattr(jax.config, flag, default)
         if value != default:
+            shown = "on" if value is True else repr(value)
             raise ConfigError(
-                f"JAX's {flag} is {value!r} ({flag.upper()}, or jax.config), where gaitjax "
+                f"JAX's {flag} is {shown} ({flag.upper()}, or jax.config), where gaitjax "
                 f"computes with {default!r}: runs would not be what their config says; "
                 "unset it"
             )
