@@ -97,9 +97,9 @@ class RunConfig:
     Attributes:
         checkpoint_seconds: write a checkpoint once this much wall time has passed
             since the last one.  60 s bounds the work a SIGKILL or a power cut loses
-            to a minute, at a cost of one asynchronous save a minute (about 0.1 s on a
-            quick run).  A run also checkpoints at its end and when interrupted
-            (SIGINT or SIGTERM).
+            to a minute, at a cost of one save a minute (0.13 to 0.29 s measured at
+            the quick and paper scales, beside other work: under 0.5 %).  A run also
+            checkpoints at its end and when interrupted (SIGINT or SIGTERM).
         checkpoint_every: also write one every this many steps; 0 (the default) for
             none but the timed ones.
         keep_checkpoints: checkpoints kept; older ones are deleted.  At least 2, so a
@@ -750,7 +750,32 @@ def normalised(data: Mapping[str, Any]) -> dict[str, Any]:
     Raises:
         ConfigError: it is not a config (``from_dict``).
     """
-    return json.loads(json.dumps(as_dict(from_dict(data))))
+    return json.loads(json.dumps(as_dict(from_record(data))))
+
+
+#: Sections of ``Config`` that code added after runs were first committed: a recorded
+#: config may lack them (its run had no such settings), and gets their defaults.
+#: ``primitive`` came with motion primitives (5d5d091, issue 17).
+SECTIONS_ADDED_LATER = ("primitive",)
+
+
+def from_record(data: Mapping[str, Any]) -> Config:
+    """``from_dict`` of a run's recorded config (``config.json``'s ``config``), which
+    must hold every setting section its run had: a deleted section would otherwise be
+    filled with today's defaults, and the run replayed or resumed with settings it never
+    had.  (A key deleted within a section is not told from one added since the run.)
+
+    Raises:
+        ConfigError: a section or the algo, scale or seed is missing, or ``from_dict``'s.
+    """
+    if isinstance(data, Mapping):
+        fields = (f.name for f in dataclasses.fields(Config))
+        missing = [name for name in fields if name not in data and name not in SECTIONS_ADDED_LATER]
+        if missing:
+            raise ConfigError(
+                f"config: {', '.join(missing)} missing (deleted); restore it from a copy of the run"
+            )
+    return from_dict(data)
 
 
 def from_dict(data: Mapping[str, Any]) -> Config:

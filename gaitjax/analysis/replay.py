@@ -6,7 +6,8 @@ backend (or another, ``--backend``; on MJX in batches of the size that found it,
 MJX's arithmetic depends on it) and scored by ``gaitjax.robot.fitness`` exactly as the
 run scored it. The command says in one line whether that reproduces ``result.json``'s
 fitness, bit for bit or within a tolerance, and whether the rebuilt targets equal
-``best_controls.npy``; it exits 0 if both hold, 1 if not, 2 on bad input.
+``best_controls.npy`` and its simulated path ``best_trajectory.npy``; it exits 0 if all
+hold, 1 if not, 2 on bad input.
 ``--video PATH`` renders the replay offscreen (``gaitjax.sim.render``), ``--viewer``
 plays it in MuJoCo's viewer.
 
@@ -69,7 +70,10 @@ class ReplayResult:
         controls_identical: whether the rebuilt joint targets equal ``best_controls.npy``
             bit for bit.
         controls_difference: the largest difference between the two, radians.
-        controls: the rebuilt joint targets, (steps, 12).
+        trajectory_difference: the largest difference between the replay's tracked
+            positions and ``best_trajectory.npy``'s, block edges (0.0 where they are
+            identical, NaN where diverged in both; inf where one diverged alone).
+        controls: the rebuilt joint targets, (steps, joints).
         trajectory: the replay's tracked positions in metres, (steps, 3).
         config: the run's config.
         robot: the robot the run was made on.
@@ -84,6 +88,7 @@ class ReplayResult:
     diverged: bool
     controls_identical: bool
     controls_difference: float
+    trajectory_difference: float
     controls: np.ndarray
     trajectory: np.ndarray
     config: Config
@@ -91,35 +96,49 @@ class ReplayResult:
 
     @property
     def bit_for_bit(self) -> bool:
-        """The fitness and the joint targets are exactly the run's."""
-        return self.fitness == self.recorded and self.controls_identical
+        """The fitness, the joint targets and the path are exactly the run's."""
+        return (
+            self.fitness == self.recorded
+            and self.controls_identical
+            and self.trajectory_difference == 0.0
+        )
 
     def reproduces(self, tolerance: float = TOLERANCE) -> bool:
-        """The joint targets are the run's and the fitness is within ``tolerance`` of it."""
-        return self.controls_identical and abs(self.fitness - self.recorded) <= tolerance
+        """The joint targets are the run's, and the fitness and every position of the
+        path are within ``tolerance`` block edges of the run's."""
+        return (
+            self.controls_identical
+            and abs(self.fitness - self.recorded) <= tolerance
+            and self.trajectory_difference <= tolerance
+        )
 
     def line(self, tolerance: float = TOLERANCE) -> str:
         """The verdict in one line."""
         difference = self.fitness - self.recorded
+        fitness = f"fitness {self.fitness!r}"
+        if self.fitness != self.recorded:
+            fitness += f", result.json {self.recorded!r} (difference {difference:+.3g})"
+        elif not self.bit_for_bit:
+            fitness += " as in result.json"
         if self.bit_for_bit:
-            verdict = f"reproduces bit for bit: fitness {self.fitness!r}"
+            verdict = f"reproduces bit for bit: {fitness}"
         elif self.reproduces(tolerance):
-            verdict = (
-                f"reproduces within {tolerance:g}: fitness {self.fitness!r}, result.json "
-                f"{self.recorded!r} (difference {difference:+.3g})"
-            )
+            verdict = f"reproduces within {tolerance:g}: {fitness}"
         else:
-            verdict = (
-                f"does NOT reproduce: fitness {self.fitness!r}, result.json {self.recorded!r} "
-                f"(difference {difference:+.3g})"
-            )
+            verdict = f"does NOT reproduce: {fitness}"
         controls = "joint targets identical to best_controls.npy"
         if not self.controls_identical:
             controls = (
                 f"joint targets differ from best_controls.npy by up to "
                 f"{self.controls_difference:.3g}"
             )
-        return f"{self.run}: {verdict}, {controls} ({self.backend})"
+        path = "path identical to best_trajectory.npy"
+        if self.trajectory_difference != 0.0:
+            path = (
+                f"path differs from best_trajectory.npy by up to "
+                f"{self.trajectory_difference:.3g} block edges"
+            )
+        return f"{self.run}: {verdict}, {controls}, {path} ({self.backend})"
 
 
 def _check_controls(run: RunDir, shape: tuple[int, ...]) -> np.ndarray:
@@ -131,6 +150,26 @@ def _check_controls(run: RunDir, shape: tuple[int, ...]) -> np.ndarray:
             f"the run's gait has float{list(shape)}"
         )
     return controls
+
+
+def _trajectory_difference(run: RunDir, trajectory: np.ndarray, edge: float) -> float:
+    """The largest difference between ``trajectory`` and ``best_trajectory.npy``, block
+    edges: 0.0 where they are equal (diverged rows NaN in both count as equal), inf where
+    one path diverged and the other did not."""
+    stored = run.trajectory
+    if stored is None:
+        raise RunError(f"{run.file('best_trajectory.npy')}: missing")
+    if stored.shape != trajectory.shape:
+        raise RunError(
+            f"{run.file('best_trajectory.npy')}: holds {stored.dtype}{list(stored.shape)}, "
+            f"the replay's path has float{list(trajectory.shape)}"
+        )
+    if np.array_equal(stored, trajectory, equal_nan=True):
+        return 0.0
+    if not np.array_equal(np.isfinite(stored), np.isfinite(trajectory)):
+        return float("inf")
+    difference = np.abs(stored.astype(np.float64) - trajectory.astype(np.float64)) / edge
+    return float(np.nanmax(difference))
 
 
 def _is_frozen_leg(leg, frozen) -> bool:
@@ -169,7 +208,10 @@ def replay_run(
     from gaitjax.robot.fitness import check_extra_terms
     from gaitjax.sim import make_simulator
 
-    opened = RunDir(run, needs=("result.json", rundir.GENOME_FILE, "best_controls.npy"))
+    opened = RunDir(
+        run,
+        needs=("result.json", rundir.GENOME_FILE, "best_controls.npy", "best_trajectory.npy"),
+    )
     config, record = opened.config, opened.record
     try:
         check_extra_terms(config.fitness)
@@ -220,6 +262,7 @@ def replay_run(
         diverged=score.diverged,
         controls_identical=bool(np.array_equal(controls, stored)),
         controls_difference=float(np.nan_to_num(difference, nan=np.inf).max()),
+        trajectory_difference=_trajectory_difference(opened, trajectory, config.fitness.block_edge),
         controls=controls,
         trajectory=trajectory,
         config=config,

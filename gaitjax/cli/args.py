@@ -334,9 +334,14 @@ positive_float = _number_reader(
 
 def given_path(text: str) -> Path:
     """A path argument: any path but the empty one, which ``Path`` would read as ``.``,
-    the working folder (``--out ''`` is a slip, not a choice)."""
+    the working folder (``--out ''`` is a slip, not a choice), nor one with a control
+    character: a newline in it would split every line that names it (gaitjax makes no
+    such path: ``--out`` refuses them too)."""
     if not text:
         raise argparse.ArgumentTypeError("an empty path; give a folder or file name")
+    # (A byte that is not UTF-8 arrives as a lone surrogate: no control character.)
+    if not all(c.isprintable() or "\udc80" <= c <= "\udcff" for c in text):
+        raise argparse.ArgumentTypeError(f"{text!r} holds a control character")
     return Path(text)
 
 
@@ -344,8 +349,8 @@ def output_file(text: str) -> Path:
     """A file argument to write at the end (``--markdown``): checked at the start, so
     that a long measurement is not lost to a missing folder."""
     path = given_path(text)
-    if not text.isprintable():  # it would split the line that says it was written
-        raise argparse.ArgumentTypeError(f"{text!r} holds a control character")
+    if not text.isprintable():  # a byte that is not UTF-8, which ffmpeg cannot take
+        raise argparse.ArgumentTypeError(f"{text!r} is not UTF-8 text; rename it")
     if not path.parent.is_dir():
         raise argparse.ArgumentTypeError(f"{text!r}: no folder {str(path.parent)!r} to write in")
     if path.exists() and not path.is_file():

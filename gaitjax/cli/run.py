@@ -39,6 +39,7 @@ from gaitjax.errors import GaitjaxError, UsageError, cli_line, shell_path
 from gaitjax.evolution.registry import ALGORITHMS
 from gaitjax.runs import compile_cache as jit_cache
 from gaitjax.runs import rundir
+from gaitjax.runs.children import stop_with_parent
 from gaitjax.runs.loop import Progress, RunResult, Start, run_experiment
 from gaitjax.runs.reader import RunDir
 from gaitjax.sim.common import BACKENDS
@@ -347,6 +348,7 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG, again: str | None 
         logging.getLogger(logger).setLevel(logging.CRITICAL)
     out: Path | None = None
     with StopRequest(parser.prog) as stop, warnings.catch_warnings():
+        stop_with_parent()  # a grid's run: a SIGTERM (so a checkpoint) if the grid dies
         # A run's warnings (a restart, a result set aside) as one line each, named by
         # the command, not Python's two lines of file, line and source.
         warnings.showwarning = lambda message, *_, **__: print(

@@ -83,7 +83,7 @@ class Run:
         """
         trajectory = self._array("trajectory")
         where = self.path / "best_trajectory.npy"
-        steps = cfg.from_dict(self.record["config"]).fitness.total_steps
+        steps = cfg.from_record(self.record["config"]).fitness.total_steps
         if len(trajectory) != steps:
             raise RunError(f"{where}: {len(trajectory)} rows, where the run has {steps} steps")
         edge = self.record["replay"].get("block_edge_m")

@@ -2,9 +2,11 @@
 
 ``checkpoints/<step>/`` holds the state pytree (populations, links, fitness, PRNG
 key, counters, best gait) and the run's config, so each folder is self-describing;
-the history is the run's ``history.csv`` up to that step.  Saves are asynchronous:
-``save`` returns once the state is copied off the device, and orbax writes it in the
-background.  Orbax writes a step into a temporary folder and renames it when
+the history is the run's ``history.csv`` up to that step.  Saves are synchronous:
+``save`` returns once the step is on disk.  (A save takes about 0.1 s a minute; one in
+the background would be written by path after the loop went on, so a run folder
+moved meanwhile would get the end of it at its old path, and a full disk would be
+said a minute late.)  Orbax writes a step into a temporary folder and renames it when
 complete, so a killed run never leaves a half-written checkpoint; the last ``keep``
 steps stay, so a damaged latest one falls back to the one before.
 
@@ -87,7 +89,7 @@ class Checkpointer:
         )
         options = ocp.CheckpointManagerOptions(
             max_to_keep=keep,
-            enable_async_checkpointing=True,
+            enable_async_checkpointing=False,
             create=True,
             # A save cut short by a kill leaves a temporary folder: remove it on start.
             cleanup_tmp_directories=True,
@@ -100,14 +102,14 @@ class Checkpointer:
         return sorted(self._manager.all_steps())
 
     def save(self, step: int, state: Any, config: dict) -> None:
-        """Starts writing step ``step``; it is on disk after ``wait`` or ``close``.
+        """Writes step ``step``; it is on disk when this returns.
 
         Args:
             step: the schedule's step.
             state: the engine's state, a pytree of arrays.
             config: the run's settings, checked on restore.
         """
-        with self._writing():  # orbax raises a failed background save at the next one
+        with self._writing():
             self._manager.save(
                 step,
                 args=ocp.args.Composite(
@@ -158,7 +160,8 @@ class Checkpointer:
         steps = self.steps()
         if not steps:
             raise CheckpointError(f"no checkpoint in {self.directory}")
-        damaged = []
+        damaged: list[int] = []
+        renamed: dict[int, int] = {}  # step folder -> the step its state is
         for step in reversed(steps):
             try:
                 config = self._manager.restore(
@@ -180,6 +183,7 @@ class Checkpointer:
                 continue
             held = getattr(restored.state, "step", None)
             if held is not None and int(held) != step:  # a folder renamed or copied
+                renamed[step] = int(held)
                 warnings.warn(
                     f"checkpoint {step} in {self.directory} holds the state of step "
                     f"{int(held)} (its folder was renamed or copied); falling back to an "
@@ -190,7 +194,17 @@ class Checkpointer:
                 continue
             self._set_aside(damaged + [s for s in self._half_deleted if s not in damaged])
             return step, restored.state
-        raise CheckpointError(f"no readable checkpoint in {self.directory} (tried {steps})")
+        hint = "restore it from a copy of the run, or move it aside to start the run again"
+        if renamed:  # the one thing a user can undo: the folder's name
+            hint = "; ".join(
+                f"name {self.directory / str(s)} {h} again" for s, h in renamed.items()
+            )
+            hint += ", or restore checkpoints/ from a copy of the run"
+        raise CheckpointError(
+            f"no readable checkpoint in {self.directory} (tried {steps}"
+            f"{', of which ' + str(list(renamed)) + ' hold another step' if renamed else ''}); "
+            f"{hint}"
+        )
 
     def _warn_damaged(self, step: int, error: Exception) -> None:
         warnings.warn(

@@ -7,18 +7,46 @@ SIGINT would cut short the checkpoint that the first one asked for).  A signal t
 parent (``kill``, ``timeout``, a closed terminal) is passed on to every child under
 way, as SIGINT for a SIGINT and SIGTERM otherwise, and no child starts after it: each
 run checkpoints its last step and exits.  Without this, a SIGTERM to the parent alone
-ended it at once and left its children going, orphaned.
+ended it at once and left its children going, orphaned.  A parent killed outright
+(SIGKILL, which it cannot pass on) stops its children too: each child started with
+``PARENT_VARIABLE`` set asks Linux for a SIGTERM when its parent dies
+(``stop_with_parent``), and checkpoints as for any SIGTERM.
 """
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
+import sys
 import threading
 from collections.abc import Sequence
 
 #: The signals a parent passes on to its children.
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+#: Set by a parent in its children's environment: its process id.
+PARENT_VARIABLE = "GAITJAX_PARENT_PID"
+
+
+def child_environment() -> dict[str, str]:
+    """The environment for a child that must stop when this process dies."""
+    return {**os.environ, PARENT_VARIABLE: str(os.getpid())}
+
+
+def stop_with_parent() -> None:
+    """Where ``PARENT_VARIABLE`` names this process's parent, asks Linux to send it
+    SIGTERM when that parent dies; where the parent is already gone (it died before
+    the request), sends it now.  Elsewhere (no variable, another OS) nothing."""
+    parent = os.environ.pop(PARENT_VARIABLE, "")  # not passed on to grandchildren
+    if not parent.isdigit() or not sys.platform.startswith("linux"):
+        return
+    import ctypes
+
+    PR_SET_PDEATHSIG = 1  # <sys/prctl.h>
+    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    if os.getppid() != int(parent):  # orphaned before the request: re-parented already
+        os.kill(os.getpid(), signal.SIGTERM)
 
 
 class Interrupted(Exception):  # noqa: N818 (a signal, not an error)

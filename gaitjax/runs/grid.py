@@ -44,7 +44,7 @@ from gaitjax.cli.args import OneLineParser, given_path, os_error_line, positive_
 from gaitjax.errors import RunError, UsageError
 from gaitjax.evolution.registry import ALGORITHMS
 from gaitjax.runs import rundir
-from gaitjax.runs.children import STOP_SIGNALS, Children, Interrupted
+from gaitjax.runs.children import STOP_SIGNALS, Children, Interrupted, child_environment
 from gaitjax.runs.provenance import code_version
 from gaitjax.runs.reader import RunDir
 
@@ -125,6 +125,8 @@ def run_one(job: Job, die_with_parent: bool = False) -> tuple[Path, int | None, 
             stdout=out,
             stderr=subprocess.STDOUT,
             preexec_fn=_die_with_parent if die_with_parent else None,
+            # A grid killed outright (SIGKILL) stops its runs; each checkpoints.
+            env=None if die_with_parent else child_environment(),
         )
     return job.run, None if done is None else done.returncode, time.perf_counter() - start
 
@@ -240,7 +242,7 @@ def _main(argv: list[str] | None, prog: str, default_results: Path) -> int:
         "--jobs",
         type=positive_int,
         default=os.cpu_count() or 1,
-        help="runs at once (default: one per core)",
+        help="runs at once, at most one per core (default: one per core; not with --ray)",
     )
     parser.add_argument(
         "--results",
@@ -263,6 +265,12 @@ def _main(argv: list[str] | None, prog: str, default_results: Path) -> int:
     args.algos = list(dict.fromkeys(args.algos))  # --algos sine sine: one of each run
     if args.seeds > MAX_SEEDS:
         parser.error(f"--seeds must be from 1 to {MAX_SEEDS:,}")
+    cores = os.cpu_count() or 1
+    if args.jobs > cores and args.ray is None:  # each run a process of its own memory
+        parser.error(
+            f"argument --jobs: must be from 1 to {cores}, this machine's cores: more runs at once "
+            "would only share them, each with the memory of a whole run"
+        )
     try:
         settings = planned_settings(args)
         if args.ray is not None:  # before any work: no Ray, or no cluster there

@@ -309,7 +309,7 @@ def _refuse_other_settings(config: cfg.Config, saved: dict, out: Path, where: st
             a checkpoint (which ``config.json`` must then match: it was edited).
     """
     try:
-        theirs = cfg.from_dict(saved)
+        theirs = cfg.from_record(saved)
     except cfg.ConfigError as error:
         what = f"the config of a checkpoint in {out}" if where else f"{out / rundir.CONFIG}"
         raise UsageError(f"{what}: {error}") from None
@@ -492,13 +492,20 @@ def _run(
 
         def checkpoint(step: int) -> None:
             nonlocal saved
+            before = saved
             if lock is not None:
-                lock.check_in_place(checkpointed=saved > 0)
+                lock.check_in_place(checkpointed=before > 0)
             if history is not None:
                 history.sync()
             # Marked first: an interrupt during the save must not save the step again.
             saved = step
-            checkpointer.save(step, state, record["config"])
+            try:
+                checkpointer.save(step, state, record["config"])
+            finally:
+                # A folder moved during the save: said as such, not as the save's
+                # failure, and the step it left at the old path gathered to the new.
+                if lock is not None:
+                    lock.check_in_place(checkpointed=before > 0)
             schedule.saved()
 
         try:

@@ -92,7 +92,7 @@ class RunDir:
         from gaitjax import config as cfg
 
         try:
-            return cfg.from_dict(self.record["config"])
+            return cfg.from_record(self.record["config"])
         except cfg.ConfigError as error:
             raise RunError(f"{self.path / rundir.CONFIG}: {error}") from None
 
@@ -222,9 +222,31 @@ class RunDir:
 
         self.model_file  # noqa: B018 (the check)
         try:
-            return robot_of(self.config)
+            robot = robot_of(self.config)
         except (FileNotFoundError, ValueError) as error:
             raise RunError(f"{self.path}: {error}") from None
+        self._check_recipe(robot)
+        return robot
+
+    def _check_recipe(self, robot: Robot) -> None:
+        """``config.json``'s ``replay`` section, the recipe for re-simulating the run in
+        plain MuJoCo, must say what gaitjax simulates: an edited timestep or sensor
+        would send a reader of the recipe to another simulation than the run's."""
+        replay = self.record["replay"]
+        simulated = {
+            "timestep": robot.timestep,
+            "substeps": robot.substeps,
+            "control_hz": self.config.fitness.control_hz,
+            "block_edge_m": self.config.fitness.block_edge,
+            "tracked_site": robot.spec.tracked_site,
+            "position_sensor": robot.spec.position_sensor,
+        }
+        for key, value in simulated.items():
+            if key not in replay or replay[key] != value or type(replay[key]) is bool:
+                raise RunError(
+                    f"{self.path / rundir.CONFIG}: replay.{key} is {replay.get(key)!r}, where "
+                    f"the run's robot and settings give {value!r}; it was edited: restore it"
+                )
 
     def read_all(self) -> RunDir:
         """Reads every file the run holds now, so that a damaged one is refused here."""

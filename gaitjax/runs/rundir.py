@@ -24,6 +24,7 @@ import math
 import os
 import re
 import secrets
+import shutil
 import stat
 import tempfile
 import time
@@ -737,6 +738,8 @@ class RunLock:
             now = None
         where = f" (it is now {now})" if now is not None and now.exists() else ""
         directory = self.path.parent
+        if where:
+            _gather_strays(directory, now)
         if checkpointed:
             stopped, verb = "it stopped, at its last checkpoint", "continue it"
         else:
@@ -753,6 +756,25 @@ class RunLock:
         if self._file is not None:
             self._file.close()
             self._file = None
+
+
+def _gather_strays(old: Path, now: Path) -> None:
+    """Moves what a checkpoint save wrote at a run directory's old path, after the
+    folder was moved during it, into ``damaged_checkpoints/`` at its new path: orbax
+    writes by path, so the end of that save made the old path again.  The step is
+    incomplete at both places; nothing is deleted.  An old path that holds anything
+    else is another folder now, and is left alone."""
+    try:
+        if sorted(p.name for p in old.iterdir()) != ["checkpoints"]:
+            return
+        aside = now / "damaged_checkpoints"
+        aside.mkdir(exist_ok=True)
+        for stray in (old / "checkpoints").iterdir():
+            shutil.move(str(stray), unused_path(aside, stray.name))
+        (old / "checkpoints").rmdir()
+        old.rmdir()
+    except OSError:  # gone meanwhile, or not ours to tidy: the error says where the run is
+        pass
 
 
 def in_use(directory: Path) -> bool:

@@ -100,6 +100,40 @@ def test_a_tampered_genome_or_result_does_not_reproduce(smoke_run, tmp_path, cap
     assert code == 1 and "joint targets differ from best_controls.npy by up to" in out
 
 
+def test_a_tampered_path_does_not_reproduce(smoke_run, tmp_path, capsys):
+    """best_trajectory.npy is checked too: a path shifted everywhere but at its end (where
+    the report checks it against result.json) does not reproduce."""
+    run = copy_of(smoke_run, tmp_path)
+    assert "path identical to best_trajectory.npy" in status_and_output([str(run)], capsys)[1]
+    path = np.load(run / "best_trajectory.npy")
+    path[:-1, 0] += np.float32(0.05)  # half a block edge
+    np.save(run / "best_trajectory.npy", path)
+    code, out, _ = status_and_output([str(run)], capsys)
+    assert code == 1 and "does NOT reproduce: fitness" in out and "as in result.json" in out
+    assert "path differs from best_trajectory.npy by up to 0.5 block edges" in out
+    assert not replay_run(run).reproduces(tolerance=0.4)
+    np.save(run / "best_trajectory.npy", path[:-1])
+    one_line_error([str(run)], capsys, "best_trajectory.npy: holds float32[")
+
+
+def test_an_edited_recipe_or_a_deleted_section_is_refused(smoke_run, tmp_path, capsys):
+    """config.json's replay section tells a reader of plain MuJoCo how to re-simulate
+    the run; an edit there, or a deleted settings section, is refused, not obeyed."""
+    run = copy_of(smoke_run, tmp_path)
+    record = json.loads((run / "config.json").read_text())
+    for key, value in (("timestep", 0.002), ("tracked_site", "torso"), ("substeps", True)):
+        edited = {**record, "replay": {**record["replay"], key: value}}
+        (run / "config.json").write_text(json.dumps(edited))
+        one_line_error([str(run)], capsys, f"replay.{key} is", "it was edited")
+    del record["config"]["gp"]
+    (run / "config.json").write_text(json.dumps(record))
+    one_line_error([str(run)], capsys, "config: gp missing (deleted)")
+
+
+def test_a_run_path_with_a_control_character_is_refused(capsys):
+    one_line_error(["runs/a\nb"], capsys, "holds a control character")
+
+
 def test_damaged_runs_and_bad_arguments_give_one_line_and_status_2(smoke_run, tmp_path, capsys):
     one_line_error([str(tmp_path / "none")], capsys, "no such run directory")
     one_line_error([str(tmp_path)], capsys, "holds no run (no config.json)")

@@ -822,6 +822,7 @@ def test_the_number_readers_refuse_non_ascii_digits_and_non_finite_numbers(text)
         ["replay", "x", "--tolerance", "nan"],
         ["navigate", "x", "--waypoints", "0,1", "--radius", "inf"],
         ["grid", "--jobs", "0"],
+        ["grid", "--jobs", str((os.cpu_count() or 1) + 1)],
         ["run", "--num-processes", "\u0662"],
     ],
 )

@@ -287,6 +287,50 @@ def test_no_readable_checkpoint_is_a_clear_error(tmp_path, capsys, stop_after):
     assert "no readable checkpoint" in err and err.count("\n") == 1
 
 
+def test_a_lone_renamed_checkpoint_says_how_to_undo_it(tmp_path, capsys, stop_after):
+    run = tmp_path / "run"
+    config = resolve_config(build_parser().parse_args([*SMOKE, "--set", "run.keep_checkpoints=2"]))
+    run_experiment(config, run, callback=stop_after(2))
+    (step,) = Checkpointer(run / "checkpoints").steps()
+    (run / "checkpoints" / str(step)).rename(run / "checkpoints" / "7")
+    before = listing(run)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert main(["--resume", str(run), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1, err
+    assert f"name {run / 'checkpoints' / '7'} {step} again" in err
+    assert listing(run) == before  # a refused resume moves nothing
+
+
+def test_a_folder_moved_during_a_save_keeps_the_save_s_end_beside_the_run(
+    reference_run, tmp_path, monkeypatch
+):
+    """Orbax writes by path: a save under way when the folder moves writes its end at
+    the old path.  The run stops there; that half step is gathered beside the run."""
+    run, moved = tmp_path / "run", tmp_path / "moved"
+    config = resolve_config(build_parser().parse_args([*SMOKE, *EVERY_STEP]))
+    save, saves = Checkpointer.save, []
+
+    def move_during_the_third(self, step, state, settings):
+        saves.append(step)
+        if len(saves) == 3:
+            run.rename(moved)
+            (run / "checkpoints" / str(step)).mkdir(parents=True)  # what orbax then makes
+        return save(self, step, state, settings)
+
+    monkeypatch.setattr(Checkpointer, "save", move_during_the_third)
+    with pytest.raises(UsageError, match=f"moved or removed.*it is now {moved}"):
+        run_experiment(config, run)
+    assert not run.exists()
+    assert [p.name.split("-")[0] for p in (moved / "damaged_checkpoints").iterdir()] == [
+        str(saves[2])
+    ]
+    monkeypatch.setattr(Checkpointer, "save", save)
+    run_experiment(config, moved, resume=True)
+    same_result(reference_run, moved)
+
+
 def test_a_run_whose_folder_is_moved_stops_and_resumes_where_it_went(reference_run, tmp_path):
     """A folder renamed mid-run must not split the run: nothing is written at the old
     path, the error names the new one, and a resume there ends as an uninterrupted run."""
