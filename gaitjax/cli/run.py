@@ -81,7 +81,7 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
         "--scale",
         choices=list(cfg.SCALES),
         help="run size, smallest first: smoke (plumbing, well under a minute), quick "
-        "(default; medians of 2 to 11 minutes a run here), medium (about 2.5 times quick), "
+        "(default; medians of 7 to 20 minutes a run here), medium (about 2.5 times quick), "
         "paper (the sizes of section 5.2, some 30 times quick)",
     )
     parser.add_argument(
@@ -251,10 +251,11 @@ def _progress_bar(
     def update(p: Progress) -> None:
         nonlocal bar
         state = (
-            f"best {p.best:.3f} block edges, step {p.step}/{p.total_steps}, {p.simulations:,} sims"
+            f"best {p.best:.3f} block edges, generation {p.generation}/{p.total_generations}, "
+            f"{p.simulations:,} sims"
         )
         if bar is not None:
-            bar.n = p.generation
+            bar.n = p.step  # steps, not generations: a co-evolution GA phase is a step
             bar.set_postfix_str(state, refresh=p.step < p.total_steps)  # close draws the last
             return
         seconds = time.perf_counter() - clock[0] if clock else float("nan")
@@ -263,10 +264,10 @@ def _progress_bar(
         # the rate counts from here.
         bar = tqdm(
             desc=config.algo,
-            unit="gen",
+            unit="step",
             dynamic_ncols=True,
-            total=p.total_generations,
-            initial=p.generation,
+            total=p.total_steps,
+            initial=p.step,
             postfix=state,
         )
 
@@ -422,7 +423,7 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG, again: str | None 
         return _interrupted(parser.prog, out, stop.signum or signal.SIGINT, again)
     result = run.result
     saved = (
-        f" ({run.cache.hits} of this call's {run.cache.simulations} from the simulation cache)"
+        f" ({run.cache.hits:,} of this call's {run.cache.simulations:,} from the simulation cache)"
         # None: the cache is off or the backend has none; no simulations: already done.
         if run.cache is not None and run.cache.simulations
         else ""
@@ -433,7 +434,7 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG, again: str | None 
         f"{result['fitness']:.3f} ({'distance' if task == 'reach' else task} "
         f"{result['distance']:.3f}, penalty {result['penalty']:.0f}"
         f"{f', extra {extra:.3f}' if (extra := result.get('extra', 0.0)) else ''}) after "
-        f"{result['simulations']} simulations{saved} in {result['wall_seconds']:.0f} s; "
+        f"{result['simulations']:,} simulations{saved} in {result['wall_seconds']:.0f} s; "
         f"results in {out}"
     )
     return 0

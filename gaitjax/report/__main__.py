@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import sys
 import warnings
 from pathlib import Path
@@ -93,10 +94,23 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.report") 
                     "compared with itself; give folders of runs of their own"
                 )
 
+    from tqdm import tqdm
+
+    # The reality gap re-simulates each run some 30 times (seconds a run): a bar on a
+    # terminal, nothing in a log or a pipe.
+    bar = tqdm(
+        desc="reality gap", unit="run", disable=not sys.stderr.isatty(), leave=False, delay=1
+    )
+
+    def checked(done: int, total: int) -> None:
+        bar.total = total
+        with contextlib.suppress(OSError, ValueError):  # a full or closed stderr
+            bar.update(done - bar.n)
+
     try:
-        with warnings.catch_warnings(record=True) as caught:
+        with warnings.catch_warnings(record=True) as caught, bar:
             warnings.simplefilter("always", UserWarning)
-            written = report(args.directory, not args.no_render, variant_dirs)["written"]
+            written = report(args.directory, not args.no_render, variant_dirs, checked)["written"]
     except (FileNotFoundError, ValueError, GaitjaxError) as error:  # RunError: a ValueError
         print(f"{parser.prog}: error: {cli_line(error)}", file=sys.stderr)
         return 2

@@ -10,6 +10,7 @@ why in its ``note``.  Each table's tests are one family for Holm's adjustment
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 from scipy import stats
@@ -90,11 +91,15 @@ def reached(run: Run) -> bool:
     return float(run.result["distance"]) <= REACHED
 
 
-def reality_gaps(runs: dict[str, list[Run]]) -> list[dict]:
+def reality_gaps(
+    runs: dict[str, list[Run]], progress: Callable[[int, int], None] | None = None
+) -> list[dict]:
     """Every run's reality-gap check (``gaitjax.analysis.reality_gap``), one row per run.
 
     Args:
         runs: runs by algorithm, as ``load_runs`` returns them.
+        progress: called with (runs checked, runs) after each run (a run's check
+            simulates it some 30 times: seconds each), or None.
 
     Returns:
         Per run: algorithm, seed, nominal progress, the fraction retained under each
@@ -102,6 +107,7 @@ def reality_gaps(runs: dict[str, list[Run]]) -> list[dict]:
         random robots (``drawn_p10``), the foot slip and the peak joint speed.
     """
     rows = []
+    total = sum(len(algo_runs) for algo_runs in runs.values())
     for algo, algo_runs in runs.items():
         for run in algo_runs:
             report = check_run(run.path)
@@ -116,6 +122,8 @@ def reality_gaps(runs: dict[str, list[Run]]) -> list[dict]:
                     "peak_joint_speed": report.peak_joint_speed,
                 }
             )
+            if progress is not None:
+                progress(len(rows), total)
     return rows
 
 

@@ -7,6 +7,7 @@ import os
 import shutil
 import tempfile
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 
 from gaitjax.algorithms import PAPER_NAMES
@@ -89,7 +90,7 @@ def _figure3(runs: dict[str, list[Run]], folder: Path) -> str | None:
     except Exception as error:  # noqa: BLE001 - no OpenGL here: say so and go on
         warnings.warn(
             f"Figure 3 not rendered ({type(error).__name__}: {error}); offscreen rendering "
-            "needs OpenGL, e.g. Debian's libosmesa6 with MUJOCO_GL=osmesa",
+            "needs OpenGL: Debian's libegl1 (MUJOCO_GL=egl) or libosmesa6 (MUJOCO_GL=osmesa)",
             stacklevel=3,
         )
         return None
@@ -100,7 +101,10 @@ def _figure3(runs: dict[str, list[Run]], folder: Path) -> str | None:
 
 
 def report(
-    directory: Path, render: bool = True, variant_dirs: dict[str, Path] | None = None
+    directory: Path,
+    render: bool = True,
+    variant_dirs: dict[str, Path] | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> dict:
     """Writes every table and figure into ``directory``; returns what it wrote.
 
@@ -112,6 +116,8 @@ def report(
             rendering fails, a warning says so and the rest is written.
         variant_dirs: label to a folder of runs made with another setting, compared
             with ``directory``'s runs of the same algorithm (``variants.csv``).
+        progress: called with (runs checked, runs) as the reality gap re-simulates
+            each run, the report's long part, or None.
 
     Returns:
         ``directory``, the names ``written``, the rows of ``table1``, ``tests``
@@ -152,7 +158,7 @@ def report(
     others |= experiment.variants
     first = next(iter(runs.values()))[0]
     scale = first.result["scale"]
-    gaps = reality_gaps(runs)
+    gaps = reality_gaps(runs, progress)
     table, tests, budget = table1(runs, gaps), mann_whitney(runs), equal_budget(runs)
     notes = caveats_of(experiment, tests)
     for note in notes:

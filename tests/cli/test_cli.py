@@ -64,14 +64,19 @@ def test_print_config_names_the_settings_its_algorithm_does_not_read(algo, capsy
     assert len(err.splitlines()) == 1
 
 
-def test_the_progress_display_names_the_compile_and_draws_each_state_once(tmp_path, capsys):
-    argv = ["--algo", "sine", "--scale", "smoke", "--backend", "native", "--seed", "3"]
+@pytest.mark.parametrize("algo", ["sine", "gp_coevolution"])
+def test_the_progress_display_names_the_compile_and_draws_each_state_once(
+    algo, tmp_path, capsys
+):
+    argv = ["--algo", algo, "--scale", "smoke", "--backend", "native", "--seed", "3"]
     assert experiment_main([*argv, "--out", str(tmp_path / "r")]) == 0
     err = capsys.readouterr().err
     assert len(re.findall(r"compiled and ran the first step in \d+\.\d s", err)) == 1
-    frames = [f for f in re.split(r"[\r\n]+", err) if "gen" in f and "|" in f]
+    frames = [f for f in re.split(r"[\r\n]+", err) if "step" in f and "|" in f]
     assert frames and all("block edges" in f for f in frames), frames  # no bare frame
-    assert sum("100%" in f for f in frames) == 1, frames
+    # The bar counts steps (a co-evolution GA phase is a step without a generation of
+    # its own): 100 % is drawn once, at the end.
+    assert sum("100%" in f for f in frames) == 1 and "100%" in frames[-1], frames
 
 
 def test_a_reader_that_goes_away_ends_the_command_quietly():
