@@ -768,14 +768,14 @@ def from_record(data: Mapping[str, Any]) -> Config:
     Raises:
         ConfigError: a section or the algo, scale or seed is missing, or ``from_dict``'s.
     """
-    if isinstance(data, Mapping):
-        fields = (f.name for f in dataclasses.fields(Config))
-        missing = [name for name in fields if name not in data and name not in SECTIONS_ADDED_LATER]
-        if missing:
-            raise ConfigError(
-                f"config: {', '.join(missing)} missing (deleted); restore it from a copy of the run"
-            )
-    return from_dict(data)
+    config = from_dict(data)  # its values' errors first: they say more
+    fields = (f.name for f in dataclasses.fields(Config))
+    missing = [name for name in fields if name not in data and name not in SECTIONS_ADDED_LATER]
+    if missing:
+        raise ConfigError(
+            f"config: {', '.join(missing)} missing (deleted); restore it from a copy of the run"
+        )
+    return config
 
 
 def from_dict(data: Mapping[str, Any]) -> Config:

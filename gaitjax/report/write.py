@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import errno
+import hashlib
+import json
 import os
 import shutil
 import tempfile
@@ -11,6 +13,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from gaitjax.algorithms import PAPER_NAMES
+from gaitjax.errors import GaitjaxError, UsageError
 from gaitjax.report.caveats import ReportWarning, caveats_of, robot_label
 from gaitjax.report.figures import convergence_figure, png_bytes, trajectories_figure
 from gaitjax.report.groups import load_experiment
@@ -38,8 +41,10 @@ from gaitjax.runs.rundir import not_a_file, write_atomic
 #: Figure 3's files, which ``figure3`` writes.
 FIGURE3 = ("figure3_filmstrip.png", "figure3_gait.gif")
 #: Every file the report writes.  One it does not write this time (``variants.csv``
-#: without variants, Figure 3 unrendered) is deleted: no output of an earlier report
-#: stands beside this one's.  No other file of the folder is touched.
+#: without variants, Figure 3 unrendered) is deleted where an earlier report wrote it
+#: (``MANIFEST``): no output of an earlier report stands beside this one's.  A file of
+#: the same name that no report wrote (a user's ``variants.csv``, a replay's GIF) is
+#: neither replaced nor deleted: the report refuses to start.
 OUTPUTS = (
     "table1.md",
     "table1.csv",
@@ -54,12 +59,46 @@ OUTPUTS = (
 )
 
 
-def _check_outputs(directory: Path) -> None:
-    """Every output's name must be free or a file's, so that renaming the new outputs
-    into place or deleting an old one cannot fail halfway.
+#: The report's note, in its folder, of the sha256 of each output it wrote.
+MANIFEST = ".report-outputs.json"
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _earlier_outputs(directory: Path) -> dict[str, list[str]]:
+    """Each output name to the sha256s an earlier report wrote there (``MANIFEST``).
+    A folder reported before the manifest existed has a ``table1.md`` that opens
+    with the report's first words: its outputs as they stand are taken as its own."""
+    try:
+        recorded = rundir.read_json(directory / MANIFEST)
+    except FileNotFoundError:
+        table = directory / "table1.md"
+        if not_a_file(table) is None and table.read_bytes().startswith(b"Table 1 at scale"):
+            return {
+                n: [_sha256(directory / n)] for n in OUTPUTS if not_a_file(directory / n) is None
+            }
+        return {}
+    except (OSError, ValueError, GaitjaxError):  # damaged: no file counts as the report's
+        return {}
+    if not isinstance(recorded, dict):
+        return {}
+    return {
+        name: [v for v in shas if isinstance(v, str)]
+        for name, shas in recorded.items()
+        if name in OUTPUTS and isinstance(shas, list)
+    }
+
+
+def _check_outputs(directory: Path, earlier: dict[str, list[str]]) -> None:
+    """Every output's name must be free, or a file an earlier report wrote, so that
+    renaming the new outputs into place or deleting an old one cannot fail halfway,
+    and never replaces or deletes a file of the user's.
 
     Raises:
         IsADirectoryError: a folder (or another non-file) stands at an output's name.
+        UsageError: a file that no report wrote stands there.
     """
     for name in OUTPUTS:
         path = directory / name
@@ -67,6 +106,12 @@ def _check_outputs(directory: Path) -> None:
         if why not in (None, "missing", "a link to nothing"):
             raise IsADirectoryError(
                 errno.EISDIR, f"the report writes a file where {why} stands", str(path)
+            )
+        if why is None and _sha256(path) not in earlier.get(name, []):
+            raise UsageError(
+                f"{path}: a file that no report wrote stands where the report writes "
+                f"{name}; move it away (the report replaces only its own outputs, "
+                f"listed in {MANIFEST})"
             )
 
 
@@ -184,7 +229,8 @@ def report(
         "figure4_trajectories.png": png_bytes(trajectories_figure(runs, target)),
         "convergence.png": png_bytes(convergence_figure(runs)),
     }
-    _check_outputs(directory)
+    earlier = _earlier_outputs(directory)
+    _check_outputs(directory, earlier)
     # Every output is made in a hidden folder first and renamed into place only when
     # all were: a full disk leaves the earlier report whole, never new tables beside
     # old figures.  The folder's dot keeps it out of the search for runs.
@@ -198,6 +244,11 @@ def report(
             except OSError as error:  # a full disk names no file: name the output
                 raise OSError(error.errno, error.strerror, str(directory / name)) from None
         written = [*files, *(FIGURE3 if filmed else ())]
+        made = {name: _sha256(staging / name) for name in written}
+        # Noted before the outputs move, old and new alike: a report cut short between
+        # the renames leaves each output one the manifest names.
+        both = {n: [*earlier.get(n, []), *([made[n]] if n in made else [])] for n in OUTPUTS}
+        write_atomic(directory / MANIFEST, json.dumps(both, indent=1).encode())
         for name in written:
             os.replace(staging / name, directory / name)
     finally:
@@ -206,7 +257,10 @@ def report(
     # with variants, Figure 3 of one that rendered) must not stand beside it.
     for name in OUTPUTS:
         if name not in written:
-            (directory / name).unlink(missing_ok=True)
+            (directory / name).unlink(missing_ok=True)  # checked above: the report's own
+    write_atomic(
+        directory / MANIFEST, json.dumps({n: [made[n]] for n in written}, indent=1).encode()
+    )
     return {
         "directory": str(directory),
         "written": written,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import ctypes.util
+import hashlib
 import importlib.util
 import io
 import json
@@ -1004,6 +1005,8 @@ def test_a_report_writes_all_its_outputs_or_none_and_removes_its_stale_ones(
     old = {name: f"earlier {name}".encode() for name in write.OUTPUTS}
     for name, content in old.items():
         (folder / name).write_bytes(content)
+    shas = {name: [hashlib.sha256(content).hexdigest()] for name, content in old.items()}
+    (folder / write.MANIFEST).write_text(json.dumps(shas))  # the earlier report's note
     (folder / "notes.txt").write_text("mine")
     written = []
 
@@ -1021,7 +1024,8 @@ def test_a_report_writes_all_its_outputs_or_none_and_removes_its_stale_ones(
     assert "No space left on device" in err and str(folder / "equal_budget.csv") in err, err
     assert err.count("\n") == 1, err
     assert {name: (folder / name).read_bytes() for name in old} == old  # all earlier ones
-    assert sorted(p.name for p in folder.iterdir()) == sorted([*old, "notes.txt", "sine"])
+    listed = sorted([*old, write.MANIFEST, "notes.txt", "sine"])
+    assert sorted(p.name for p in folder.iterdir()) == listed
     monkeypatch.undo()
     # Room again: the new report, and nothing of the earlier one beside it.
     done = report_cli(folder, render=osmesa_available())
@@ -1039,6 +1043,27 @@ def test_a_report_writes_all_its_outputs_or_none_and_removes_its_stale_ones(
         assert not (folder / "figure3_gait.gif").exists()
     with Image.open(folder / "figure4_trajectories.png") as image:  # one panel, not six
         assert image.size[0] < 1210
+
+
+def test_a_file_of_the_users_where_an_output_goes_is_neither_replaced_nor_deleted(
+    tmp_path, capsys
+):
+    """A user's variants.csv, or a replay's GIF saved as figure3_gait.gif, is no earlier
+    report's output: the report refuses to start, and both stay as they were."""
+    folder = committed_copy(tmp_path / "runs", seeds=(0,))
+    (folder / "variants.csv").write_text("notes")
+    assert report_main([str(folder), "--no-render"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "a file that no report wrote" in err, err
+    assert (folder / "variants.csv").read_text() == "notes"
+    assert not (folder / "table1.md").exists()
+    (folder / "variants.csv").unlink()
+    assert report_main([str(folder), "--no-render"]) == 0  # its own outputs, then again
+    (folder / "figure3_gait.gif").write_bytes(b"GIF89a a replay's")
+    assert report_main([str(folder), "--no-render"]) == 2
+    assert (folder / "figure3_gait.gif").read_bytes() == b"GIF89a a replay's"
+    (folder / "figure3_gait.gif").unlink()
+    assert report_main([str(folder), "--no-render"]) == 0
 
 
 def test_figure4_has_a_panel_per_algorithm_present_only():
