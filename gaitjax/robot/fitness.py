@@ -142,6 +142,14 @@ class FitnessConfig:
         at_least(self, penalty=0, startup_seconds=0, control_hz=1)
         if len(self.target) != 2:
             raise ValueError(f"target must be two numbers (x, y), got {self.target}")
+        start = math.hypot(*self.target)  # from the start, (0, 0)
+        if self.task == "reach" and not start < self.distance_cap:
+            # Every gait would score the cap: selection would be blind, the run a lottery.
+            raise ValueError(
+                f"target {tuple(self.target)} is {start:g} block edges from the start, not "
+                f"less than distance_cap={self.distance_cap:g}: every gait would score the "
+                "cap; raise distance_cap or bring the target nearer"
+            )
         if self.walking_steps < 1:
             raise ValueError(
                 f"walking_seconds x control_hz must give at least one control step, got "

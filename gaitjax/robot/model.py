@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import os
 import re
 import stat
 from pathlib import Path
@@ -139,8 +140,22 @@ def recorded_model_name(model_file: str) -> str:
 
 
 def model_sha256(path: str | Path) -> str:
-    """Hex sha256 of a model file's bytes, recorded with every run."""
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    """Hex sha256 of a model, recorded with every run: of its file's bytes, and where it
+    names other files (an ``<include>``, a mesh, a texture), of theirs too, each with
+    its path relative to the model's folder: an edit to an included file changes the
+    physics as surely as one to the model.  (A model of one file hashes as its bytes
+    alone, as before included files counted.)"""
+    path = Path(path)
+    digest = hashlib.sha256(path.read_bytes())
+    others = referenced_files(path)
+    if not others:
+        return digest.hexdigest()
+    whole = hashlib.sha256(digest.digest())
+    for other in others:
+        name = os.path.relpath(other, path.parent)
+        whole.update(name.encode("utf-8", "surrogateescape") + b"\0")
+        whole.update(hashlib.sha256(other.read_bytes()).digest())
+    return whole.hexdigest()
 
 
 def load_robot(
@@ -210,17 +225,23 @@ _ASSET_FOLDER = re.compile(r"""\b(?:meshdir|texturedir|assetdir)\s*=\s*(["'])(.*
 
 
 def _check_referenced_files(path: Path) -> None:
-    """Refuses a model whose files (an ``<include>``, a mesh, a texture, a height
-    field) include a fifo or a device: MuJoCo would open it and wait for a writer for
-    ever, or read without end.  The files are found in the text itself, not through
-    an XML parser (MuJoCo reads what some parsers refuse), and looked up where MuJoCo
-    may look: beside the main model, beside the file naming them, and in the
-    compiler's asset folders.  Included XML files are searched in turn.
+    """Refuses a model whose files include a fifo or a device (``referenced_files``)."""
+    referenced_files(path)
+
+
+def referenced_files(path: Path) -> list[Path]:
+    """The regular files a model names (an ``<include>``, a mesh, a texture, a height
+    field), sorted; a fifo or a device among them is refused: MuJoCo would open it and
+    wait for a writer for ever, or read without end.  The files are found in the text
+    itself, not through an XML parser (MuJoCo reads what some parsers refuse), and
+    looked up where MuJoCo may look: beside the main model, beside the file naming
+    them, and in the compiler's asset folders.  Included XML files are searched in turn.
 
     Raises:
         ValueError: naming the file and the model.
     """
-    base, seen, todo = path.parent, {path}, [path]
+    path = Path(path)
+    base, seen, todo, found = path.parent, {path}, [path], set()
     while todo:
         current = todo.pop()
         try:
@@ -237,6 +258,7 @@ def _check_referenced_files(path: Path) -> None:
                 except (OSError, ValueError):
                     continue
                 if stat.S_ISREG(mode):
+                    found.add(candidate)
                     if candidate.suffix.lower() == ".xml" and candidate not in seen:
                         seen.add(candidate)
                         todo.append(candidate)
@@ -245,6 +267,7 @@ def _check_referenced_files(path: Path) -> None:
                         f"cannot load model {path}: the file {candidate} it names is no "
                         "regular file (a fifo or a device)"
                     )
+    return sorted(found - {path})
 
 
 def _compile(path: Path, orientation: bool, terrain: str, robot: RobotSpec) -> mujoco.MjModel:

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from gaitjax.robot.model import BLOCK_EDGE, JOINT_NAMES, load_robot
+from tests.shared import ROOT
 
 
 def test_model_has_17_blocks_and_12_servos(robot):
@@ -77,3 +78,26 @@ def test_a_relative_model_path_is_recorded_absolute(tmp_path, monkeypatch, robot
     assert default_config().simulation.model_file == "crab_quadruped.xml"
     monkeypatch.chdir("/")
     assert load_robot(config.simulation.model_file).model_file == tmp_path / "mine.xml"
+
+
+def test_the_model_hash_covers_its_included_files(tmp_path):
+    """An edit to a file the model includes changes the physics: its hash changes, so a
+    resume or a replay of a run made with it is refused.  A model of one file hashes
+    as its bytes (every committed run recorded that)."""
+    import hashlib
+
+    from gaitjax.robot.model import model_sha256
+
+    source = ROOT / "examples" / "myrobot" / "myrobot.xml"
+    text = source.read_text()
+    assert model_sha256(source) == hashlib.sha256(source.read_bytes()).hexdigest()
+    start, end = text.index("\n  <default>\n") + 1, text.index("\n  </default>\n") + 14
+    (tmp_path / "defaults.xml").write_text(f"<mujoco>\n{text[start:end]}</mujoco>\n")
+    model = tmp_path / "myrobot.xml"
+    model.write_text(text[:start] + '  <include file="defaults.xml"/>\n' + text[end:])
+    mujoco.MjModel.from_xml_path(str(model))  # MuJoCo reads it as the one-file model
+    before = model_sha256(model)
+    edited = (tmp_path / "defaults.xml").read_text().replace('friction="', 'friction="1', 1)
+    assert edited != (tmp_path / "defaults.xml").read_text()
+    (tmp_path / "defaults.xml").write_text(edited)
+    assert model_sha256(model) != before
