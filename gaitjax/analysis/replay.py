@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import json
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -172,6 +173,28 @@ def _trajectory_difference(run: RunDir, trajectory: np.ndarray, edge: float) -> 
     return float(np.nanmax(difference))
 
 
+def _check_final_position(run: RunDir, edge: float) -> None:
+    """``result.json``'s ``final_xy`` (block edges; null where diverged) must be where
+    ``best_trajectory.npy`` ends, to float32's rounding, as the run wrote them: files
+    that contradict each other are damaged (exit 2), where a replay that differs from
+    them does not reproduce (exit 1)."""
+    final, stored = run.result.get("final_xy"), run.trajectory
+    end = stored[-1, :2].astype(np.float64) / edge
+    numbers = isinstance(final, list) and len(final) == 2
+    numbers = numbers and all(
+        v is None or (isinstance(v, int | float) and not isinstance(v, bool)) for v in final
+    )
+    if numbers:
+        wrote = np.array([np.nan if v is None else v for v in final], dtype=np.float64)
+        agree = np.array_equal(np.isfinite(wrote), np.isfinite(end))
+        if agree and np.allclose(wrote[np.isfinite(wrote)], end[np.isfinite(end)], 0, 1e-3):
+            return
+    raise RunError(
+        f"{run.file('result.json')}: final_xy {final!r} is not where best_trajectory.npy "
+        "ends; one of them was edited: restore them from a copy of the run"
+    )
+
+
 def _is_frozen_leg(leg, frozen) -> bool:
     """Whether the leg pattern ``leg`` is one of ``frozen`` (leading axis k), exactly."""
     import jax
@@ -204,6 +227,7 @@ def replay_run(
         UsageError: an unknown backend.
         ConfigError: a Warp run replayed where warp-lang is missing.
     """
+    from gaitjax.algorithms import make_builder
     from gaitjax.api import evaluate_gait
     from gaitjax.robot.fitness import check_extra_terms
     from gaitjax.sim import make_simulator
@@ -229,6 +253,15 @@ def replay_run(
         raise UsageError(f"unknown backend {backend!r}; choose one of {', '.join(REPLAY_BACKENDS)}")
     recorded = opened.number("fitness")
     robot, algorithm, gait = opened.robot, opened.algorithm, opened.gait
+    _check_final_position(opened, config.fitness.block_edge)
+    # result.json's readable gait is what users read and pass to evaluate_gait: it
+    # must be the genome's, as the run wrote it.
+    described = json.loads(json.dumps(make_builder(config).describe(gait)))
+    if opened.result.get("gait") != described:
+        raise RunError(
+            f"{opened.file('result.json')}: its gait is not best_genome.npz's gait (as the "
+            "run describes it); it was edited: restore it from a copy of the run"
+        )
     if config.primitive.legs and not _is_frozen_leg(gait.leg, algorithm.legs):
         raise RunError(
             f"{run}: the genome's leg is none of the frozen legs config.json records "

@@ -16,9 +16,11 @@ import numpy as np
 import pytest
 
 from gaitjax import config as cfg
+from gaitjax.algorithms import make_algorithm, make_builder
 from gaitjax.analysis.replay import main, replay_run
 from gaitjax.cli import demo
-from gaitjax.runs.genome import GENOME_FILE
+from gaitjax.evolution.engine import gait_template
+from gaitjax.runs.genome import GENOME_FILE, load_genome
 from gaitjax.runs.loop import run_experiment
 from tests.shared import ROOT
 
@@ -96,6 +98,14 @@ def test_a_tampered_genome_or_result_does_not_reproduce(smoke_run, tmp_path, cap
         genome = {name: data[name] for name in data.files}
     genome[""] = genome[""] + np.float32(0.05)  # a sine genome is one array
     np.savez(run / GENOME_FILE, **genome)
+    # result.json describes the gait of the genome the run wrote: they contradict.
+    one_line_error([str(run)], capsys, "its gait is not best_genome.npz's gait")
+    # Both edited alike: the genome rebuilds other joint targets than the run's.
+    config = cfg.from_dict(json.loads((run / "config.json").read_text())["config"])
+    gait = load_genome(run / GENOME_FILE, gait_template(make_algorithm(config)))
+    described = json.loads(json.dumps(make_builder(config).describe(gait)))
+    result = json.loads((run / "result.json").read_text())
+    (run / "result.json").write_text(json.dumps({**result, "gait": described}))
     code, out, _ = status_and_output([str(run)], capsys)
     assert code == 1 and "joint targets differ from best_controls.npy by up to" in out
 
@@ -112,7 +122,7 @@ def test_a_tampered_path_does_not_reproduce(smoke_run, tmp_path, capsys):
     assert code == 1 and "does NOT reproduce: fitness" in out and "as in result.json" in out
     assert "path differs from best_trajectory.npy by up to 0.5 block edges" in out
     assert not replay_run(run).reproduces(tolerance=0.4)
-    np.save(run / "best_trajectory.npy", path[:-1])
+    np.save(run / "best_trajectory.npy", path[1:])  # a row short, its end kept
     one_line_error([str(run)], capsys, "best_trajectory.npy: holds float32[")
 
 
@@ -128,6 +138,23 @@ def test_an_edited_recipe_or_a_deleted_section_is_refused(smoke_run, tmp_path, c
     del record["config"]["gp"]
     (run / "config.json").write_text(json.dumps(record))
     one_line_error([str(run)], capsys, "config: gp missing (deleted)")
+
+
+def test_a_result_json_that_contradicts_the_runs_other_files_is_refused(
+    smoke_run, tmp_path, capsys
+):
+    """result.json's readable gait must be best_genome.npz's, and its final_xy where
+    best_trajectory.npy ends: files that contradict each other are damaged (exit 2)."""
+    run = copy_of(smoke_run, tmp_path)
+    result = json.loads((run / "result.json").read_text())
+    edited = json.loads(json.dumps(result))
+    edited["gait"]["joints"][0]["frequency"] = 1.5  # a sine gait's description
+    (run / "result.json").write_text(json.dumps(edited))
+    one_line_error([str(run)], capsys, "its gait is not best_genome.npz's gait")
+    (run / "result.json").write_text(json.dumps({**result, "final_xy": [0.0, 50.0]}))
+    one_line_error([str(run)], capsys, "final_xy [0.0, 50.0] is not where best_trajectory")
+    (run / "result.json").write_text(json.dumps(result))
+    assert status_and_output([str(run)], capsys)[0] == 0
 
 
 def test_a_run_path_with_a_control_character_is_refused(capsys):

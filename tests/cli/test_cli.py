@@ -65,9 +65,7 @@ def test_print_config_names_the_settings_its_algorithm_does_not_read(algo, capsy
 
 
 @pytest.mark.parametrize("algo", ["sine", "gp_coevolution"])
-def test_the_progress_display_names_the_compile_and_draws_each_state_once(
-    algo, tmp_path, capsys
-):
+def test_the_progress_display_names_the_compile_and_draws_each_state_once(algo, tmp_path, capsys):
     argv = ["--algo", algo, "--scale", "smoke", "--backend", "native", "--seed", "3"]
     assert experiment_main([*argv, "--out", str(tmp_path / "r")]) == 0
     err = capsys.readouterr().err

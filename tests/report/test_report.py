@@ -1045,9 +1045,7 @@ def test_a_report_writes_all_its_outputs_or_none_and_removes_its_stale_ones(
         assert image.size[0] < 1210
 
 
-def test_a_file_of_the_users_where_an_output_goes_is_neither_replaced_nor_deleted(
-    tmp_path, capsys
-):
+def test_a_file_of_the_users_where_an_output_goes_is_neither_replaced_nor_deleted(tmp_path, capsys):
     """A user's variants.csv, or a replay's GIF saved as figure3_gait.gif, is no earlier
     report's output: the report refuses to start, and both stay as they were."""
     folder = committed_copy(tmp_path / "runs", seeds=(0,))
