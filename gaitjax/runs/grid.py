@@ -45,6 +45,7 @@ from gaitjax.errors import RunError, UsageError
 from gaitjax.evolution.registry import ALGORITHMS
 from gaitjax.runs import rundir
 from gaitjax.runs.children import STOP_SIGNALS, Children, Interrupted, child_environment
+from gaitjax.runs.memory import check_fits
 from gaitjax.runs.provenance import code_version
 from gaitjax.runs.reader import RunDir
 
@@ -143,7 +144,7 @@ def _die_with_parent() -> None:
 
 
 def recorded_commits(folder: Path) -> set[str]:
-    """The code commits recorded by the runs under ``folder``."""
+    """The code commits recorded by the runs under ``folder`` (``damaged_run`` first)."""
     commits = set()
     for record in folder.glob("*/seed*/config.json"):
         try:
@@ -151,6 +152,25 @@ def recorded_commits(folder: Path) -> set[str]:
         except (RunError, KeyError, TypeError):
             commits.add("unknown")
     return commits
+
+
+def damaged_run(folder: Path) -> str | None:
+    """Why a run under ``folder`` (``<algo>/seed<k>``) cannot be skipped as done nor
+    resumed, naming its file; None where every one can.  A finished run must read
+    whole, or the grid would count it done and the report refuse it later."""
+    for run in sorted(p for p in folder.glob("*/seed*") if p.is_dir()):
+        if not (os.path.lexists(run / "result.json") or os.path.lexists(run / "config.json")):
+            continue  # not started: the grid starts it
+        try:
+            opened = RunDir(run)
+            commit = opened.record.get("code", {}).get("commit")
+            if not isinstance(commit, str):
+                raise RunError(f"{run / rundir.CONFIG}: records no commit")
+            if opened.finished:
+                opened.read_all()
+        except RunError as error:
+            return f"{error}; restore the run from a copy, or move it out of {folder}"
+    return None
 
 
 #: More seeds than this make no experiment for one runner (and a list too long to plan).
@@ -178,9 +198,11 @@ def planned_settings(args) -> dict[str, dict]:
     for config in configs.values():  # before any run: an impossible backend, say
         check_simulation(config.simulation)
     try:  # and the robot: a spec whose model is missing or lacks a part
-        cfg.robot_of(next(iter(configs.values())))
+        robot = cfg.robot_of(next(iter(configs.values())))
     except (ValueError, FileNotFoundError) as error:
         raise cfg.ConfigError(str(error).splitlines()[0]) from None
+    for config in configs.values():  # and memory, as each run checks it at its start
+        check_fits(config, robot)
     return {algo: json.loads(json.dumps(cfg.as_dict(c))) for algo, c in configs.items()}
 
 
@@ -295,6 +317,8 @@ def _main(argv: list[str] | None, prog: str, default_results: Path) -> int:
     ]
     args.results = args.results.resolve()
     code = code_version()
+    if (damage := damaged_run(args.results / args.scale)) is not None:
+        parser.error(damage)
     others = recorded_commits(args.results / args.scale) - {code["commit"]}
     if others:
         parser.error(

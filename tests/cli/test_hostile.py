@@ -971,6 +971,36 @@ def test_a_grid_on_a_file_is_refused_before_it_plans(capsys):
     assert code == 2 and "is no folder" in captured.err and not captured.out
 
 
+def grid_status(argv: list[str], capsys) -> tuple[int, str]:
+    from gaitjax.runs.grid import main as grid_main
+
+    try:
+        code = grid_main(argv)
+    except SystemExit as exit_info:
+        code = exit_info.code
+    return code, capsys.readouterr().err
+
+
+def test_a_grid_refuses_a_damaged_finished_run_and_settings_beyond_memory(tmp_path, capsys):
+    """A finished run that does not read whole is neither counted done nor left to the
+    report to refuse; settings no run could fit are refused before any file."""
+    results = tmp_path / "results"
+    run = results / "quick" / "sine" / "seed0"
+    shutil.copytree(COMMITTED, run)
+    (run / "result.json").write_text('{"algo": "sine"')
+    argv = ["--scale", "quick", "--seeds", "1", "--algos", "sine", "--results", str(results)]
+    code, err = grid_status(argv, capsys)
+    assert code == 2 and err.count("\n") == 1 and str(run / "result.json") in err, err
+    (run / "config.json").unlink()
+    code, err = grid_status(argv, capsys)
+    assert code == 2 and err.count("\n") == 1 and str(run) in err, err
+    fresh = tmp_path / "fresh"
+    code, err = grid_status(
+        [*argv[:-1], str(fresh), "--set", "evolution.population=2000000000"], capsys
+    )
+    assert code == 2 and "GiB of memory" in err and not fresh.exists(), err
+
+
 #: A finished run committed with the code (sine, quick scale): damaged copies of it
 #: test the readers of a run's files without a new run.
 COMMITTED = ROOT / "experiments" / "results" / "near_target" / "quick" / "sine" / "seed0"
