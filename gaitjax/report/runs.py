@@ -133,8 +133,9 @@ def find_runs(directory: Path) -> tuple[list[Path], list[str]]:
 
     Args:
         directory: a run directory, or a folder holding run directories at any depth
-            up to ``MAX_DEPTH``.  Folders whose name starts with a dot are not searched,
-            nor are run directories (their ``checkpoints/``).
+            up to ``MAX_DEPTH``.  Folders whose name starts with a dot are not searched
+            (one that holds a finished run is named among those passed over), nor are
+            run directories (their ``checkpoints/``).
 
     Returns:
         The finished run directories, in path order; and one line per run directory
@@ -172,6 +173,9 @@ def find_runs(directory: Path) -> tuple[list[Path], list[str]]:
                 found.append(folder)
             continue
         children = [c for c in sorted(folder.iterdir()) if c.is_dir() and c.name[0] != "."]
+        for hidden in sorted(c for c in folder.iterdir() if c.is_dir() and c.name[0] == "."):
+            if _holds_a_finished_run(hidden):  # not searched, but never passed over silently
+                passed.append(f"{hidden} (a hidden folder, not searched: it holds a run)")
         if children and depth == MAX_DEPTH:
             raise ValueError(
                 f"{directory} holds folders more than {MAX_DEPTH} deep (in {folder.name}/); "
@@ -179,6 +183,20 @@ def find_runs(directory: Path) -> tuple[list[Path], list[str]]:
             )
         stack += [(child, depth + 1) for child in reversed(children)]
     return found, passed
+
+
+def _holds_a_finished_run(folder: Path) -> bool:
+    """Whether ``folder`` is a finished run directory, or holds one (or an ``<algo>/``
+    folder of them) at most two levels down."""
+    try:
+        if os.path.lexists(folder / "result.json"):
+            return True
+        return any(
+            os.path.lexists(inner / "result.json")
+            for inner in [*folder.glob("*/"), *folder.glob("*/*/")]
+        )
+    except OSError:  # unreadable: nothing found in it
+        return False
 
 
 def _check_finished_files(folder: Path) -> None:

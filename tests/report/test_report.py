@@ -1064,6 +1064,18 @@ def test_a_file_of_the_users_where_an_output_goes_is_neither_replaced_nor_delete
     assert report_main([str(folder), "--no-render"]) == 0
 
 
+def test_a_run_in_a_hidden_folder_is_named_as_left_out(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("MUJOCO_GL", os.environ.get("MUJOCO_GL", "disable"))
+    folder = committed_copy(tmp_path / "runs", seeds=(0,))
+    hidden = [folder / ".sine-quick-seed1-20261222-000000", folder / ".old" / "sine" / "seed1"]
+    for where in hidden:
+        shutil.copytree(COMMITTED / "sine" / "seed1", where)
+    assert report_main([str(folder), "--no-render"]) == 0
+    err = capsys.readouterr().err
+    for name in (hidden[0], folder / ".old"):
+        assert f"{name} (a hidden folder, not searched: it holds a run)" in err, err
+
+
 def test_figure4_has_a_panel_per_algorithm_present_only():
     runs = {"sine": [load_run_of("sine", 0)], "gp": [load_run_of("gp", 0)]}
     fig = trajectories_figure(runs, (0.0, 400.0))
