@@ -52,9 +52,10 @@ from gaitjax.cli.args import (
     video_path,
 )
 from gaitjax.cli.display import choose_gl_for
-from gaitjax.errors import GaitjaxError, UsageError, cli_line
+from gaitjax.errors import GaitjaxError, UsageError, cli_line, shell_path
 from gaitjax.runs.reader import RunDir
 from gaitjax.runs.rundir import (
+    GENOME_FILE,
     cannot_write_in,
     enclosing_run,
     is_run_directory,
@@ -255,12 +256,19 @@ def load_primitives(run: Path, folder: Path) -> tuple[dict[str, Primitive], obje
     found = {"forward": run}  # the run's own gait: a folder named forward does not count
     if folder.is_dir():
         for sub in sorted(folder.iterdir()):
-            done = (sub / "result.json").is_file() and (sub / "best_controls.npy").is_file()
-            if done and sub.name != "forward":
-                found[sub.name] = sub
+            if sub.name == "forward" or not is_run_directory(sub):
+                continue
+            if not os.path.lexists(sub / "result.json"):  # never dropped without a word
+                raise UsageError(
+                    f"{sub}: the primitive {sub.name} is unfinished (no result.json); finish "
+                    f"it with: gaitjax primitives {shell_path(run)} --tasks {sub.name}, or "
+                    f"move it out of {folder}"
+                )
+            found[sub.name] = sub
     primitives = {}
     for name, where in found.items():
-        opened = RunDir(where, needs=("result.json", "best_controls.npy"))
+        needs = ("result.json", "best_controls.npy", GENOME_FILE)
+        opened = RunDir(where, needs=needs)
         opened.model_file  # noqa: B018 (refused where its model or robot spec changed)
         controls, other = opened.controls, opened.config
         if name != "forward" and other.fitness.task != name:

@@ -143,6 +143,11 @@ def test_primitives_run_replay_skip_when_done_and_resume_when_cut_short(
     shutil.copytree(edited, out / "backward", dirs_exist_ok=True)
     with pytest.raises(UsageError, match="frozen legs are not"):
         follow_waypoints(source, "0,5;5,5", out, seconds=8)
+    # An unfinished primitive (cut short, or its result lost) is named, never dropped.
+    shutil.copytree(out / "turn_right", out / "turn_left")
+    (out / "turn_left" / "result.json").unlink()
+    with pytest.raises(UsageError, match="the primitive turn_left is unfinished"):
+        follow_waypoints(source, "0,5;5,5", out, seconds=8)
 
 
 def test_the_python_api_makes_a_primitives_config(source):
