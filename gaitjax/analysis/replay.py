@@ -39,7 +39,7 @@ from gaitjax.cli.args import (
     present,
     run_command,
 )
-from gaitjax.cli.display import choose_gl_for
+from gaitjax.cli.display import choose_gl_quietly
 from gaitjax.errors import GaitjaxError, RunError, UsageError, cli_line
 from gaitjax.runs import rundir
 from gaitjax.runs.reader import RunDir
@@ -362,11 +362,14 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.analysis.
     if len(args.runs) > 1 and (args.video is not None or args.viewer):
         parser.error("--video and --viewer show one run; give one RUN")
     check_viewer(parser, args)
-    if not choose_gl_for(prog, render=args.video is not None):
+    note = choose_gl_quietly(prog, render=args.video is not None)
+    if note is None:
         return 2
     if args.video is not None:  # a frame rate above the run's control rate: before physics
         with contextlib.suppress(GaitjaxError):  # an unreadable run: said below
             check_fps(parser, args, RunDir(args.runs[0]).config.fitness.control_hz)
+    if note:
+        print(note, flush=True)
     failed = errors = 0
     for run in args.runs:  # a bad run is one line, and the others are still checked
         try:

@@ -18,7 +18,7 @@ from gaitjax.cli.args import (
     present,
     run_command,
 )
-from gaitjax.cli.display import choose_gl_for
+from gaitjax.cli.display import choose_gl_quietly
 from gaitjax.errors import UsageError
 
 
@@ -55,7 +55,10 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.cli.demo"
         parser = build_parser(prog)
         args = parser.parse_args(argv)
         check_viewer(parser, args)
-        if not choose_gl_for(prog, render=args.video is not None):
+        # Its line waits for --backend and --fps, read once MuJoCo may be imported: a
+        # refusal of theirs is the command's only line.
+        note = choose_gl_quietly(prog, render=args.video is not None)
+        if note is None:
             return 2
     import numpy as np
 
@@ -69,6 +72,8 @@ def main(argv: list[str] | None = None, prog: str = "python -m gaitjax.cli.demo"
 
     fitness_config = FitnessConfig()
     check_fps(parser, args, fitness_config.control_hz)  # before the physics
+    if note:
+        print(note, flush=True)
     robot = load_robot()
     simulator = make_simulator(robot, SimulationConfig(backend=args.backend))
     times = np.arange(fitness_config.total_steps) / fitness_config.control_hz

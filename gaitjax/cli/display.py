@@ -75,18 +75,32 @@ def choose_gl_for(prog: str, render: bool, hint: str = "") -> bool:
     """``choose_gl(render)`` for a command: prints the platform it renders with; where
     none works, prints one error line on stderr (ending in ``hint``, if any) and
     returns False (exit status 2)."""
+    note = choose_gl_quietly(prog, render, hint)
+    if note is None:
+        return False
+    if note:
+        print(note, flush=True)
+    return True
+
+
+def choose_gl_quietly(prog: str, render: bool, hint: str = "") -> str | None:
+    """``choose_gl_for`` that returns the line naming the platform ("" where nothing
+    renders) instead of printing it, for a command that checks more arguments once
+    MuJoCo may be imported (a ``--fps`` against the run's control rate): a refusal
+    there is then the command's only line.  None where no platform renders (the error
+    line printed)."""
     named = os.environ.get("MUJOCO_GL", "").strip()
     try:
         gl = choose_gl(render=render)
     except NoOffscreenGLError as error:
         print(f"{prog}: error: {error}{'; ' + hint if hint else ''}", file=sys.stderr)
-        return False
-    if gl:
-        # Where the platform asked for (MUJOCO_GL's, or the display's) does not render.
-        asked = f"MUJOCO_GL={named}" if named else "the display" if has_display() else ""
-        instead = f"{asked} does not render here; " if asked and gl != named.lower() else ""
-        print(f"{instead}rendering offscreen with MUJOCO_GL={gl}", flush=True)
-    return True
+        return None
+    if not gl:
+        return ""
+    # Where the platform asked for (MUJOCO_GL's, or the display's) does not render.
+    asked = f"MUJOCO_GL={named}" if named else "the display" if has_display() else ""
+    instead = f"{asked} does not render here; " if asked and gl != named.lower() else ""
+    return f"{instead}rendering offscreen with MUJOCO_GL={gl}"
 
 
 #: Initialises GLFW, as MuJoCo's viewer does before it opens its window.

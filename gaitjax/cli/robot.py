@@ -19,7 +19,7 @@ from gaitjax.cli.args import (
     os_error_line,
     present,
 )
-from gaitjax.cli.display import choose_gl_for
+from gaitjax.cli.display import choose_gl_quietly
 from gaitjax.errors import UsageError
 
 #: Seconds the robot lies still in the check.
@@ -59,10 +59,11 @@ def main(argv: list[str] | None = None, prog: str = "gaitjax robot") -> int:
     parser = build_parser(prog)
     args = parser.parse_args(argv)
     check_viewer(parser, args)
-    if not choose_gl_for(prog, render=args.video is not None):
+    note = choose_gl_quietly(prog, render=args.video is not None)
+    if note is None:
         return 2
     try:
-        return _check(parser, args)
+        return _check(parser, args, note)
     except (ValueError, FileNotFoundError, UsageError) as error:
         print(f"{prog}: error: {str(error).splitlines()[0]}", file=sys.stderr)
         return 2
@@ -71,7 +72,7 @@ def main(argv: list[str] | None = None, prog: str = "gaitjax robot") -> int:
         return 2
 
 
-def _check(parser: OneLineParser, args) -> int:
+def _check(parser: OneLineParser, args, note: str) -> int:
     import numpy as np
 
     from gaitjax.robot.fitness import FitnessConfig
@@ -82,6 +83,8 @@ def _check(parser: OneLineParser, args) -> int:
 
     spec = load_spec(args.spec)
     check_fps(parser, args, spec.control_hz)  # a video's frames: at most one a step
+    if note:  # the platform's line, once the arguments are read
+        print(note, flush=True)
     robot = load_robot(robot=spec)
     check_timestep(spec, robot.model)
     model = robot.model

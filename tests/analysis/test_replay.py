@@ -265,6 +265,18 @@ def test_the_demo_renders_to_a_video(tmp_path):
     assert_moving_picture(frames_of(video), 25, (64, 96))  # 12 s at 2 frames a second
 
 
+@pytest.mark.parametrize(
+    "args", [["--fps", "100000"], ["--backend", "gpu"]], ids=["fps", "backend"]
+)
+def test_an_argument_read_after_the_gl_choice_is_still_the_only_line(tmp_path, args):
+    """--fps (against the control rate) and --backend (the backends' names) are read once
+    MuJoCo may be imported, after the platform is chosen: a refusal of theirs is the
+    command's one line, the platform's line not printed before it."""
+    done = command("gaitjax.cli.demo", "--video", str(tmp_path / "d.mp4"), *args)
+    assert done.returncode == 2 and done.stdout == "", done.stdout
+    assert done.stderr.count("\n") == 1 and args[0] in done.stderr, done.stderr
+
+
 def test_several_runs_are_checked_one_line_each(smoke_run, tmp_path, capsys):
     code, out, err = status_and_output(
         [str(COMMITTED), str(tmp_path / "none"), str(smoke_run)], capsys
