@@ -16,9 +16,14 @@ other gaitjax import, as the commands do.
 
 from __future__ import annotations
 
+import contextlib
 import copy
+import glob
 import os
+import re
+import signal
 import tempfile
+import threading
 import time
 import warnings
 from collections.abc import Iterable, Iterator
@@ -304,8 +309,6 @@ def write_video(path: Path, images: Iterable[np.ndarray], fps: int) -> int:
         OSError: the video could not be written whole (a full disk); ``path`` is as
             it was.
     """
-    import imageio.v2 as iio  # imported here: only videos need it
-
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in VIDEO_SUFFIXES:
@@ -314,32 +317,75 @@ def write_video(path: Path, images: Iterable[np.ndarray], fps: int) -> int:
         raise ValueError(f"a GIF shows 1 to {GIF_MAX_FPS} frames per second, got {fps}")
     # Encoded in a folder beside the target and renamed: an interrupted encode leaves
     # no half video under the name (a folder, as the GIF writer appends to a file).
+    # Those a killed encode left (SIGKILL, a power cut) are removed first.
+    _remove_killed_encodes(path)
     folder = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}."))
     temporary = folder / f"video{suffix}"
-    count = 0
-    try:
-        if suffix == ".mp4":
-            # yuv420p needs even sizes; with the default block of 16 imageio resizes.
-            options = dict(codec="libx264", pixelformat="yuv420p", macro_block_size=2)
-            writer = iio.get_writer(temporary, format="FFMPEG", mode="I", fps=fps, **options)
-            with writer, warnings.catch_warnings():
-                # imageio-ffmpeg starts ffmpeg (at the first frame) with subprocess, whose
-                # fork is followed at once by exec: JAX's warning about forking a
-                # threaded process does not apply.
-                warnings.filterwarnings("ignore", "os.fork", RuntimeWarning)
-                for image in images:
-                    writer.append_data(image)
-                    count += 1
-        else:
-            count = _write_gif(temporary, images, fps)
-        if not count:
-            raise ValueError(f"{path}: no frames to write")
-        _check_video(temporary, path, count)
-        os.replace(temporary, path)
-    finally:
-        temporary.unlink(missing_ok=True)
-        folder.rmdir()
+    with _stopped_by_signals(), contextlib.ExitStack() as cleanup:
+        cleanup.callback(folder.rmdir)
+        cleanup.callback(temporary.unlink, missing_ok=True)
+        count = _encode(images, temporary, path, fps)
     return count
+
+
+@contextlib.contextmanager
+def _stopped_by_signals() -> Iterator[None]:
+    """SIGTERM and SIGHUP (``kill``, a closed terminal) during an encode end it as
+    Ctrl-C does, through the clean-up (``SystemExit``, status 128 + the signal), not at
+    once with the temporary folder left behind.  In the main thread only (Python's)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def stop(signum, frame):
+        raise SystemExit(128 + signum)
+
+    previous = {s: signal.signal(s, stop) for s in (signal.SIGTERM, signal.SIGHUP)}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
+def _encode(images: Iterable[np.ndarray], temporary: Path, path: Path, fps: int) -> int:
+    """Writes ``images`` to ``temporary``, checks it, and renames it to ``path``."""
+    import imageio.v2 as iio  # imported here: only videos need it
+
+    suffix, count = path.suffix.lower(), 0
+    if suffix == ".mp4":
+        # yuv420p needs even sizes; with the default block of 16 imageio resizes.
+        options = dict(codec="libx264", pixelformat="yuv420p", macro_block_size=2)
+        writer = iio.get_writer(temporary, format="FFMPEG", mode="I", fps=fps, **options)
+        with writer, warnings.catch_warnings():
+            # imageio-ffmpeg starts ffmpeg (at the first frame) with subprocess, whose
+            # fork is followed at once by exec: JAX's warning about forking a
+            # threaded process does not apply.
+            warnings.filterwarnings("ignore", "os.fork", RuntimeWarning)
+            for image in images:
+                writer.append_data(image)
+                count += 1
+    else:
+        count = _write_gif(temporary, images, fps)
+    if not count:
+        raise ValueError(f"{path}: no frames to write")
+    _check_video(temporary, path, count)
+    os.replace(temporary, path)
+    return count
+
+
+def _remove_killed_encodes(path: Path) -> None:
+    """Removes the folders a killed encode of ``path`` left beside it: named as
+    ``write_video`` names them, holding nothing but its one video file."""
+    pattern = re.compile(re.escape(f".{path.name}.") + r"[a-z0-9_]{8}")
+    for folder in path.parent.glob(f".{glob.escape(path.name)}.*"):
+        if not pattern.fullmatch(folder.name) or folder.is_symlink() or not folder.is_dir():
+            continue
+        inside = list(folder.iterdir())
+        if all(p.name == f"video{path.suffix.lower()}" and p.is_file() for p in inside):
+            for leftover in inside:
+                leftover.unlink()
+            folder.rmdir()
 
 
 #: The highest frame rate a GIF plays at: its frame delays are whole hundredths of a

@@ -277,6 +277,36 @@ def test_an_argument_read_after_the_gl_choice_is_still_the_only_line(tmp_path, a
     assert done.stderr.count("\n") == 1 and args[0] in done.stderr, done.stderr
 
 
+@pytest.mark.skipif(not CAN_RENDER, reason="no OpenGL for offscreen rendering")
+def test_a_video_stopped_by_sigterm_leaves_no_temporary_folder(tmp_path):
+    """A SIGTERM (``kill``) during an encode goes through its clean-up, as Ctrl-C does;
+    the folder a SIGKILLed one left is removed by the next encode of that video."""
+    import signal
+    import time
+
+    killed = tmp_path / ".demo.mp4.abcd1234"  # as a SIGKILLed encode leaves it
+    killed.mkdir()
+    (killed / "video.mp4").write_bytes(b"half")
+    video = tmp_path / "demo.mp4"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "gaitjax.cli.demo", "--backend", "native", "--video", str(video)],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not any(
+        p != killed for p in tmp_path.glob(".demo.mp4.*")
+    ):
+        time.sleep(0.05)
+    assert not killed.exists()  # removed before the encode began
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143 and "Traceback" not in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_several_runs_are_checked_one_line_each(smoke_run, tmp_path, capsys):
     code, out, err = status_and_output(
         [str(COMMITTED), str(tmp_path / "none"), str(smoke_run)], capsys
