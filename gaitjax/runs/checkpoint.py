@@ -192,7 +192,14 @@ class Checkpointer:
                 )
                 damaged.append(step)
                 continue
-            self._set_aside(damaged + [s for s in self._half_deleted if s not in damaged])
+            incomplete = [s for s in self._half_deleted if s not in damaged]
+            for half in incomplete:  # never moved without a word
+                warnings.warn(
+                    f"checkpoint {half} in {self.directory} is incomplete (half deleted by a "
+                    "kill, or not orbax's); moved to damaged_checkpoints/",
+                    stacklevel=2,
+                )
+            self._set_aside(damaged + incomplete)
             return step, restored.state
         hint = "restore it from a copy of the run, or move it aside to start the run again"
         if renamed:  # the one thing a user can undo: the folder's name

@@ -428,7 +428,8 @@ def test_a_half_deleted_checkpoint_is_set_aside(stopped_run, tmp_path, capsys):
     assert listing(run) == before
     (run / "config.json").write_text(saved)
     assert main(["--resume", str(run), "--quiet"]) == 0
-    assert capsys.readouterr().err == ""  # no orbax (absl) warnings
+    err = capsys.readouterr().err  # one line of its own, no orbax (absl) warnings
+    assert err.count("\n") == 1 and "checkpoint 2 in" in err and "is incomplete" in err, err
     assert [p.name.split("-")[0] for p in (run / "damaged_checkpoints").iterdir()] == ["2"]
 
 
