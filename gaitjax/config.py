@@ -702,13 +702,27 @@ READ_ONLY_BY = {
     "evolution.startup_generations": "coevolution",
     "evolution.generations_per_phase": "coevolution",
     "evolution.link_unconditionally": "coevolution",
+    # A phase shifts by a share of the period, and GP's cyclic time wraps over it; the
+    # one-population sine has neither.
+    "gait.period": ("gp", "coevolution", "composite"),
 }
 
 
 def reads(algo: str, key: str) -> bool:
     """Whether runs of ``algo`` read the setting ``key`` (a dotted key)."""
     readers = [who for prefix, who in READ_ONLY_BY.items() if key.startswith(prefix)]
-    return not readers or any(who in ALGORITHMS.get(algo, ()) for who in readers)
+    tags = ALGORITHMS.get(algo, ())
+    return not readers or any(
+        tag in tags for who in readers for tag in ((who,) if isinstance(who, str) else who)
+    )
+
+
+def run_reads(config: Config, key: str) -> bool:
+    """Whether a run of ``config`` reads ``key``: as ``reads``, and a primitive's
+    settings only where it is a primitive (``primitive.legs`` set)."""
+    if key.startswith("primitive.") and key != "primitive.legs" and not config.primitive.legs:
+        return False
+    return reads(config.algo, key)
 
 
 def experiment_differences(a: Mapping, b: Mapping) -> list[str]:

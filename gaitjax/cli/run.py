@@ -206,7 +206,7 @@ def resolve_config(args: argparse.Namespace) -> cfg.Config:
 def unread_settings(config: cfg.Config) -> list[str]:
     """The settings ``config``'s algorithm does not read, a whole section as ``gp.*``."""
     every = cfg.keys(config)
-    unread = [key for key in every if not cfg.reads(config.algo, key)]
+    unread = [key for key in every if not cfg.run_reads(config, key)]
     shown = []
     for key in unread:
         section = key.split(".")[0]
@@ -359,6 +359,13 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG, again: str | None 
             if args.out is not None and args.resume is not None and args.out != args.resume:
                 raise UsageError("give either --out or --resume, not both")
             config = resolve_config(args)
+            for key in cfg.read_settings(args.set):  # a setting that would do nothing
+                if not cfg.run_reads(config, key):
+                    warnings.warn(
+                        f"{config.algo} does not read {key}: --set {key}= has no effect "
+                        "on this run",
+                        stacklevel=1,
+                    )
             if args.print_config:  # shown without joining a multi-host run
                 print(json.dumps(cfg.as_dict(config), indent=2))
                 if unread := unread_settings(config):

@@ -60,8 +60,18 @@ def test_print_config_names_the_settings_its_algorithm_does_not_read(algo, capsy
     config = cfg.default_config(algo)
     for key in cfg.keys(config):
         named = key in unread or f"{key.split('.')[0]}.*" in unread
-        assert named == (not cfg.reads(algo, key)), key
+        assert named == (not cfg.run_reads(config, key)), key
     assert len(err.splitlines()) == 1
+
+
+def test_a_set_setting_the_run_does_not_read_is_said_in_a_warning(capsys):
+    argv = ["--algo", "sine", "--print-config", "--set", "gait.period=7"]
+    assert experiment_main([*argv, "--set", "primitive.generations=3"]) == 0
+    err = capsys.readouterr().err
+    for key in ("gait.period", "primitive.generations"):
+        assert f"warning: sine does not read {key}: --set {key}= has no effect" in err, err
+    assert experiment_main(["--algo", "gp", "--print-config", "--set", "gait.period=7"]) == 0
+    assert "warning" not in capsys.readouterr().err  # GP's cyclic time reads it
 
 
 @pytest.mark.parametrize("algo", ["sine", "gp_coevolution"])
