@@ -189,6 +189,16 @@ def report(
             f"no finished runs under {directory} (run directories with result.json, "
             f"config.json and history.csv){left}"
         )
+    tasks = sorted({r.settings["fitness"]["task"] for group in runs.values() for r in group})
+    if tasks != ["reach"]:
+        # Table 1 is the paper's task: its fitness a distance to a target, its columns
+        # the paper's.  A turn's score beside them would read as a distance.
+        raise ValueError(
+            f"{directory}: Table 1's runs are of fitness.task={', '.join(tasks)}, not the "
+            "paper's reach: their fitness is no distance to a target, and Table 1 would "
+            "set it beside the paper's; each run's result.json and `gaitjax replay` say "
+            "how it scored"
+        )
     others = {}
     for label, folder in (variant_dirs or {}).items():
         variant = load_experiment(folder)

@@ -1076,6 +1076,19 @@ def test_a_run_in_a_hidden_folder_is_named_as_left_out(tmp_path, monkeypatch, ca
         assert f"{name} (a hidden folder, not searched: it holds a run)" in err, err
 
 
+def test_a_folder_of_runs_of_another_task_gets_no_table1(tmp_path, monkeypatch, capsys):
+    """A turn's score is no distance to a target: beside the paper's columns it would
+    read as one."""
+    monkeypatch.setenv("MUJOCO_GL", os.environ.get("MUJOCO_GL", "disable"))
+    folder = committed_copy(tmp_path / "runs", seeds=(0,))
+    record = json.loads((folder / "sine" / "seed0" / "config.json").read_text())
+    record["config"]["fitness"]["task"] = "turn_left"
+    (folder / "sine" / "seed0" / "config.json").write_text(json.dumps(record))
+    assert report_main([str(folder), "--no-render"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "fitness.task=turn_left, not the paper's reach" in err, err
+
+
 def test_figure4_has_a_panel_per_algorithm_present_only():
     runs = {"sine": [load_run_of("sine", 0)], "gp": [load_run_of("gp", 0)]}
     fig = trajectories_figure(runs, (0.0, 400.0))
