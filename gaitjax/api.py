@@ -47,6 +47,30 @@ class Score:
     trajectory: np.ndarray
 
 
+def _check_simulator(simulator: Simulator, config: cfg.Config) -> None:
+    """A simulator given to ``evaluate_gait`` must simulate what ``config`` says: its
+    robot (spec, terrain, control rate) and its divergence limit.  Another would score
+    the gait silently as another run would."""
+    robot, spec = simulator.robot, cfg.robot_spec(config)
+    given = getattr(simulator, "max_speed", config.simulation.max_speed)
+    differ = [
+        name
+        for name, same in (
+            ("simulation.robot", robot.spec.sha256 == spec.sha256),
+            ("simulation.terrain", robot.terrain == config.simulation.terrain),
+            ("fitness.control_hz", abs(robot.control_dt * config.fitness.control_hz - 1) < 1e-9),
+            ("simulation.max_speed", given == config.simulation.max_speed),
+        )
+        if not same
+    ]
+    if differ:
+        raise ValueError(
+            f"simulator was made for other settings than config's ({', '.join(differ)}); "
+            "make it with gaitjax.make_simulator(gaitjax.config.robot_of(config), "
+            "config.simulation)"
+        )
+
+
 def evaluate_gait(
     gait: Any,
     config: cfg.Config | None = None,
@@ -95,6 +119,8 @@ def evaluate_gait(
             f"simulator must be a gaitjax Simulator (gaitjax.make_simulator), got "
             f"{type(simulator).__name__}"
         )
+    if simulator is not None:
+        _check_simulator(simulator, config)
     check_extra_terms(config.fitness)
     builder = make_builder(config)
     algorithm = make_algorithm(config)

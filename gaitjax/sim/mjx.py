@@ -107,6 +107,7 @@ class MjxSimulator:
             raise ValueError(f"unknown MJX implementation {impl!r}; choose one of {MJX_IMPLS}")
         check_impl(impl)
         self.robot = robot
+        self.max_speed = max_speed  # read by evaluate_gait, which checks it is the config's
         self.impl = impl
         self.mesh = mesh if mesh is not None else batch_mesh()
         # On this process's own device: in a multi-process run MJX's default device can

@@ -145,6 +145,7 @@ class NativeSimulator:
 
     def __init__(self, robot: Robot, *, max_speed: float, nthread: int = 0, chunk: int = 0):
         self.robot = robot
+        self.max_speed = max_speed  # read by evaluate_gait, which checks it is the config's
         self.nthread = nthread or os.cpu_count() or 1
         self.chunk = chunk
         self._layout = SensorLayout.of(robot)

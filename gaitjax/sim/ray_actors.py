@@ -76,6 +76,7 @@ class RaySimulator:
 
         self._ray = ray
         self.robot = robot
+        self.max_speed = max_speed  # read by evaluate_gait, which checks it is the config's
         # The decoding half is the native backend's own, so a raw row means the same.
         self.decode = sensor_decoder(robot, max_speed)
         self._decode = jax.jit(self.decode)

@@ -946,6 +946,19 @@ def test_evaluate_gait_refuses_a_simulator_that_is_no_simulator():
         gaitjax.evaluate_gait(gait, config, simulator="native")
 
 
+@pytest.mark.parametrize("setting", ["simulation.max_speed=0.0001", "simulation.terrain=slope:5"])
+def test_evaluate_gait_refuses_a_simulator_made_for_other_settings(setting):
+    """It would score the gait as another run would, silently."""
+    import gaitjax
+
+    config = cfg.override(cfg.default_config("sine", "smoke"), {"simulation.backend": "native"})
+    other = cfg.override(config, dict([setting.split("=")]))
+    simulator = gaitjax.make_simulator(cfg.robot_of(other), other.simulation)
+    gait = {"leg": [], "coordination": {}}
+    with pytest.raises(ValueError, match=f"other settings than config's .{setting.split('=')[0]}"):
+        gaitjax.evaluate_gait(gait, config, simulator=simulator)
+
+
 @pytest.mark.parametrize(
     "batch, needle",
     [(10**7, r"batch=10,000,000 needs at least .* GiB"), (2.0, "whole number"), (0, "at least 1")],
