@@ -32,6 +32,7 @@ from __future__ import annotations
 import argparse
 import io
 import math
+import numbers
 import os
 import sys
 from collections.abc import Sequence
@@ -226,7 +227,10 @@ def parse_waypoints(text: str) -> np.ndarray:
     except ValueError:
         points = []
     if not points or any(len(p) != 2 for p in points):
-        raise UsageError(f"--waypoints must be x,y pairs separated by ';', got {text!r}")
+        raise UsageError(
+            f"waypoints must be x,y pairs separated by ';', got {text!r}",
+            cli=f"--waypoints must be x,y pairs separated by ';', got {text!r}",
+        )
     return checked_waypoints(points)
 
 
@@ -236,13 +240,28 @@ def checked_waypoints(points) -> np.ndarray:
     Raises:
         UsageError: none, not finite, or beyond ``MAX_DISTANCE`` from the start.
     """
-    points = np.asarray(points, float).reshape(-1, 2)
+
+    def refuse(why: str) -> UsageError:  # the library's words, and the command's
+        return UsageError(f"waypoints {why}", cli=f"--waypoints {why}")
+
+    if isinstance(points, np.ndarray):
+        points = points.tolist()
+    try:
+        pairs = [tuple(p) for p in points]
+    except TypeError:  # no sequence of sequences
+        raise refuse("must be one or more (x, y) pairs of finite numbers") from None
+    if any(
+        len(p) != 2 or not all(isinstance(v, numbers.Real) and not isinstance(v, bool) for v in p)
+        for p in pairs
+    ):
+        raise refuse("must be one or more (x, y) pairs of finite numbers")
+    points = np.asarray(pairs, float).reshape(-1, 2)
     if not len(points) or not np.all(np.isfinite(points)):
-        raise UsageError("--waypoints must be one or more pairs of finite numbers")
+        raise refuse("must be one or more (x, y) pairs of finite numbers")
     if np.abs(points).max() > MAX_DISTANCE:
-        raise UsageError(f"--waypoints must lie within {MAX_DISTANCE:g} block edges of the start")
+        raise refuse(f"must lie within {MAX_DISTANCE:g} block edges of the start")
     if len(points) > MAX_WAYPOINTS:
-        raise UsageError(f"--waypoints: {len(points):,} waypoints; give at most {MAX_WAYPOINTS:,}")
+        raise refuse(f"are {len(points):,}; give at most {MAX_WAYPOINTS:,}")
     return points
 
 
@@ -366,16 +385,35 @@ def follow_waypoints(
     waypoints = (
         parse_waypoints(waypoints) if isinstance(waypoints, str) else checked_waypoints(waypoints)
     )
-    for name, value in (("segment", segment), ("seconds", seconds), ("radius", radius)):
+    numbers_given = {
+        "segment": segment,
+        "seconds": seconds,
+        "radius": radius,
+        "turn_within": turn_within,
+    }
+    for name, value in numbers_given.items():
+        flag = "--" + name.replace("_", "-")
+        if not isinstance(value, numbers.Real) or isinstance(value, bool):
+            raise UsageError(
+                f"{name} must be a number, got {value!r}", cli=f"{flag} must be a number"
+            )
         if not (math.isfinite(value) and value > 0):
-            raise UsageError(f"--{name} must be a number above 0, got {value}")
+            raise UsageError(
+                f"{name} must be a number above 0, got {value}",
+                cli=f"{flag} must be a number above 0, got {value}",
+            )
     if seconds > MAX_SECONDS or segment > seconds:
         raise UsageError(
-            f"--seconds must be at most {MAX_SECONDS:g} and --segment at most --seconds, "
-            f"got {seconds:g} and {segment:g}"
+            f"seconds must be at most {MAX_SECONDS:g} and segment at most seconds, "
+            f"got {seconds:g} and {segment:g}",
+            cli=f"--seconds must be at most {MAX_SECONDS:g} and --segment at most --seconds, "
+            f"got {seconds:g} and {segment:g}",
         )
     if not 0 < turn_within < 180:
-        raise UsageError(f"--turn-within must be in (0, 180), got {turn_within}")
+        raise UsageError(
+            f"turn_within must be in (0, 180), got {turn_within}",
+            cli=f"--turn-within must be in (0, 180), got {turn_within}",
+        )
     folder = Path(primitives) if primitives is not None else default_out(run)
     found, config = load_primitives(run, folder)
     if not {"turn_left", "turn_right"} & set(found):

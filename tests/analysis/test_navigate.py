@@ -8,7 +8,16 @@ import math
 import numpy as np
 import pytest
 
-from gaitjax.analysis.navigate import Primitive, bearing, choose, follow, main, parse_waypoints
+from gaitjax.analysis.navigate import (
+    Primitive,
+    bearing,
+    choose,
+    follow,
+    follow_waypoints,
+    main,
+    parse_waypoints,
+)
+from gaitjax.errors import UsageError
 
 
 class KinematicRobot:
@@ -87,8 +96,25 @@ def test_bearings_and_choices():
 
 @pytest.mark.parametrize("text", ["", "1", "1,2;3", "a,b", "1,nan", ";;", "1e308,0", "0,-5000"])
 def test_bad_waypoints_are_refused(text):
-    with pytest.raises(Exception, match="--waypoints"):
+    with pytest.raises(UsageError, match="^waypoints") as refused:  # the library's words
         parse_waypoints(text)
+    assert refused.value.cli.startswith("--waypoints")  # and the command's
+
+
+@pytest.mark.parametrize(
+    "call, needle",
+    [
+        (dict(waypoints=[(0, 5, 1)]), "waypoints must be one or more (x, y) pairs"),
+        (dict(waypoints=[(True, 5)]), "waypoints must be one or more (x, y) pairs"),
+        (dict(waypoints=5), "waypoints must be one or more (x, y) pairs"),
+        (dict(waypoints=[(0, 5)], seconds="2"), "seconds must be a number, got '2'"),
+        (dict(waypoints=[(0, 5)], turn_within=None), "turn_within must be a number"),
+    ],
+)
+def test_the_library_refuses_bad_arguments_in_its_own_words(tmp_path, call, needle):
+    with pytest.raises(UsageError) as refused:
+        follow_waypoints(tmp_path / "no-run", **call)
+    assert needle in str(refused.value) and "--" not in str(refused.value)
 
 
 @pytest.mark.parametrize(
