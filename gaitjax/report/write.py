@@ -12,6 +12,7 @@ import warnings
 from collections.abc import Callable
 from pathlib import Path
 
+from gaitjax import config as cfg
 from gaitjax.algorithms import PAPER_NAMES
 from gaitjax.errors import GaitjaxError, UsageError
 from gaitjax.report.caveats import ReportWarning, caveats_of, robot_label
@@ -210,6 +211,17 @@ def report(
                 f"{', '.join(variant.variants)}); a --variant folder holds one"
             )
         others[label] = variant.runs
+        shared = [a for a in variant.runs if a in runs]
+        if shared and not any(
+            cfg.experiment_differences(variant.runs[a][0].settings, runs[a][0].settings)
+            for a in shared
+        ):  # a copy of the folder, or reruns: p = 1 would read as a finding
+            warnings.warn(
+                f"variant {label}: its runs have the same settings as the report's own "
+                "(a copy, or reruns?); compared all the same",
+                ReportWarning,
+                stacklevel=2,
+            )
     others |= experiment.variants
     first = next(iter(runs.values()))[0]
     scale = first.result["scale"]

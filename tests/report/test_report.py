@@ -1089,6 +1089,15 @@ def test_a_folder_of_runs_of_another_task_gets_no_table1(tmp_path, monkeypatch, 
     assert err.count("\n") == 1 and "fitness.task=turn_left, not the paper's reach" in err, err
 
 
+def test_a_variant_of_the_same_settings_is_said_to_be_a_copy(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("MUJOCO_GL", os.environ.get("MUJOCO_GL", "disable"))
+    folder = committed_copy(tmp_path / "runs", seeds=(0,))
+    copy = committed_copy(tmp_path / "copy", seeds=(0,))
+    assert report_main([str(folder), "--no-render", "--variant", f"x={copy}"]) == 0
+    err = capsys.readouterr().err
+    assert "variant x: its runs have the same settings as the report's own" in err, err
+
+
 def test_figure4_has_a_panel_per_algorithm_present_only():
     runs = {"sine": [load_run_of("sine", 0)], "gp": [load_run_of("gp", 0)]}
     fig = trajectories_figure(runs, (0.0, 400.0))
