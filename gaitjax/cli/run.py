@@ -359,14 +359,18 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG, again: str | None 
             if args.out is not None and args.resume is not None and args.out != args.resume:
                 raise UsageError("give either --out or --resume, not both")
             config = resolve_config(args)
-            for key in cfg.read_settings(args.set):  # a setting that would do nothing
-                if not cfg.run_reads(config, key):
+            set_unread = [k for k in cfg.read_settings(args.set) if not cfg.run_reads(config, k)]
+
+            def say_unread() -> None:  # once every check passed: a refusal stays one line
+                for key in set_unread:
                     warnings.warn(
                         f"{config.algo} does not read {key}: --set {key}= has no effect "
                         "on this run",
                         stacklevel=1,
                     )
+
             if args.print_config:  # shown without joining a multi-host run
+                say_unread()
                 print(json.dumps(cfg.as_dict(config), indent=2))
                 if unread := unread_settings(config):
                     # On stderr: stdout stays the config.json a run would write.
@@ -406,6 +410,7 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG, again: str | None 
 
             def announce(start: Start) -> None:
                 started.append(start)
+                say_unread()
                 if not args.quiet:
                     with contextlib.suppress(OSError, ValueError):  # stderr full or closed
                         print(_start_line(parser.prog, config, start), file=sys.stderr, flush=True)

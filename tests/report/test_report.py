@@ -330,7 +330,9 @@ def test_report_compares_a_variant_with_the_default(results, tmp_path):
     # The runs against themselves: equal samples, U = n1 n2 / 2 and p = 1.
     with pytest.warns(ReportWarning) as caught:
         out = report(results, render=False, variant_dirs={"same": results})
-    assert [str(w.message) for w in caught if w.category is ReportWarning] == out["caveats"]
+    said = [str(w.message) for w in caught if w.category is ReportWarning]
+    assert said[0].startswith("variant same: its runs have the same settings")  # a copy
+    assert said[1:] == out["caveats"]
     assert out["caveats"][0].startswith("fewer than 5 runs per algorithm (2 each)")
     rows = out["variants"]
     assert len(rows) == 6 and all(row["variant"] == "same" for row in rows)
@@ -647,7 +649,10 @@ def test_report_reads_the_runs_folder_of_the_experiment_command(results, tmp_pat
     done = report_cli(Path("runs"), cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     notes = warnings_of(done)
-    assert any(f"1 run directory left out: runs/{unfinished.name} (unfinished" in n for n in notes)
+    # The hidden folder is not searched, but a run in it is named, not passed over.
+    left = next(n for n in notes if "run directories left out" in n)
+    assert f"runs/{unfinished.name} (unfinished" in left and "2 run directories" in left, left
+    assert "runs/.trash (a hidden folder, not searched: it holds a run)" in left, left
     # The same numbers as the runner's layout of the same runs.
     with pytest.warns(ReportWarning):
         report(results, render=False)
