@@ -69,27 +69,29 @@ def _sha256(path: Path) -> str:
 
 
 def _earlier_outputs(directory: Path) -> dict[str, list[str]]:
-    """Each output name to the sha256s an earlier report wrote there (``MANIFEST``).
-    A folder reported before the manifest existed has a ``table1.md`` that opens
-    with the report's first words: its outputs as they stand are taken as its own."""
+    """Each output name to the sha256s an earlier report wrote there (``MANIFEST``); {}
+    where no report noted any.  A file at an output's name that the manifest does not
+    list is no report's that can be shown, and is never replaced.
+
+    Raises:
+        UsageError: the manifest is damaged (not a file, not JSON of the right form).
+    """
+    manifest = directory / MANIFEST
+    if not os.path.lexists(manifest):
+        return {}
     try:
-        recorded = rundir.read_json(directory / MANIFEST)
-    except FileNotFoundError:
-        table = directory / "table1.md"
-        if not_a_file(table) is None and table.read_bytes().startswith(b"Table 1 at scale"):
-            return {
-                n: [_sha256(directory / n)] for n in OUTPUTS if not_a_file(directory / n) is None
-            }
-        return {}
-    except (OSError, ValueError, GaitjaxError):  # damaged: no file counts as the report's
-        return {}
-    if not isinstance(recorded, dict):
-        return {}
-    return {
-        name: [v for v in shas if isinstance(v, str)]
-        for name, shas in recorded.items()
-        if name in OUTPUTS and isinstance(shas, list)
-    }
+        recorded = rundir.read_json(manifest)
+    except (OSError, ValueError, GaitjaxError):
+        recorded = None
+    if not isinstance(recorded, dict) or not all(
+        isinstance(shas, list) and all(isinstance(v, str) for v in shas)
+        for shas in recorded.values()
+    ):
+        raise UsageError(
+            f"{manifest}: damaged (the report's note of the files it wrote); remove it, and "
+            "move away the outputs of the earlier report, to report this folder again"
+        )
+    return {name: shas for name, shas in recorded.items() if name in OUTPUTS}
 
 
 def _check_outputs(directory: Path, earlier: dict[str, list[str]]) -> None:
