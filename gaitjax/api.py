@@ -51,12 +51,18 @@ def _check_simulator(simulator: Simulator, config: cfg.Config) -> None:
     """A simulator given to ``evaluate_gait`` must simulate what ``config`` says: its
     robot (spec, terrain, control rate) and its divergence limit.  Another would score
     the gait silently as another run would."""
+    from gaitjax.robot.model import model_sha256
+
     robot, spec = simulator.robot, cfg.robot_spec(config)
     given = getattr(simulator, "max_speed", config.simulation.max_speed)
     differ = [
         name
         for name, same in (
             ("simulation.robot", robot.spec.sha256 == spec.sha256),
+            (
+                "simulation.model_file",
+                model_sha256(robot.model_file) == model_sha256(cfg.robot_of(config).model_file),
+            ),
             ("simulation.terrain", robot.terrain == config.simulation.terrain),
             ("fitness.control_hz", abs(robot.control_dt * config.fitness.control_hz - 1) < 1e-9),
             ("simulation.max_speed", given == config.simulation.max_speed),

@@ -39,7 +39,7 @@ from gaitjax.errors import GaitjaxError, UsageError, cli_line, shell_path
 from gaitjax.evolution.registry import ALGORITHMS
 from gaitjax.runs import compile_cache as jit_cache
 from gaitjax.runs import rundir
-from gaitjax.runs.children import stop_with_parent
+from gaitjax.runs.children import PARENT_GONE, stop_with_parent
 from gaitjax.runs.loop import Progress, RunResult, Start, run_experiment
 from gaitjax.runs.reader import RunDir
 from gaitjax.sim.common import BACKENDS
@@ -314,6 +314,8 @@ class StopRequest:
 
     def __enter__(self) -> StopRequest:
         self._previous = {s: signal.signal(s, self._handle) for s in self.SIGNALS}
+        # A grid's death (``stop_with_parent``): one request to stop, however often.
+        self._previous[PARENT_GONE] = signal.signal(PARENT_GONE, self._parent_gone)
         return self
 
     def __exit__(self, *exc) -> None:
@@ -327,6 +329,10 @@ class StopRequest:
                 os.write(2, line.encode())
             os._exit(128 + signum)
         self.signum = signum
+
+    def _parent_gone(self, signum, frame) -> None:
+        if self.signum is None:  # stopped as by SIGTERM (exit 143), and only once
+            self.signum = signal.SIGTERM
 
 
 def main(argv: Sequence[str] | None = None, prog: str = PROG, again: str | None = None) -> int:

@@ -186,17 +186,15 @@ def find_runs(directory: Path) -> tuple[list[Path], list[str]]:
 
 
 def _holds_a_finished_run(folder: Path) -> bool:
-    """Whether ``folder`` is a finished run directory, or holds one (or an ``<algo>/``
-    folder of them) at most two levels down."""
-    try:
-        if os.path.lexists(folder / "result.json"):
+    """Whether ``folder`` holds a finished run (a ``result.json``) at any depth up to
+    ``MAX_DEPTH`` (``.old/<date>/<algo>/seed<k>``, say)."""
+    top = len(folder.parts)
+    for where, subfolders, files in os.walk(folder):
+        if "result.json" in files:
             return True
-        return any(
-            os.path.lexists(inner / "result.json")
-            for inner in [*folder.glob("*/"), *folder.glob("*/*/")]
-        )
-    except OSError:  # unreadable: nothing found in it
-        return False
+        if len(Path(where).parts) - top >= MAX_DEPTH:
+            subfolders.clear()
+    return False
 
 
 def _check_finished_files(folder: Path) -> None:

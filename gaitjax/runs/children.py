@@ -9,8 +9,8 @@ way, as SIGINT for a SIGINT and SIGTERM otherwise, and no child starts after it:
 run checkpoints its last step and exits.  Without this, a SIGTERM to the parent alone
 ended it at once and left its children going, orphaned.  A parent killed outright
 (SIGKILL, which it cannot pass on) stops its children too: each child started with
-``PARENT_VARIABLE`` set asks Linux for a SIGTERM when its parent dies
-(``stop_with_parent``), and checkpoints as for any SIGTERM.
+``PARENT_VARIABLE`` set asks Linux for a signal when its parent dies
+(``stop_with_parent``), and checkpoints as for a SIGTERM.
 """
 
 from __future__ import annotations
@@ -34,9 +34,16 @@ def child_environment() -> dict[str, str]:
     return {**os.environ, PARENT_VARIABLE: str(os.getpid())}
 
 
+#: The signal Linux sends a child when its parent dies (``stop_with_parent``).  Not
+#: SIGTERM: it comes once for each of the parent's threads as they die (the child is
+#: handed from thread to thread), and a second SIGTERM means "stop at once".
+PARENT_GONE = signal.SIGUSR1
+
+
 def stop_with_parent() -> None:
     """Where ``PARENT_VARIABLE`` names this process's parent, asks Linux to send it
-    SIGTERM when that parent dies; where the parent is already gone (it died before
+    ``PARENT_GONE`` when that parent dies (the caller handles it as one request to
+    stop, however often it comes); where the parent is already gone (it died before
     the request), sends it now.  Elsewhere (no variable, another OS) nothing."""
     parent = os.environ.pop(PARENT_VARIABLE, "")  # not passed on to grandchildren
     if not parent.isdigit() or not sys.platform.startswith("linux"):
@@ -44,9 +51,9 @@ def stop_with_parent() -> None:
     import ctypes
 
     PR_SET_PDEATHSIG = 1  # <sys/prctl.h>
-    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, PARENT_GONE)
     if os.getppid() != int(parent):  # orphaned before the request: re-parented already
-        os.kill(os.getpid(), signal.SIGTERM)
+        os.kill(os.getpid(), PARENT_GONE)
 
 
 class Interrupted(Exception):  # noqa: N818 (a signal, not an error)

@@ -42,12 +42,13 @@ def test_the_grid_passes_a_stop_on_to_its_runs_and_starts_no_other(tmp_path):
 
 def test_a_child_is_stopped_when_its_parent_is_killed_outright(tmp_path):
     """``kill -9 GRID`` cannot be passed on; the runs, started with ``child_environment``,
-    get a SIGTERM from Linux (so each checkpoints) when the grid dies."""
+    get ``PARENT_GONE`` from Linux (a run stops on it as on SIGTERM, checkpointing)."""
     marker, up = tmp_path / "got", tmp_path / "up"
     child = (
         "import signal, sys, time\n"
         "from gaitjax.runs.children import stop_with_parent\n"
-        f"signal.signal(signal.SIGTERM, lambda s, f: (open({str(marker)!r}, 'w').write('TERM'),"
+        "from gaitjax.runs.children import PARENT_GONE\n"
+        f"signal.signal(PARENT_GONE, lambda s, f: (open({str(marker)!r}, 'a').write('GONE'),"
         " sys.exit(143)))\n"
         "stop_with_parent()\n"
         f"open({str(up)!r}, 'w').close()\n"
@@ -67,4 +68,4 @@ def test_a_child_is_stopped_when_its_parent_is_killed_outright(tmp_path):
     grid.wait(timeout=60)
     while not marker.exists() and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert marker.read_text() == "TERM"
+    assert marker.read_text() == "GONE"
