@@ -280,6 +280,13 @@ def _check_consistent(path: Path, result: dict, history: list[dict], config: cfg
     summed = math.isclose(result["fitness"], parts, rel_tol=1e-5)
     if not (summed or worst):
         raise ValueError(f"{path}/result.json: fitness is not distance + penalty + extra")
+    final, f = result["final_xy"], config.fitness
+    if f.task == "reach" and None not in final:  # the distance is where the gait ended
+        ended = min(math.dist(final, f.target), f.distance_cap)
+        if not math.isclose(ended, result["distance"], rel_tol=1e-5, abs_tol=1e-4):
+            raise ValueError(
+                f"{path}/result.json: its distance is not final_xy's distance from the target"
+            )
     if not math.isclose(result["fitness"], float(last["best"]), rel_tol=1e-6, abs_tol=1e-6):
         raise ValueError(f"{path}: result.json's fitness is not history.csv's last best")
     if result["simulations"] != int(last["simulations"]):

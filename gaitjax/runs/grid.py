@@ -154,6 +154,17 @@ def recorded_commits(folder: Path) -> set[str]:
     return commits
 
 
+#: The files of a finished run (``gaitjax.runs.rundir``).
+FINISHED_FILES = (
+    rundir.CONFIG,
+    "history.csv",
+    "result.json",
+    "best_controls.npy",
+    "best_trajectory.npy",
+    rundir.GENOME_FILE,
+)
+
+
 def damaged_run(folder: Path) -> str | None:
     """Why a run under ``folder`` (``<algo>/seed<k>``) cannot be skipped as done nor
     resumed, naming its file; None where every one can.  A finished run must read
@@ -166,9 +177,12 @@ def damaged_run(folder: Path) -> str | None:
             commit = opened.record.get("code", {}).get("commit")
             if not isinstance(commit, str):
                 raise RunError(f"{run / rundir.CONFIG}: records no commit")
-            if opened.finished:
-                opened.read_all()
-        except RunError as error:
+            if opened.finished:  # whole, as the report and replay read it
+                from gaitjax.report.runs import load_run
+
+                RunDir(run, needs=FINISHED_FILES).read_all()
+                load_run(run)
+        except (RunError, ValueError) as error:  # the report's refusals are ValueErrors
             return f"{error}; restore the run from a copy, or move it out of {folder}"
     return None
 

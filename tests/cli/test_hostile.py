@@ -1001,10 +1001,20 @@ def test_a_grid_refuses_a_damaged_finished_run_and_settings_beyond_memory(tmp_pa
     results = tmp_path / "results"
     run = results / "quick" / "sine" / "seed0"
     shutil.copytree(COMMITTED, run)
-    (run / "result.json").write_text('{"algo": "sine"')
     argv = ["--scale", "quick", "--seeds", "1", "--algos", "sine", "--results", str(results)]
-    code, err = grid_status(argv, capsys)
-    assert code == 2 and err.count("\n") == 1 and str(run / "result.json") in err, err
+    result = (run / "result.json").read_text()
+    for damage, named in (
+        ('{"algo": "sine"', "result.json"),  # cut short
+        ("{}", "result.json"),  # no fields
+        ("", "best_genome.npz"),  # a file of the run missing
+    ):
+        if damage:
+            (run / "result.json").write_text(damage)
+        else:
+            (run / "result.json").write_text(result)
+            (run / "best_genome.npz").unlink()
+        code, err = grid_status(argv, capsys)
+        assert code == 2 and err.count("\n") == 1 and named in err, err
     (run / "config.json").unlink()
     code, err = grid_status(argv, capsys)
     assert code == 2 and err.count("\n") == 1 and str(run) in err, err

@@ -1103,6 +1103,21 @@ def test_a_variant_of_the_same_settings_is_said_to_be_a_copy(tmp_path, monkeypat
     assert "variant x: its runs have the same settings as the report's own" in err, err
 
 
+def test_a_distance_that_is_not_where_the_gait_ended_is_refused():
+    """Fitness, distance and history edited alike still contradict final_xy."""
+    from gaitjax.report.runs import _check_consistent, load_run
+
+    run = load_run(COMMITTED / "sine" / "seed0")
+    result = {**run.result, "fitness": run.result["fitness"] - 50}
+    result["distance"] = run.result["distance"] - 50
+    history = [dict(row) for row in run.history]
+    history[-1]["best"] = str(result["fitness"])
+    config = cfg.from_dict(run.record["config"])
+    with pytest.raises(ValueError, match="distance is not final_xy's distance from the target"):
+        _check_consistent(run.path, result, history, config)
+    _check_consistent(run.path, run.result, run.history, config)  # as committed: consistent
+
+
 def test_figure4_has_a_panel_per_algorithm_present_only():
     runs = {"sine": [load_run_of("sine", 0)], "gp": [load_run_of("gp", 0)]}
     fig = trajectories_figure(runs, (0.0, 400.0))
