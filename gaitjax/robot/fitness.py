@@ -34,7 +34,7 @@ import jax.numpy as jnp
 
 from gaitjax.checks import at_least, at_most, greater_than, one_of
 from gaitjax.robot.model import CRAB
-from gaitjax.robot.tasks import TASKS, reach_term, task_term
+from gaitjax.robot.tasks import TASKS, TURNS, reach_term, task_term
 
 #: The largest worst fitness: float32 holds every whole number up to 2**24 exactly.
 WORST_FITNESS_MAX = 2**24
@@ -142,13 +142,20 @@ class FitnessConfig:
         at_least(self, penalty=0, startup_seconds=0, control_hz=1)
         if len(self.target) != 2:
             raise ValueError(f"target must be two numbers (x, y), got {self.target}")
-        start = math.hypot(*self.target)  # from the start, (0, 0)
-        if self.task == "reach" and not start < self.distance_cap:
-            # Every gait would score the cap: selection would be blind, the run a lottery.
+        # A robot standing still scores this on its task; at or beyond the cap every gait
+        # would score the cap, selection would be blind and the run a lottery.
+        if self.task in TURNS:
+            still = self.yaw_scale * math.radians(self.turn_degrees)
+            what = f"a turn of {self.turn_degrees:g} degrees scores {still:g} standing still"
+            fix = "lower yaw_scale or turn_degrees"
+        else:
+            still = math.hypot(*self.target)  # from the start, (0, 0), turned or not
+            what = f"target {tuple(self.target)} is {still:g} block edges from the start"
+            fix = "bring the target nearer"
+        if not still < self.distance_cap:
             raise ValueError(
-                f"target {tuple(self.target)} is {start:g} block edges from the start, not "
-                f"less than distance_cap={self.distance_cap:g}: every gait would score the "
-                "cap; raise distance_cap or bring the target nearer"
+                f"{what}, not less than distance_cap={self.distance_cap:g}: every gait "
+                f"would score the cap; raise distance_cap or {fix}"
             )
         if self.walking_steps < 1:
             raise ValueError(

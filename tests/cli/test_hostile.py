@@ -566,6 +566,10 @@ def test_a_compile_cache_entry_holding_another_program_is_discarded_and_compiled
         (["--set", "fitness.distance_cap=1e30"], "worst fitness"),
         (["--set", "fitness.target=0,5000"], "every gait would score the cap"),
         (["--set", "fitness.distance_cap=1"], "every gait would score the cap"),
+        (
+            ["--set", "fitness.task=turn_left", "--set", "fitness.distance_cap=1"],
+            "scores 20 standing still",
+        ),
         (["--set", "gait.period=1e39"], "finite float32"),
         (["--set", "fitness.block_edge=1e-45"], "must be 0 or at least 1.18e-38"),
         (["--set", "fitness.walking_seconds=0.001"], "at least one control step"),
