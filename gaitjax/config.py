@@ -18,7 +18,7 @@ import math
 import numbers
 import re
 import typing
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
 import numpy as np
@@ -717,10 +717,24 @@ def reads(algo: str, key: str) -> bool:
     )
 
 
+#: Settings read only where another setting makes them count: key prefix to the
+#: test of the config.
+READ_ONLY_WHEN: dict[str, Callable[[Config], bool]] = {
+    "primitive.generations": lambda c: bool(c.primitive.legs),
+    "primitive.source": lambda c: bool(c.primitive.legs),
+    "fitness.turn_degrees": lambda c: needs_yaw(c.fitness.task),
+    "fitness.yaw_scale": lambda c: needs_yaw(c.fitness.task),
+    "simulation.ray_": lambda c: c.simulation.backend == "ray",
+    # Direction bits of sine coordinations: only where there are coordinations.
+    "sine.directions": lambda c: c.decomposition != "none",
+}
+
+
 def run_reads(config: Config, key: str) -> bool:
-    """Whether a run of ``config`` reads ``key``: as ``reads``, and a primitive's
-    settings only where it is a primitive (``primitive.legs`` set)."""
-    if key.startswith("primitive.") and key != "primitive.legs" and not config.primitive.legs:
+    """Whether a run of ``config`` reads ``key``: as ``reads``, and the settings of
+    ``READ_ONLY_WHEN`` only where their condition holds (a primitive's settings only
+    for a primitive, a turn's only for a turning task, Ray's only on Ray)."""
+    if any(key.startswith(k) and not counts(config) for k, counts in READ_ONLY_WHEN.items()):
         return False
     return reads(config.algo, key)
 
