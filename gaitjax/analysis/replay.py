@@ -175,6 +175,40 @@ def _trajectory_difference(run: RunDir, trajectory: np.ndarray, edge: float) -> 
 
 def _check_final_position(run: RunDir, edge: float) -> None:
     """``result.json``'s ``final_xy`` (block edges; null where diverged) must be where
+    ``best_trajectory.npy`` ends, exactly as the run computed it (float32 metres over
+    the block edge): files that contradict each other are damaged (exit 2), where a
+    replay that differs from them does not reproduce (exit 1)."""
+    final = run.result.get("final_xy")
+    end = run.trajectory[-1, :2] / edge  # float32, as the run divided it
+    if final != [float(v) if np.isfinite(v) else None for v in end]:
+        raise RunError(
+            f"{run.file('result.json')}: final_xy {final!r} is not where best_trajectory.npy "
+            "ends; one of them was edited: restore them from a copy of the run"
+        )
+
+
+def _trajectory_difference(run: RunDir, trajectory: np.ndarray, edge: float) -> float:
+    """The largest difference between ``trajectory`` and ``best_trajectory.npy``, block
+    edges: 0.0 where they are equal (diverged rows NaN in both count as equal), inf where
+    one path diverged and the other did not."""
+    stored = run.trajectory
+    if stored is None:
+        raise RunError(f"{run.file('best_trajectory.npy')}: missing")
+    if stored.shape != trajectory.shape:
+        raise RunError(
+            f"{run.file('best_trajectory.npy')}: holds {stored.dtype}{list(stored.shape)}, "
+            f"the replay's path has float{list(trajectory.shape)}"
+        )
+    if np.array_equal(stored, trajectory, equal_nan=True):
+        return 0.0
+    if not np.array_equal(np.isfinite(stored), np.isfinite(trajectory)):
+        return float("inf")
+    difference = np.abs(stored.astype(np.float64) - trajectory.astype(np.float64)) / edge
+    return float(np.nanmax(difference))
+
+
+def _check_final_position(run: RunDir, edge: float) -> None:
+    """``result.json``'s ``final_xy`` (block edges; null where diverged) must be where
     ``best_trajectory.npy`` ends, to float32's rounding, as the run wrote them: files
     that contradict each other are damaged (exit 2), where a replay that differs from
     them does not reproduce (exit 1)."""

@@ -96,9 +96,10 @@ class Run:
         if not finite[0] or finite[diverged_from:].any():
             raise RunError(f"{where}: holds NaN or infinite positions among finite ones; damaged")
         if finite.all() and final.shape == (2,) and np.all(np.isfinite(final)):
-            # final_xy is the trajectory's end in block edges, to float32's rounding.
-            end = trajectory[-1, :2].astype(np.float64) / edge
-            if not np.allclose(end, final, rtol=0, atol=1e-3):
+            # final_xy is the trajectory's end in block edges, as the run divided it
+            # (float32 metres over the block edge): exactly.
+            end = trajectory[-1, :2] / edge
+            if not np.array_equal(end.astype(np.float64), final):
                 raise RunError(
                     f"{where}: does not end where result.json's final_xy says "
                     f"({final[0]:.3f}, {final[1]:.3f}); it was edited or damaged"

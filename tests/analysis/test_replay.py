@@ -153,6 +153,9 @@ def test_a_result_json_that_contradicts_the_runs_other_files_is_refused(
     one_line_error([str(run)], capsys, "its gait is not best_genome.npz's gait")
     (run / "result.json").write_text(json.dumps({**result, "final_xy": [0.0, 50.0]}))
     one_line_error([str(run)], capsys, "final_xy [0.0, 50.0] is not where best_trajectory")
+    nudged = [result["final_xy"][0], result["final_xy"][1] + 0.001]  # exactly, not nearly
+    (run / "result.json").write_text(json.dumps({**result, "final_xy": nudged}))
+    one_line_error([str(run)], capsys, "is not where best_trajectory.npy ends")
     (run / "result.json").write_text(json.dumps(result))
     assert status_and_output([str(run)], capsys)[0] == 0
 
