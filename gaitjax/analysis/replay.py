@@ -207,28 +207,6 @@ def _trajectory_difference(run: RunDir, trajectory: np.ndarray, edge: float) -> 
     return float(np.nanmax(difference))
 
 
-def _check_final_position(run: RunDir, edge: float) -> None:
-    """``result.json``'s ``final_xy`` (block edges; null where diverged) must be where
-    ``best_trajectory.npy`` ends, to float32's rounding, as the run wrote them: files
-    that contradict each other are damaged (exit 2), where a replay that differs from
-    them does not reproduce (exit 1)."""
-    final, stored = run.result.get("final_xy"), run.trajectory
-    end = stored[-1, :2].astype(np.float64) / edge
-    numbers = isinstance(final, list) and len(final) == 2
-    numbers = numbers and all(
-        v is None or (isinstance(v, int | float) and not isinstance(v, bool)) for v in final
-    )
-    if numbers:
-        wrote = np.array([np.nan if v is None else v for v in final], dtype=np.float64)
-        agree = np.array_equal(np.isfinite(wrote), np.isfinite(end))
-        if agree and np.allclose(wrote[np.isfinite(wrote)], end[np.isfinite(end)], 0, 1e-3):
-            return
-    raise RunError(
-        f"{run.file('result.json')}: final_xy {final!r} is not where best_trajectory.npy "
-        "ends; one of them was edited: restore them from a copy of the run"
-    )
-
-
 def _is_frozen_leg(leg, frozen) -> bool:
     """Whether the leg pattern ``leg`` is one of ``frozen`` (leading axis k), exactly."""
     import jax
