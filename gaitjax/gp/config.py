@@ -77,6 +77,11 @@ class GPConfig:
     # The paper gives GP's leg patterns no period; its phase covers "one period of the
     # single-leg motion" (section 3.2.1), and sine genes choose their own frequency
     # (section 4.2).  Off: every pattern repeats over gait.period (2 s), as in Table 1.
+    # Measured (campaign cadence, quick scale, 10 seeds, far target): on, GP_co-evolution
+    # walks 41.4 block edges against 23.8 and GP_composite 39.6 against 27.5 (Holm
+    # p = 0.004, 0.002), GP 24.5 against 23.1 (p = 0.62).  Still off by default: Table
+    # 1's GP rows and the paper-scale campaign were made with the fixed period, and
+    # switching means rerunning them at one commit (docs/results/index.md).
     cadence: bool = False
     # The cadence is a real gene bred as the GA module's phases are (section 3.2.2):
     # blend crossover, and a fresh uniform value with the GA's per-gene rate, 1/8
