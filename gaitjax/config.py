@@ -83,11 +83,6 @@ class EvolutionConfig:
         at_least(self, coordination_population=1, startup_generations=1)
         at_least(self, generations_per_phase=1, coordination_children=1)
         at_least(self, coordination_candidates=1)
-        if self.coordination_children > self.coordination_population:
-            raise ValueError(
-                f"coordination_children ({self.coordination_children}) must not exceed "
-                f"coordination_population ({self.coordination_population})"
-            )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -272,7 +267,13 @@ def _check_number(key: str, value: Any) -> None:
 
 
 def _check_coevolution(e: EvolutionConfig) -> None:
-    """Checks that relate the main population to the GA; only co-evolution has a GA."""
+    """Checks that relate the GA's settings to each other and to the main population;
+    only co-evolution has a GA (the one-population algorithms do not read them)."""
+    if e.coordination_children > e.coordination_population:
+        raise ValueError(
+            f"evolution.coordination_children ({e.coordination_children}) must not exceed "
+            f"evolution.coordination_population ({e.coordination_population})"
+        )
     if e.coordination_candidates > e.population:
         raise ValueError(
             f"evolution.coordination_candidates ({e.coordination_candidates}) must not "

@@ -58,6 +58,9 @@ def test_related_fields_are_checked_together():
     assert config.evolution.coordination_children == 2
     with pytest.raises(cfg.ConfigError, match="coordination_children"):
         cfg.override(cfg.Config(), {"evolution.coordination_population": "4"})
+    # The one-population algorithms have no GA: its settings do not bind them.
+    sine = cfg.override(cfg.default_config("sine"), {"evolution.coordination_population": "4"})
+    assert sine.evolution.coordination_population == 4
 
 
 @pytest.mark.parametrize(

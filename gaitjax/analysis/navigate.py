@@ -331,7 +331,12 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
         help='waypoints in block edges from the start, e.g. "0,20;-5,5" (quote the ;)',
     )
     parser.add_argument("--primitives", type=given_path, help="primitive runs (RUN-primitives)")
-    parser.add_argument("--segment", type=ascii_float, default=2.0, help="seconds per decision (2)")
+    parser.add_argument(
+        "--segment",
+        type=ascii_float,
+        default=2.0,
+        help="seconds per decision, rounded to whole control steps (2)",
+    )
     parser.add_argument("--seconds", type=ascii_float, default=120.0, help="time limit (120)")
     parser.add_argument("--radius", type=ascii_float, default=3.0, help="reached within (3)")
     parser.add_argument("--turn-within", type=ascii_float, default=30.0,

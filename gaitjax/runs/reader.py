@@ -189,7 +189,8 @@ class RunDir:
         now = model_sha256(path)
         if now != recorded:
             raise RunError(
-                f"{self.path}: the model file {path} changed since the run (sha256 "
+                f"{self.path}: the model file {path} (or a file it includes) changed since "
+                "the run (sha256 "
                 f"{recorded[:12]}... then, {now[:12]}... now); restore the file the run "
                 "was made with to replay or resume it"
             )
