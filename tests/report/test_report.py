@@ -192,9 +192,17 @@ def _drop_fitness(run):
     (run / "result.json").write_text(json.dumps(record))
 
 
+def another_target(run: Path) -> list[float]:
+    """A target other than the run's at the same distance from where its best gait ended
+    (the run's target mirrored through that point), so that its files still agree."""
+    end = json.loads((run / "result.json").read_text())["final_xy"]
+    target = json.loads((run / "config.json").read_text())["config"]["fitness"]["target"]
+    return [2 * e - t for e, t in zip(end, target, strict=True)]
+
+
 def _other_target(run):
     record = json.loads((run / "config.json").read_text())
-    record["config"]["fitness"]["target"] = [0.0, 40.0]  # the paper's, not the default
+    record["config"]["fitness"]["target"] = another_target(run)  # not the default
     (run / "config.json").write_text(json.dumps(record))
 
 
@@ -735,8 +743,18 @@ def _two_settings_no_default(folder: Path) -> None:
 
 
 def _table_would_mix_targets(folder: Path) -> None:
-    for seed in (0, 1):
-        set_config(folder / experiment_name("sine", seed), "fitness.target", [0.0, 30.0])
+    """Both sine runs get one other target, each at its own distance from where it
+    ended (the target mirrored in the line through their two ends), so their files
+    still agree."""
+    runs = [folder / experiment_name("sine", seed) for seed in (0, 1)]
+    ends = [np.array(json.loads((r / "result.json").read_text())["final_xy"]) for r in runs]
+    target = np.array(
+        json.loads((runs[0] / "config.json").read_text())["config"]["fitness"]["target"]
+    )
+    along = (ends[1] - ends[0]) / np.linalg.norm(ends[1] - ends[0])
+    foot = ends[0] + np.dot(target - ends[0], along) * along
+    for run in runs:
+        set_config(run, "fitness.target", list(2 * foot - target))
 
 
 def _two_scales(folder: Path) -> None:
