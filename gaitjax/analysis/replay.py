@@ -187,26 +187,6 @@ def _check_final_position(run: RunDir, edge: float) -> None:
         )
 
 
-def _trajectory_difference(run: RunDir, trajectory: np.ndarray, edge: float) -> float:
-    """The largest difference between ``trajectory`` and ``best_trajectory.npy``, block
-    edges: 0.0 where they are equal (diverged rows NaN in both count as equal), inf where
-    one path diverged and the other did not."""
-    stored = run.trajectory
-    if stored is None:
-        raise RunError(f"{run.file('best_trajectory.npy')}: missing")
-    if stored.shape != trajectory.shape:
-        raise RunError(
-            f"{run.file('best_trajectory.npy')}: holds {stored.dtype}{list(stored.shape)}, "
-            f"the replay's path has float{list(trajectory.shape)}"
-        )
-    if np.array_equal(stored, trajectory, equal_nan=True):
-        return 0.0
-    if not np.array_equal(np.isfinite(stored), np.isfinite(trajectory)):
-        return float("inf")
-    difference = np.abs(stored.astype(np.float64) - trajectory.astype(np.float64)) / edge
-    return float(np.nanmax(difference))
-
-
 def _is_frozen_leg(leg, frozen) -> bool:
     """Whether the leg pattern ``leg`` is one of ``frozen`` (leading axis k), exactly."""
     import jax
