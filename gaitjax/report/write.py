@@ -6,7 +6,6 @@ import errno
 import hashlib
 import json
 import os
-import re
 import shutil
 import tempfile
 import warnings
@@ -93,27 +92,6 @@ def _earlier_outputs(directory: Path) -> dict[str, list[str]]:
             "move away the outputs of the earlier report, to report this folder again"
         )
     return {name: shas for name, shas in recorded.items() if name in OUTPUTS}
-
-
-def _remove_killed_reports(directory: Path) -> None:
-    """Removes the staging folders a killed report left in ``directory`` (SIGKILL, a
-    power cut): named as ``report`` names them, holding nothing but its outputs."""
-    for folder in directory.glob(".report-*"):
-        if not re.fullmatch(r"\.report-[a-z0-9_]{8}", folder.name) or folder.is_symlink():
-            continue
-        if not folder.is_dir():
-            continue
-        inside = list(folder.iterdir())
-        ours = (*OUTPUTS, MANIFEST)
-        if all(
-            (p.name in ours or p.name.endswith(".gaitjax-tmp"))
-            and p.is_file()
-            and not p.is_symlink()
-            for p in inside
-        ):
-            for leftover in inside:
-                leftover.unlink()
-            folder.rmdir()
 
 
 def _check_outputs(directory: Path, earlier: dict[str, list[str]]) -> None:
@@ -280,7 +258,11 @@ def report(
     # Every output is made in a hidden folder first and renamed into place only when
     # all were: a full disk leaves the earlier report whole, never new tables beside
     # old figures.  The folder's dot keeps it out of the search for runs.
-    _remove_killed_reports(directory)
+    # Staging folders a killed report left (SIGKILL, a power cut): outputs only.
+    ours = (*OUTPUTS, MANIFEST)
+    rundir.remove_killed_staging(
+        directory, ".report-", lambda name: name in ours or name.endswith(".gaitjax-tmp")
+    )
     staging = Path(tempfile.mkdtemp(dir=directory, prefix=".report-"))
     try:
         filmed = _figure3(runs, staging) if render else None

@@ -18,6 +18,7 @@ from __future__ import annotations
 import csv
 import errno
 import fcntl
+import glob
 import io
 import json
 import math
@@ -29,6 +30,7 @@ import stat
 import tempfile
 import time
 import zipfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -816,6 +818,22 @@ def _is_temporary(path: Path) -> bool:
     # Only our own: an older gaitjax's ".config.json.<random>" cannot be told from a
     # user's ".config.json.backup01", so it is left alone (and counts as foreign).
     return path.is_file() and _TEMPORARY.fullmatch(path.name) is not None
+
+
+def remove_killed_staging(directory: Path, prefix: str, ours: Callable[[str], bool]) -> None:
+    """Removes the folders that a killed writer left in ``directory``: named as
+    ``tempfile.mkdtemp(dir=directory, prefix=prefix)`` names them, and holding nothing
+    but regular files whose names ``ours`` accepts.  Any other folder of that prefix is
+    someone else's, and is left alone."""
+    pattern = re.compile(re.escape(prefix) + r"[a-z0-9_]{8}")
+    for folder in Path(directory).glob(f"{glob.escape(prefix)}*"):
+        if not pattern.fullmatch(folder.name) or folder.is_symlink() or not folder.is_dir():
+            continue
+        inside = list(folder.iterdir())
+        if all(ours(p.name) and p.is_file() and not p.is_symlink() for p in inside):
+            for leftover in inside:
+                leftover.unlink()
+            folder.rmdir()
 
 
 def unused_path(directory: Path, stem: str) -> Path:

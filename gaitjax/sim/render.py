@@ -18,9 +18,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
-import glob
 import os
-import re
 import signal
 import tempfile
 import threading
@@ -38,6 +36,7 @@ from gaitjax.robot.fitness import FitnessConfig
 from gaitjax.robot.model import CRAB
 from gaitjax.robot.spec import RobotSpec
 from gaitjax.robot.tasks import needs_yaw, task_target
+from gaitjax.runs.rundir import remove_killed_staging
 from gaitjax.sim.native import hold, quiet_warnings
 
 #: Colours of the start and target marks (RGBA), named in every frame's legend.
@@ -318,7 +317,7 @@ def write_video(path: Path, images: Iterable[np.ndarray], fps: int) -> int:
     # Encoded in a folder beside the target and renamed: an interrupted encode leaves
     # no half video under the name (a folder, as the GIF writer appends to a file).
     # Those a killed encode left (SIGKILL, a power cut) are removed first.
-    _remove_killed_encodes(path)
+    remove_killed_staging(path.parent, f".{path.name}.", lambda n: n == f"video{suffix}")
     folder = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}."))
     temporary = folder / f"video{suffix}"
     with _stopped_by_signals(), contextlib.ExitStack() as cleanup:
@@ -372,20 +371,6 @@ def _encode(images: Iterable[np.ndarray], temporary: Path, path: Path, fps: int)
     _check_video(temporary, path, count)
     os.replace(temporary, path)
     return count
-
-
-def _remove_killed_encodes(path: Path) -> None:
-    """Removes the folders a killed encode of ``path`` left beside it: named as
-    ``write_video`` names them, holding nothing but its one video file."""
-    pattern = re.compile(re.escape(f".{path.name}.") + r"[a-z0-9_]{8}")
-    for folder in path.parent.glob(f".{glob.escape(path.name)}.*"):
-        if not pattern.fullmatch(folder.name) or folder.is_symlink() or not folder.is_dir():
-            continue
-        inside = list(folder.iterdir())
-        if all(p.name == f"video{path.suffix.lower()}" and p.is_file() for p in inside):
-            for leftover in inside:
-                leftover.unlink()
-            folder.rmdir()
 
 
 #: The highest frame rate a GIF plays at: its frame delays are whole hundredths of a

@@ -1087,6 +1087,17 @@ def test_a_file_of_the_users_where_an_output_goes_is_neither_replaced_nor_delete
     assert report_main([str(folder), "--no-render"]) == 0
 
 
+def test_a_killed_reports_staging_folder_is_removed_and_no_other(tmp_path, monkeypatch):
+    monkeypatch.setenv("MUJOCO_GL", os.environ.get("MUJOCO_GL", "disable"))
+    folder = committed_copy(tmp_path / "runs", seeds=(0,))
+    killed, mine = folder / ".report-abcd1234", folder / ".report-notes"
+    for where in (killed, mine):
+        where.mkdir()
+        (where / "table1.md").write_text("half")
+    assert report_main([str(folder), "--no-render"]) == 0
+    assert not killed.exists() and (mine / "table1.md").read_text() == "half"
+
+
 def test_a_run_in_a_hidden_folder_is_named_as_left_out(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("MUJOCO_GL", os.environ.get("MUJOCO_GL", "disable"))
     folder = committed_copy(tmp_path / "runs", seeds=(0,))
